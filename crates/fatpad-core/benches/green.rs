@@ -1,0 +1,2 @@
+//! Benchmark harness (in progress).
+fn main() {}

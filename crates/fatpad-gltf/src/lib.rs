@@ -1,0 +1,1 @@
+//! fatpad-gltf: mesh import and export.
