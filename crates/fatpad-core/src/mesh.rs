@@ -170,7 +170,7 @@ impl TriMesh {
             let area = 0.5 * (b - a).cross(c - a).length();
             let longest =
                 (b - a).length_squared().max((c - b).length_squared()).max((a - c).length_squared());
-            if !(area > DEGENERATE_RELATIVE_AREA * longest) {
+            if area.is_nan() || area <= DEGENERATE_RELATIVE_AREA * longest {
                 warnings.push(MeshWarning::DegenerateTriangle { triangle, area });
             }
         }

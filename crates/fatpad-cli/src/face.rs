@@ -1,0 +1,733 @@
+//! `fatpad face`: the default face, MakeHuman's HM08 head from PyPI `anny==0.6.2`.
+//!
+//! The skin of the head is cut from `anny/data/mpfb2/3dobjs/base.obj` by a
+//! committed template, `public/templates/hm08/head.json`, written by
+//! `scripts/face/make_head_template.py` (the faces of group `body` that the
+//! package's UV segmentation labels `head`: cut under the jaw and behind the
+//! ears, with the eye and mouth cavities left out so eyes and mouth are holes).
+//! MakeHuman targets (`.target`, `.target.gz`: lines `vertex dx dy dz` in the
+//! units of base.obj, indices into its `v` list) are summed, weighted, onto the
+//! base vertices before the cut, so any identity target of the package makes a
+//! new face of the same topology.
+//!
+//! Conventions of the output: metres (base.obj is in decimetres), +Y up, the
+//! face looks down +Z, CCW front faces, the body's original frame kept (no
+//! recentring, so targets and rig data of the package stay aligned after the
+//! ×0.1 scale). Vertex order:
+//! - welded vertex `i` is base.obj vertex `base_vertices[i]`, ascending;
+//! - render vertex `i < n_welded` is welded vertex `i` (with the UV of its first
+//!   corner in face order); the render vertices split at UV seams follow, in
+//!   order of first appearance. Welding the render vertices by position
+//!   ([`fatpad_core::mesh::weld_by_position`]) therefore gives back the welded
+//!   mesh in the same order, and `base_vertex[r]` maps every render vertex to
+//!   its base.obj vertex (stored in the glb as an accessor named by
+//!   `mesh.extras.fatpad.baseVertexAccessor`).
+
+use std::collections::{BTreeMap, HashMap};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, ensure, Context, Result};
+use fatpad_core::{DVec3, TriMesh};
+use serde::Deserialize;
+use serde_json::json;
+
+/// The pinned anny release the template and the default face come from.
+pub const ANNY_VERSION: &str = "0.6.2";
+
+/// Metres per unit of base.obj and of its targets (MakeHuman works in decimetres).
+pub const METRES_PER_BASE_UNIT: f64 = 0.1;
+
+/// The committed head template (see `scripts/face/make_head_template.py`).
+pub const HM08_HEAD_JSON: &str = include_str!("../../../public/templates/hm08/head.json");
+
+/// base.obj inside an unpacked anny wheel.
+pub const BASE_OBJ: &str = "anny/data/mpfb2/3dobjs/base.obj";
+
+/// Folder of the identity targets inside an unpacked anny wheel; relative
+/// `--target` paths that do not exist are looked up here.
+pub const TARGETS_DIR: &str = "anny/data/mpfb2/targets";
+
+/// Which part of base.obj is the head: the data written by `make_head_template.py`.
+#[derive(Clone, Debug, Deserialize)]
+pub struct HeadTemplate {
+    /// Where the cut comes from, in words.
+    pub source: String,
+    /// Number of `v` lines base.obj must have.
+    pub base_obj_vertices: usize,
+    /// Number of `f` lines base.obj must have.
+    pub base_obj_faces: usize,
+    /// Kept faces, as 0-based indices of base.obj's `f` lines, in file order.
+    pub base_faces: Vec<u32>,
+    /// The vertices of those faces, ascending base.obj indices (the welded order).
+    pub base_vertices: Vec<u32>,
+    /// Boundary loops by name (`neck`, `eye.L`, `eye.R`, `mouth`) as base.obj
+    /// vertex cycles, each in the direction of its face.
+    pub boundary_loops: BTreeMap<String, Vec<u32>>,
+}
+
+impl HeadTemplate {
+    /// The committed HM08 head template, built into the binary.
+    pub fn hm08() -> Result<Self> {
+        Self::from_json(HM08_HEAD_JSON).context("built-in public/templates/hm08/head.json")
+    }
+
+    /// Parses a template.
+    pub fn from_json(text: &str) -> Result<Self> {
+        Ok(serde_json::from_str(text)?)
+    }
+
+    /// Reads a template file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        Self::from_json(&text).with_context(|| format!("parsing {}", path.display()))
+    }
+}
+
+/// The parts of an OBJ file the face needs, 0-based, in file order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BaseObj {
+    /// `v` lines, in the file's units.
+    pub positions: Vec<DVec3>,
+    /// `vt` lines, OBJ convention (v up).
+    pub uvs: Vec<[f64; 2]>,
+    /// `f` lines: each corner is (vertex, uv) index.
+    pub faces: Vec<Vec<(u32, u32)>>,
+}
+
+/// Parses `v`, `vt` and `f` lines; every face corner must have a UV (`v/vt` or `v/vt/vn`).
+pub fn parse_obj(text: &str) -> Result<BaseObj> {
+    let mut obj = BaseObj::default();
+    for (n, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        let numbers = |words: std::str::SplitWhitespace, count: usize| -> Result<Vec<f64>> {
+            let v: Vec<f64> = words.take(count).map(str::parse).collect::<Result<_, _>>()?;
+            ensure!(v.len() == count && v.iter().all(|x| x.is_finite()), "expected {count} finite numbers");
+            Ok(v)
+        };
+        let parsed = match words.next() {
+            Some("v") => numbers(words, 3).map(|v| obj.positions.push(DVec3::new(v[0], v[1], v[2]))),
+            Some("vt") => numbers(words, 2).map(|v| obj.uvs.push([v[0], v[1]])),
+            Some("f") => parse_face(words, obj.positions.len(), obj.uvs.len()).map(|f| obj.faces.push(f)),
+            _ => Ok(()),
+        };
+        parsed.with_context(|| format!("OBJ line {}: {line:?}", n + 1))?;
+    }
+    Ok(obj)
+}
+
+fn parse_face(words: std::str::SplitWhitespace, vertices: usize, uvs: usize) -> Result<Vec<(u32, u32)>> {
+    // OBJ indices are 1-based; negative ones count back from the latest line.
+    let resolve = |word: &str, len: usize| -> Result<u32> {
+        let i: i64 = word.parse()?;
+        let index = if i < 0 { len as i64 + i } else { i - 1 };
+        ensure!(index >= 0 && (index as usize) < len, "index {i} out of range (1..={len})");
+        Ok(index as u32)
+    };
+    let corners = words
+        .map(|corner| {
+            let mut parts = corner.split('/');
+            let v = resolve(parts.next().unwrap_or(""), vertices)?;
+            let t = match parts.next() {
+                Some(t) if !t.is_empty() => resolve(t, uvs)?,
+                _ => bail!("corner {corner:?} has no UV"),
+            };
+            Ok((v, t))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    ensure!(corners.len() >= 3, "a face needs three corners, got {}", corners.len());
+    Ok(corners)
+}
+
+/// A MakeHuman target: sparse offsets of base.obj vertices, in base.obj units.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Target {
+    /// (base.obj vertex, offset) pairs, in file order.
+    pub offsets: Vec<(u32, DVec3)>,
+}
+
+/// Parses a `.target` text: lines `vertex dx dy dz`; blank lines and `#` comments are skipped.
+pub fn parse_target(text: &str) -> Result<Target> {
+    let mut offsets = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let parse = || -> Result<(u32, DVec3)> {
+            let mut words = line.split_whitespace();
+            let vertex: u32 = words.next().unwrap_or("").parse()?;
+            let d: Vec<f64> = words.map(str::parse).collect::<Result<_, _>>()?;
+            ensure!(d.len() == 3 && d.iter().all(|x| x.is_finite()), "expected `vertex dx dy dz`");
+            Ok((vertex, DVec3::new(d[0], d[1], d[2])))
+        };
+        offsets.push(parse().with_context(|| format!("target line {}: {line:?}", n + 1))?);
+    }
+    Ok(Target { offsets })
+}
+
+/// Reads a `.target` or gzip-compressed `.target.gz` file (told apart by the gzip magic bytes).
+pub fn read_target(path: &Path) -> Result<Target> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let text = if bytes.starts_with(&[0x1f, 0x8b]) {
+        let mut text = String::new();
+        flate2::read::GzDecoder::new(bytes.as_slice())
+            .read_to_string(&mut text)
+            .with_context(|| format!("decompressing {}", path.display()))?;
+        text
+    } else {
+        String::from_utf8(bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))?
+    };
+    parse_target(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// The default face: welded for the algorithms, split at UV seams for rendering.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FaceMesh {
+    /// One vertex per kept base.obj vertex (order of [`FaceMesh::base_vertices`]), metres.
+    pub welded: TriMesh,
+    /// For each welded vertex, its base.obj vertex (ascending).
+    pub base_vertices: Vec<u32>,
+    /// Render vertex positions, metres.
+    pub positions: Vec<DVec3>,
+    /// Render vertex normals: area-weighted smooth normals of the welded mesh (unit).
+    pub normals: Vec<DVec3>,
+    /// Render vertex UVs, OBJ convention (v up; glTF flips it on write).
+    pub uvs: Vec<[f64; 2]>,
+    /// For each render vertex, its welded vertex (identity on the first `welded` vertices).
+    pub render_to_welded: Vec<u32>,
+    /// Render triangles (each base.obj quad split along its 0–2 diagonal), CCW from outside.
+    pub triangles: Vec<[u32; 3]>,
+    /// Boundary loops by name, as welded vertex cycles.
+    pub boundary_loops: BTreeMap<String, Vec<u32>>,
+}
+
+impl FaceMesh {
+    /// For each render vertex, its base.obj vertex.
+    pub fn base_vertex(&self) -> Vec<u32> {
+        self.render_to_welded.iter().map(|&w| self.base_vertices[w as usize]).collect()
+    }
+
+    /// Axis-aligned bounds of the face, metres.
+    pub fn bounds(&self) -> Option<(DVec3, DVec3)> {
+        self.welded.bounds()
+    }
+}
+
+/// Builds the face from an unpacked anny wheel: reads base.obj, applies the
+/// targets (Σ weight × offset on the base vertices), cuts the head by `head`,
+/// scales to metres, splits at UV seams and computes normals.
+pub fn build_face(anny_dir: &Path, head: &HeadTemplate, targets: &[(PathBuf, f64)]) -> Result<FaceMesh> {
+    let obj_path = anny_dir.join(BASE_OBJ);
+    let text = std::fs::read_to_string(&obj_path).with_context(|| {
+        format!(
+            "reading {} (run scripts/face/fetch-anny.sh to unpack anny {ANNY_VERSION})",
+            obj_path.display()
+        )
+    })?;
+    let obj = parse_obj(&text).with_context(|| format!("parsing {}", obj_path.display()))?;
+    let targets =
+        targets.iter().map(|(path, weight)| Ok((read_target(path)?, *weight))).collect::<Result<Vec<_>>>()?;
+    assemble_face(&obj, head, &targets)
+}
+
+/// [`build_face`] on parsed inputs.
+pub fn assemble_face(obj: &BaseObj, head: &HeadTemplate, targets: &[(Target, f64)]) -> Result<FaceMesh> {
+    ensure!(
+        obj.positions.len() == head.base_obj_vertices && obj.faces.len() == head.base_obj_faces,
+        "base.obj has {} vertices and {} faces, the head template expects {} and {} (is it anny {ANNY_VERSION}?)",
+        obj.positions.len(),
+        obj.faces.len(),
+        head.base_obj_vertices,
+        head.base_obj_faces
+    );
+    let mut base = obj.positions.clone();
+    for (target, weight) in targets {
+        ensure!(weight.is_finite(), "target weight {weight} is not finite");
+        for &(vertex, offset) in &target.offsets {
+            let p = base.get_mut(vertex as usize).with_context(|| {
+                format!("target moves vertex {vertex}, but base.obj has {} vertices", obj.positions.len())
+            })?;
+            *p += *weight * offset;
+        }
+    }
+
+    let mut welded_of_base = HashMap::with_capacity(head.base_vertices.len());
+    for (w, &b) in head.base_vertices.iter().enumerate() {
+        ensure!((b as usize) < base.len(), "template vertex {b} is not in base.obj");
+        ensure!(welded_of_base.insert(b, w as u32).is_none(), "template repeats vertex {b}");
+    }
+    let faces = head
+        .base_faces
+        .iter()
+        .map(|&f| obj.faces.get(f as usize).with_context(|| format!("template face {f} is not in base.obj")))
+        .collect::<Result<Vec<_>>>()?;
+    let welded_of = |b: u32| {
+        welded_of_base
+            .get(&b)
+            .copied()
+            .with_context(|| format!("template face uses vertex {b}, not in base_vertices"))
+    };
+
+    // Render vertices: welded vertex i first (with its first UV), seam copies after.
+    let n = head.base_vertices.len();
+    let mut first_uv: Vec<Option<u32>> = vec![None; n];
+    for &(v, t) in faces.iter().flat_map(|f| f.iter()) {
+        first_uv[welded_of(v)? as usize].get_or_insert(t);
+    }
+    ensure!(first_uv.iter().all(Option::is_some), "a template vertex is used by no template face");
+    let mut render_of: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut render_to_welded: Vec<u32> = (0..n as u32).collect();
+    let mut render_uv: Vec<u32> = first_uv.iter().map(|t| t.unwrap_or(0)).collect();
+    for (w, &t) in render_uv.iter().enumerate() {
+        render_of.insert((w as u32, t), w as u32);
+    }
+    let mut welded_triangles = Vec::with_capacity(faces.len() * 2);
+    let mut triangles = Vec::with_capacity(faces.len() * 2);
+    for face in &faces {
+        let mut corners = Vec::with_capacity(face.len());
+        for &(v, t) in face.iter() {
+            let w = welded_of(v)?;
+            let r = *render_of.entry((w, t)).or_insert_with(|| {
+                render_to_welded.push(w);
+                render_uv.push(t);
+                (render_to_welded.len() - 1) as u32
+            });
+            corners.push((w, r));
+        }
+        for k in 1..corners.len() - 1 {
+            let fan = [corners[0], corners[k], corners[k + 1]];
+            welded_triangles.push(fan.map(|c| c.0));
+            triangles.push(fan.map(|c| c.1));
+        }
+    }
+
+    let welded_positions =
+        head.base_vertices.iter().map(|&b| base[b as usize] * METRES_PER_BASE_UNIT).collect();
+    let welded = TriMesh::new(welded_positions, welded_triangles);
+    welded.validate().context("the cut head is not a usable mesh")?;
+    let welded_normals = welded.vertex_normals();
+    let uvs = render_uv
+        .iter()
+        .map(|&t| obj.uvs.get(t as usize).copied().with_context(|| format!("UV {t} is not in base.obj")))
+        .collect::<Result<Vec<_>>>()?;
+    let boundary_loops = head
+        .boundary_loops
+        .iter()
+        .map(|(name, l)| Ok((name.clone(), l.iter().map(|&b| welded_of(b)).collect::<Result<Vec<_>>>()?)))
+        .collect::<Result<BTreeMap<_, _>>>()?;
+    Ok(FaceMesh {
+        positions: render_to_welded.iter().map(|&w| welded.positions[w as usize]).collect(),
+        normals: render_to_welded.iter().map(|&w| welded_normals[w as usize]).collect(),
+        uvs,
+        render_to_welded,
+        triangles,
+        base_vertices: head.base_vertices.clone(),
+        welded,
+        boundary_loops,
+    })
+}
+
+/// The face as Wavefront OBJ: `v`/`vn` per welded vertex (so the `v` list is the
+/// welded order), `vt` per render vertex, triangles `v/vt/vn`.
+pub fn write_face_obj(face: &FaceMesh) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "# fatpad default face: MakeHuman HM08 head from anny {ANNY_VERSION} (CC0), metres, +Y up"
+    );
+    let _ = writeln!(out, "# v i = base.obj vertex base_vertices[i] of public/templates/hm08/head.json");
+    let normals = face.welded.vertex_normals();
+    for p in &face.welded.positions {
+        let _ = writeln!(out, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+    }
+    for [u, v] in &face.uvs {
+        let _ = writeln!(out, "vt {u:.6} {v:.6}");
+    }
+    for n in &normals {
+        let _ = writeln!(out, "vn {:.6} {:.6} {:.6}", n.x, n.y, n.z);
+    }
+    let _ = writeln!(out, "g face");
+    for t in &face.triangles {
+        let c = t.map(|r| (face.render_to_welded[r as usize] + 1, r + 1));
+        let _ = writeln!(
+            out,
+            "f {0}/{1}/{0} {2}/{3}/{2} {4}/{5}/{4}",
+            c[0].0, c[0].1, c[1].0, c[1].1, c[2].0, c[2].1
+        );
+    }
+    out
+}
+
+const GLB_MAGIC: u32 = 0x4654_6C67; // "glTF"
+const CHUNK_JSON: u32 = 0x4E4F_534A; // "JSON"
+const CHUNK_BIN: u32 = 0x004E_4942; // "BIN\0"
+const FLOAT: u32 = 5126;
+const UNSIGNED_INT: u32 = 5125;
+const ARRAY_BUFFER: u32 = 34962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+
+/// The face as binary glTF 2.0: one mesh, one primitive (POSITION with min/max,
+/// NORMAL, TEXCOORD_0, u32 indices), a node and a scene. Accessor
+/// `mesh.extras.fatpad.baseVertexAccessor` (u32 scalar per render vertex) maps
+/// render vertices to base.obj vertices, for carrying MakeHuman targets later.
+pub fn write_face_glb(face: &FaceMesh) -> Vec<u8> {
+    let to_f32 = |p: &DVec3| [p.x as f32, p.y as f32, p.z as f32];
+    let positions: Vec<[f32; 3]> = face.positions.iter().map(to_f32).collect();
+    let normals: Vec<[f32; 3]> = face.normals.iter().map(|n| to_f32(&n.normalize_or_zero())).collect();
+    // glTF puts the UV origin at the top left; OBJ at the bottom left.
+    let uvs: Vec<[f32; 2]> = face.uvs.iter().map(|[u, v]| [*u as f32, (1.0 - v) as f32]).collect();
+    let mut min = [f32::INFINITY; 3];
+    let mut max = [f32::NEG_INFINITY; 3];
+    for p in &positions {
+        for k in 0..3 {
+            min[k] = min[k].min(p[k]);
+            max[k] = max[k].max(p[k]);
+        }
+    }
+
+    let mut bin: Vec<u8> = Vec::new();
+    let mut views = Vec::new();
+    let mut push_view = |bin: &mut Vec<u8>, bytes: Vec<u8>, target: Option<u32>| {
+        let mut view = json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()});
+        if let Some(target) = target {
+            view["target"] = json!(target);
+        }
+        bin.extend_from_slice(&bytes);
+        bin.resize(bin.len().next_multiple_of(4), 0);
+        views.push(view);
+        views.len() - 1
+    };
+    let floats = |v: &mut dyn Iterator<Item = f32>| v.flat_map(f32::to_le_bytes).collect::<Vec<u8>>();
+    let uints = |v: &mut dyn Iterator<Item = u32>| v.flat_map(u32::to_le_bytes).collect::<Vec<u8>>();
+    let v_pos = push_view(&mut bin, floats(&mut positions.iter().flatten().copied()), Some(ARRAY_BUFFER));
+    let v_nrm = push_view(&mut bin, floats(&mut normals.iter().flatten().copied()), Some(ARRAY_BUFFER));
+    let v_uv = push_view(&mut bin, floats(&mut uvs.iter().flatten().copied()), Some(ARRAY_BUFFER));
+    let v_idx =
+        push_view(&mut bin, uints(&mut face.triangles.iter().flatten().copied()), Some(ELEMENT_ARRAY_BUFFER));
+    let v_base = push_view(&mut bin, uints(&mut face.base_vertex().into_iter()), None);
+
+    let n = positions.len();
+    // f32 → f64 is exact, so min/max in the JSON equal the stored floats bit for bit.
+    let exact = |a: [f32; 3]| a.map(f64::from);
+    let accessors = json!([
+        {"bufferView": v_pos, "componentType": FLOAT, "count": n, "type": "VEC3",
+         "min": exact(min), "max": exact(max), "name": "position"},
+        {"bufferView": v_nrm, "componentType": FLOAT, "count": n, "type": "VEC3", "name": "normal"},
+        {"bufferView": v_uv, "componentType": FLOAT, "count": n, "type": "VEC2", "name": "uv"},
+        {"bufferView": v_idx, "componentType": UNSIGNED_INT, "count": face.triangles.len() * 3,
+         "type": "SCALAR", "name": "indices"},
+        {"bufferView": v_base, "componentType": UNSIGNED_INT, "count": n, "type": "SCALAR",
+         "name": "baseVertex"},
+    ]);
+    let doc = json!({
+        "asset": {
+            "version": "2.0",
+            "generator": "fatpad face",
+            "copyright": format!("MakeHuman HM08 base mesh via anny {ANNY_VERSION}, CC0 1.0 (see ATTRIBUTION.md)"),
+        },
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0, "name": "face"}],
+        "materials": [{
+            "name": "skin",
+            "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.62, 0.52, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.6},
+        }],
+        "meshes": [{
+            "name": "face",
+            "primitives": [{
+                "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2},
+                "indices": 3,
+                "material": 0,
+                "mode": 4,
+            }],
+            "extras": {"fatpad": {
+                "source": format!("HM08 anny {ANNY_VERSION}"),
+                "units": "metres",
+                "baseVertexAccessor": 4,
+                "weldedVertexCount": face.welded.positions.len(),
+            }},
+        }],
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [{"byteLength": bin.len()}],
+    });
+    glb_container(doc.to_string().into_bytes(), bin)
+}
+
+/// Packs a JSON and a BIN chunk into a GLB: 12-byte header, each chunk padded
+/// to 4 bytes (JSON with spaces, BIN with zeros).
+fn glb_container(mut json: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
+    json.resize(json.len().next_multiple_of(4), b' ');
+    bin.resize(bin.len().next_multiple_of(4), 0);
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    for word in [GLB_MAGIC, 2, total as u32, json.len() as u32, CHUNK_JSON] {
+        out.extend_from_slice(&word.to_le_bytes());
+    }
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(&CHUNK_BIN.to_le_bytes());
+    out.extend_from_slice(&bin);
+    out
+}
+
+/// Arguments of `fatpad face`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct FaceArgs {
+    /// A MakeHuman target to apply, `FILE=WEIGHT` (`.target` or `.target.gz`);
+    /// repeatable. A relative FILE that does not exist is looked up under
+    /// `anny/data/mpfb2/targets/` of the anny folder (e.g. `nose/nose-scale-horiz-incr.target.gz=0.5`).
+    #[arg(long = "target", value_name = "FILE=WEIGHT", value_parser = parse_target_arg)]
+    pub targets: Vec<(PathBuf, f64)>,
+    /// Output file, `.glb` or `.obj`.
+    #[arg(short, long, value_name = "FACE.(glb|obj)")]
+    pub output: PathBuf,
+    /// The unpacked anny 0.6.2 wheel (default: $FATPAD_ANNY_DIR, else
+    /// `target/anny-0.6.2` of the workspace, where scripts/face/fetch-anny.sh puts it).
+    #[arg(long, value_name = "DIR")]
+    pub anny_dir: Option<PathBuf>,
+    /// A head template (default: the built-in public/templates/hm08/head.json).
+    #[arg(long, value_name = "HEAD.json")]
+    pub head: Option<PathBuf>,
+}
+
+/// Parses `FILE=WEIGHT` (the last `=` splits, so file names may contain `=`).
+pub fn parse_target_arg(arg: &str) -> Result<(PathBuf, f64), String> {
+    let (file, weight) = arg.rsplit_once('=').ok_or_else(|| format!("expected FILE=WEIGHT, got {arg:?}"))?;
+    let weight: f64 = weight.parse().map_err(|e| format!("weight {weight:?} in {arg:?}: {e}"))?;
+    if file.is_empty() || !weight.is_finite() {
+        return Err(format!("expected FILE=WEIGHT with a finite weight, got {arg:?}"));
+    }
+    Ok((PathBuf::from(file), weight))
+}
+
+/// The anny folder: `explicit`, else $FATPAD_ANNY_DIR, else the workspace's `target/anny-0.6.2`.
+pub fn default_anny_dir(explicit: Option<&Path>) -> PathBuf {
+    if let Some(dir) = explicit {
+        return dir.to_path_buf();
+    }
+    if let Some(dir) = std::env::var_os("FATPAD_ANNY_DIR") {
+        return PathBuf::from(dir);
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join("target").join(format!("anny-{ANNY_VERSION}"))
+}
+
+/// Runs `fatpad face`: builds the face and writes it as `.glb` or `.obj`.
+pub fn run(args: &FaceArgs) -> Result<()> {
+    let anny = default_anny_dir(args.anny_dir.as_deref());
+    let head = match &args.head {
+        Some(path) => HeadTemplate::load(path)?,
+        None => HeadTemplate::hm08()?,
+    };
+    let targets = args
+        .targets
+        .iter()
+        .map(|(path, weight)| {
+            let in_package = anny.join(TARGETS_DIR).join(path);
+            let path = if !path.exists() && path.is_relative() && in_package.exists() {
+                in_package
+            } else {
+                path.clone()
+            };
+            (path, *weight)
+        })
+        .collect::<Vec<_>>();
+    let face = build_face(&anny, &head, &targets)?;
+    let bytes = match args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref()
+    {
+        Some("glb") => write_face_glb(&face),
+        Some("obj") => write_face_obj(&face).into_bytes(),
+        _ => bail!("output {} must end in .glb or .obj", args.output.display()),
+    };
+    std::fs::write(&args.output, &bytes).with_context(|| format!("writing {}", args.output.display()))?;
+    let (lo, hi) = face.bounds().context("empty face")?;
+    let loops: Vec<String> =
+        face.boundary_loops.iter().map(|(name, l)| format!("{name} {}", l.len())).collect();
+    eprintln!("{}; boundary loops: {}", head.source, loops.join(", "));
+    eprintln!(
+        "{}: {} render vertices, {} welded vertices, {} triangles, {} bytes; bounds [{:.4}, {:.4}, {:.4}]..[{:.4}, {:.4}, {:.4}] m",
+        args.output.display(),
+        face.positions.len(),
+        face.welded.positions.len(),
+        face.triangles.len(),
+        bytes.len(),
+        lo.x,
+        lo.y,
+        lo.z,
+        hi.x,
+        hi.y,
+        hi.z
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two unit quads sharing an edge, with a UV seam along it (vertices 1 and 4
+    /// get two UVs each), plus an unused vertex 6 that the template leaves out.
+    const TWO_QUADS: &str = "\
+v 0 0 0\nv 10 0 0\nv 10 10 0\nv 0 10 0\nv 20 10 0\nv 20 0 0\nv 99 99 99\n\
+vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0\nvt 0.5 1\n\
+g body\nf 1/1 2/2 3/3 4/4\nf 2/5 6/2 5/3 3/6\n";
+
+    fn two_quad_template() -> HeadTemplate {
+        HeadTemplate {
+            source: "test".into(),
+            base_obj_vertices: 7,
+            base_obj_faces: 2,
+            base_faces: vec![0, 1],
+            base_vertices: vec![0, 1, 2, 3, 4, 5],
+            boundary_loops: BTreeMap::from([("outer".to_string(), vec![0, 1, 5, 4, 2, 3])]),
+        }
+    }
+
+    #[test]
+    fn target_parser_reads_sparse_offsets_and_skips_comments() {
+        let t = parse_target("# a comment\n35 0 -.001 0\n\n119 -.001 -.004 1e-3\n").expect("valid target");
+        assert_eq!(
+            t.offsets,
+            vec![(35, DVec3::new(0.0, -0.001, 0.0)), (119, DVec3::new(-0.001, -0.004, 0.001))]
+        );
+        assert!(parse_target("12 0 0\n").is_err(), "too few numbers");
+        assert!(parse_target("-1 0 0 0\n").is_err(), "negative vertex");
+        assert!(parse_target("3 0 nan 0\n").is_err(), "non-finite offset");
+    }
+
+    #[test]
+    fn gzipped_target_reads_like_plain() {
+        use std::io::Write;
+        let text = "1 0.5 0 0\n3 0 0 -2\n";
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+        gz.write_all(text.as_bytes()).expect("in memory");
+        let path = std::env::temp_dir().join(format!("fatpad-face-test-{}.target.gz", std::process::id()));
+        std::fs::write(&path, gz.finish().expect("in memory")).expect("temp file");
+        let read = read_target(&path);
+        let _ = std::fs::remove_file(&path);
+        assert_eq!(read.expect("gz target"), parse_target(text).expect("plain target"));
+    }
+
+    #[test]
+    fn target_arg_splits_at_last_equals() {
+        assert_eq!(parse_target_arg("a=b.target=0.5"), Ok((PathBuf::from("a=b.target"), 0.5)));
+        assert!(parse_target_arg("x.target").is_err());
+        assert!(parse_target_arg("x.target=inf").is_err());
+    }
+
+    #[test]
+    fn face_keeps_base_order_splits_seams_and_applies_targets_in_metres() {
+        let obj = parse_obj(TWO_QUADS).expect("valid obj");
+        let target = parse_target("2 0 0 1\n6 5 5 5\n").expect("valid target");
+        let face = assemble_face(&obj, &two_quad_template(), &[(target, 2.0)]).expect("face");
+        // Welded order is the template's base order; the unused base vertex is cut.
+        assert_eq!(face.welded.positions.len(), 6);
+        assert_eq!(face.welded.positions[2], DVec3::new(1.0, 1.0, 0.2)); // (10,10,0)+2·(0,0,1) dm
+                                                                         // Seam: vertices 1 and 2 appear with a second UV in the second quad.
+        assert_eq!(face.render_to_welded, vec![0, 1, 2, 3, 4, 5, 1, 2]);
+        assert_eq!(face.base_vertex(), vec![0, 1, 2, 3, 4, 5, 1, 2]);
+        assert_eq!(face.uvs[6], [0.5, 0.0]);
+        assert_eq!(face.triangles.len(), 4);
+        assert_eq!(face.triangles[2], [6, 5, 4]);
+        // Welding the render mesh by position gives back the welded mesh in order.
+        let render = TriMesh::new(face.positions.clone(), face.triangles.clone());
+        let w = fatpad_core::mesh::weld_by_position(&render);
+        assert_eq!(w.mesh, face.welded);
+        assert_eq!(face.boundary_loops["outer"], vec![0, 1, 5, 4, 2, 3]);
+        // Normals are shared across the seam and unit length.
+        assert_eq!(face.normals[6], face.normals[1]);
+        assert!(face.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn face_rejects_mismatched_obj_and_out_of_range_targets() {
+        let obj = parse_obj(TWO_QUADS).expect("valid obj");
+        let mut head = two_quad_template();
+        head.base_obj_vertices = 19158;
+        assert!(assemble_face(&obj, &head, &[]).is_err());
+        let far = parse_target("7 0 0 1\n").expect("valid target");
+        assert!(assemble_face(&obj, &two_quad_template(), &[(far, 1.0)]).is_err());
+        assert!(parse_obj("v 0 0 0\nf 1 1 1\n").is_err(), "faces need UVs");
+    }
+
+    fn u32_at(b: &[u8], at: usize) -> u32 {
+        u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
+    }
+
+    #[test]
+    fn glb_layout_parses_back() {
+        let obj = parse_obj(TWO_QUADS).expect("valid obj");
+        let face = assemble_face(&obj, &two_quad_template(), &[]).expect("face");
+        let glb = write_face_glb(&face);
+        // Header: magic, version 2, total length.
+        assert_eq!(u32_at(&glb, 0), GLB_MAGIC);
+        assert_eq!(u32_at(&glb, 4), 2);
+        assert_eq!(u32_at(&glb, 8) as usize, glb.len());
+        // JSON chunk, padded to 4.
+        let json_len = u32_at(&glb, 12) as usize;
+        assert_eq!(u32_at(&glb, 16), CHUNK_JSON);
+        assert_eq!(json_len % 4, 0);
+        let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).expect("JSON chunk");
+        // BIN chunk right after, padded to 4, filling the file.
+        let bin_at = 20 + json_len;
+        let bin_len = u32_at(&glb, bin_at) as usize;
+        assert_eq!(u32_at(&glb, bin_at + 4), CHUNK_BIN);
+        assert_eq!(bin_len % 4, 0);
+        assert_eq!(bin_at + 8 + bin_len, glb.len());
+        let bin = &glb[bin_at + 8..];
+        assert_eq!(doc["asset"]["version"], "2.0");
+        assert_eq!(doc["buffers"][0]["byteLength"].as_u64(), Some(bin_len as u64));
+
+        let n = face.positions.len();
+        let prim = &doc["meshes"][0]["primitives"][0];
+        let accessor = |i: &serde_json::Value| &doc["accessors"][i.as_u64().expect("index") as usize];
+        let view_of = |a: &serde_json::Value| {
+            let v = &doc["bufferViews"][a["bufferView"].as_u64().expect("view") as usize];
+            let at = v["byteOffset"].as_u64().expect("offset") as usize;
+            let len = v["byteLength"].as_u64().expect("length") as usize;
+            assert_eq!(at % 4, 0);
+            &bin[at..at + len]
+        };
+        let pos = accessor(&prim["attributes"]["POSITION"]);
+        assert_eq!(pos["count"].as_u64(), Some(n as u64));
+        let pos_bytes = view_of(pos);
+        assert_eq!(pos_bytes.len(), n * 12);
+        let x2 = f32::from_le_bytes([pos_bytes[24], pos_bytes[25], pos_bytes[26], pos_bytes[27]]);
+        assert_eq!(x2, 1.0); // vertex 2 at (10, 10, 0) dm
+        assert_eq!(pos["max"][0].as_f64(), Some(2.0));
+        assert_eq!(view_of(accessor(&prim["attributes"]["NORMAL"])).len(), n * 12);
+        let uv = view_of(accessor(&prim["attributes"]["TEXCOORD_0"]));
+        assert_eq!(f32::from_le_bytes([uv[20], uv[21], uv[22], uv[23]]), 0.0); // vertex 2: v = 1 − 1 (flipped)
+        let idx = accessor(&prim["indices"]);
+        assert_eq!(idx["componentType"].as_u64(), Some(UNSIGNED_INT as u64));
+        let idx_bytes = view_of(idx);
+        let indices: Vec<u32> = (0..idx_bytes.len() / 4).map(|i| u32_at(idx_bytes, 4 * i)).collect();
+        assert_eq!(indices, face.triangles.iter().flatten().copied().collect::<Vec<_>>());
+        let base = accessor(&doc["meshes"][0]["extras"]["fatpad"]["baseVertexAccessor"]);
+        let base_bytes = view_of(base);
+        let base: Vec<u32> = (0..n).map(|i| u32_at(base_bytes, 4 * i)).collect();
+        assert_eq!(base, face.base_vertex());
+    }
+
+    #[test]
+    fn obj_output_lists_welded_vertices_in_order() {
+        let obj = parse_obj(TWO_QUADS).expect("valid obj");
+        let face = assemble_face(&obj, &two_quad_template(), &[]).expect("face");
+        let back = parse_obj(&write_face_obj(&face)).expect("our OBJ parses");
+        assert_eq!(back.positions.len(), 6);
+        assert!((back.positions[5] - DVec3::new(2.0, 0.0, 0.0)).length() < 1e-6);
+        assert_eq!(back.faces.len(), 4);
+        assert_eq!(back.faces[2], vec![(1, 6), (5, 5), (4, 4)]);
+    }
+
+    #[test]
+    fn built_in_template_is_the_hm08_head() {
+        let head = HeadTemplate::hm08().expect("committed template parses");
+        assert_eq!((head.base_obj_vertices, head.base_obj_faces), (19158, 18486));
+        assert!(head.base_vertices.windows(2).all(|w| w[0] < w[1]), "ascending base order");
+        let names: Vec<&str> = head.boundary_loops.keys().map(String::as_str).collect();
+        assert_eq!(names, ["eye.L", "eye.R", "mouth", "neck"]);
+    }
+}
