@@ -16,6 +16,9 @@ use fatpad_core::green::Cage;
 use fatpad_core::{DVec3, Topology, TriMesh};
 use fatpad_gltf::ImportedMesh;
 
+mod face;
+mod template;
+
 
 #[derive(Parser)]
 #[command(name = "fatpad", version, about = "Fat Pad cages for facial posing: geometry tools")]
@@ -69,6 +72,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Builds the default face (MakeHuman HM08 head, anny 0.6.2) with optional MakeHuman targets.
+    Face(face::FaceArgs),
 }
 
 fn main() -> ExitCode {
@@ -106,6 +111,7 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Green { cage, points } => green(&cage, &points, out),
         Command::Hausdorff { a, b, json } => hausdorff(&a, &b, json, out),
         Command::Inspect { mesh, json } => inspect(&mesh, json, out),
+        Command::Face(args) => face::run(&args),
     }
 }
 

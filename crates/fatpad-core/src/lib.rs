@@ -8,10 +8,13 @@
 //! This crate does no I/O, reads no clock, spawns no thread and knows no platform:
 //! the same code runs natively and in WebAssembly.
 
+pub mod attenuation;
+pub mod cage;
 pub mod geodesic;
 pub mod green;
 pub mod hausdorff;
 pub mod mesh;
+pub mod rig;
 pub mod rng;
 pub mod shapes;
 

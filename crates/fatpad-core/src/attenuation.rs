@@ -1,0 +1,458 @@
+//! Per-pad attenuation weights (Colas et al., "Fat Pad Cages", section "Fat Pads",
+//! equation 1): for handle `h` of pad `p` and vertex `v` of `p`,
+//!
+//! ```text
+//! w(v, h) = (d(v,h) − d(i,h))² / d(i,h)²
+//! ```
+//!
+//! with `d` the exact geodesic distance inside the pad and `i` the point where the
+//! pad border meets the plane P through `h` spanned by the line h→v and the handle
+//! normal N. Movable borders (lip, nostril, eyelid openings) carry a scalar
+//! `m ∈ [0, 1]` that ramps along the border, and DESIGN.md's blend applies:
+//! `w = m(i) + (1 − m(i))·(d(v,h) − d(i,h))²/d(i,h)²`.
+//!
+//! Decisions where the paper is silent (all tested below):
+//! - Distances are geodesic on the pad's own surface (the triangles whose three
+//!   corners are pad vertices), so a concave pad's distances go around its notch
+//!   and the bake needs no distance bound.
+//! - Candidates `i` are border edges crossed by P, kept when they lie on v's side
+//!   of h (the tangential direction h→v) and beyond v (`d(h,v) < d(h,i)`); of those
+//!   the one nearest to v (Euclidean, in the plane P) is selected. `d(i,h)` is read
+//!   exactly off the geodesic windows on that edge.
+//! - `v = h`: w = 1. Border vertices: w = m(v) (0 on fixed borders).
+//! - No candidate (P grazes the border, numerical corner cases): the border vertex
+//!   beyond v (`d(h,b) > d(h,v)`) nearest to v stands in for `i`; if no border
+//!   vertex is farther than v, w = 0.
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+use crate::geodesic::{GeodesicError, GeodesicSolver};
+use crate::mesh::{MeshError, TriMesh};
+
+/// Why the weights of a pad cannot be computed.
+#[derive(Debug, thiserror::Error)]
+pub enum AttenuationError {
+    /// The handle vertex is not one of the pad's vertices.
+    #[error("handle vertex {handle} is not in the pad")]
+    HandleNotInPad {
+        /// The handle vertex.
+        handle: u32,
+    },
+    /// The pad has no triangle (fewer than three connected pad vertices).
+    #[error("the pad has no triangle: its {vertices} vertices do not span any face of the mesh")]
+    EmptyPad {
+        /// Number of pad vertices.
+        vertices: usize,
+    },
+    /// The handle normal is zero or not finite.
+    #[error("handle normal ({x}, {y}, {z}) is not a usable direction")]
+    BadNormal {
+        /// x.
+        x: f64,
+        /// y.
+        y: f64,
+        /// z.
+        z: f64,
+    },
+    /// A pad vertex index is out of range.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    /// The geodesic solve failed.
+    #[error(transparent)]
+    Geodesic(#[from] GeodesicError),
+}
+
+/// A pad as the weight computation sees it: a vertex set of the face and the
+/// movable-border scalar of its border vertices.
+#[derive(Clone, Debug, Default)]
+pub struct PadRegion {
+    /// Face vertices of the pad (any order, no duplicates).
+    pub vertices: Vec<u32>,
+    /// `m` of border vertices on movable borders (1 = moves freely with the handle);
+    /// vertices absent here are fixed (m = 0).
+    pub movable: HashMap<u32, f64>,
+}
+
+/// The weights of one handle over its pad.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AttenuationMap {
+    /// Face vertices of the pad, in the order of [`PadRegion::vertices`].
+    pub vertices: Vec<u32>,
+    /// `w(v, h)` for each of them, in [0, 1].
+    pub weights: Vec<f64>,
+}
+
+/// The pad's own surface: triangles whose corners are all pad vertices, with local indices.
+#[derive(Clone, Debug)]
+pub struct PadSurface {
+    /// Local mesh (vertex k is face vertex `to_face[k]`).
+    pub mesh: TriMesh,
+    /// Face vertex of each local vertex.
+    pub to_face: Vec<u32>,
+    /// Local index of each face vertex (absent: not on the pad surface).
+    pub to_local: HashMap<u32, u32>,
+    /// Border edges (local indices): edges of exactly one pad triangle.
+    pub border_edges: Vec<[u32; 2]>,
+}
+
+impl PadSurface {
+    /// Extracts the pad's surface from the face. Pad vertices in no pad triangle are dropped.
+    pub fn new(face: &TriMesh, pad_vertices: &[u32]) -> Result<Self, AttenuationError> {
+        let n = face.positions.len();
+        let mut in_pad = vec![false; n];
+        for &v in pad_vertices {
+            let slot = in_pad
+                .get_mut(v as usize)
+                .ok_or(MeshError::NoSuchVertex { vertex: v, vertex_count: n })?;
+            *slot = true;
+        }
+        let mut to_local = HashMap::new();
+        let mut to_face = Vec::new();
+        let mut triangles = Vec::new();
+        for t in &face.triangles {
+            if t.iter().all(|&i| in_pad.get(i as usize).copied().unwrap_or(false)) {
+                triangles.push(t.map(|i| {
+                    *to_local.entry(i).or_insert_with(|| {
+                        to_face.push(i);
+                        (to_face.len() - 1) as u32
+                    })
+                }));
+            }
+        }
+        if triangles.is_empty() {
+            return Err(AttenuationError::EmptyPad { vertices: pad_vertices.len() });
+        }
+        let positions = to_face.iter().map(|&i| face.positions[i as usize]).collect();
+        let mesh = TriMesh::new(positions, triangles);
+        let mut count: HashMap<(u32, u32), u32> = HashMap::new();
+        for t in &mesh.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *count.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        let mut border_edges: Vec<[u32; 2]> =
+            count.into_iter().filter(|&(_, c)| c == 1).map(|((a, b), _)| [a, b]).collect();
+        border_edges.sort_unstable();
+        Ok(Self { mesh, to_face, to_local, border_edges })
+    }
+
+    /// Whether local vertex `k` lies on the pad border.
+    pub fn border_vertices(&self) -> Vec<bool> {
+        let mut b = vec![false; self.mesh.positions.len()];
+        for e in &self.border_edges {
+            b[e[0] as usize] = true;
+            b[e[1] as usize] = true;
+        }
+        b
+    }
+}
+
+/// Weights of one handle over its pad (paper eq. 1, DESIGN.md's movable-border blend).
+///
+/// `normal` is the handle normal N that spans the cutting plane P with h→v.
+pub fn attenuation(
+    face: &TriMesh,
+    pad: &PadRegion,
+    handle: u32,
+    normal: DVec3,
+) -> Result<AttenuationMap, AttenuationError> {
+    let surface = PadSurface::new(face, &pad.vertices)?;
+    attenuation_on(&surface, pad, handle, normal)
+}
+
+/// As [`attenuation`], on a pad surface extracted once (several handles share a pad).
+pub fn attenuation_on(
+    surface: &PadSurface,
+    pad: &PadRegion,
+    handle: u32,
+    normal: DVec3,
+) -> Result<AttenuationMap, AttenuationError> {
+    let n = normal.normalize_or_zero();
+    if n == DVec3::ZERO || !n.is_finite() {
+        return Err(AttenuationError::BadNormal { x: normal.x, y: normal.y, z: normal.z });
+    }
+    let &h = surface.to_local.get(&handle).ok_or(AttenuationError::HandleNotInPad { handle })?;
+    let solver = GeodesicSolver::new(&surface.mesh)?;
+    let field = solver.solve(&[h], None)?;
+    let dist = field.distances();
+    let p = &surface.mesh.positions;
+    let ph = p[h as usize];
+    let on_border = surface.border_vertices();
+    let m_of = |local: u32| pad.movable.get(&surface.to_face[local as usize]).copied().unwrap_or(0.0);
+
+    // Geodesic distance and movable scalar at every border crossing, computed lazily per edge.
+    let weights = pad
+        .vertices
+        .iter()
+        .map(|&fv| -> Result<f64, AttenuationError> {
+            let Some(&v) = surface.to_local.get(&fv) else { return Ok(0.0) };
+            if v == h {
+                return Ok(1.0);
+            }
+            if on_border[v as usize] {
+                return Ok(m_of(v).clamp(0.0, 1.0));
+            }
+            let dv = dist[v as usize];
+            if !dv.is_finite() {
+                return Ok(0.0); // not connected to the handle inside the pad
+            }
+            let pv = p[v as usize];
+            // Tangential direction h→v and the normal of plane P = span(h→v, N).
+            let tangent = (pv - ph) - n * (pv - ph).dot(n);
+            let plane_normal = (pv - ph).cross(n).normalize_or_zero();
+            let mut best: Option<(f64, f64, f64)> = None; // (|v−i|, d(h,i), m(i))
+            if plane_normal != DVec3::ZERO {
+                for &[a, b] in &surface.border_edges {
+                    let (pa, pb) = (p[a as usize], p[b as usize]);
+                    let (sa, sb) = ((pa - ph).dot(plane_normal), (pb - ph).dot(plane_normal));
+                    if (sa > 0.0 && sb > 0.0) || (sa < 0.0 && sb < 0.0) || sa == sb {
+                        continue;
+                    }
+                    let t = (sa / (sa - sb)).clamp(0.0, 1.0);
+                    let pi = pa + (pb - pa) * t;
+                    if (pi - ph).dot(tangent) <= 0.0 {
+                        continue; // the other side of h
+                    }
+                    let di = field.on_edge(a, b, t)?;
+                    if !(di > dv) {
+                        continue; // v must lie between h and i
+                    }
+                    let gap = (pi - pv).length();
+                    if best.is_none_or(|(g, _, _)| gap < g) {
+                        let mi = m_of(a) * (1.0 - t) + m_of(b) * t;
+                        best = Some((gap, di, mi));
+                    }
+                }
+            }
+            if best.is_none() {
+                // Fallback: the border vertex beyond v nearest to v.
+                for (k, &is_border) in on_border.iter().enumerate() {
+                    let db = dist[k];
+                    if is_border && db > dv && db.is_finite() {
+                        let gap = (p[k] - pv).length();
+                        if best.is_none_or(|(g, _, _)| gap < g) {
+                            best = Some((gap, db, m_of(k as u32)));
+                        }
+                    }
+                }
+            }
+            Ok(match best {
+                Some((_, di, mi)) => {
+                    let falloff = ((dv - di) / di).powi(2);
+                    let mi = mi.clamp(0.0, 1.0);
+                    (mi + (1.0 - mi) * falloff).clamp(0.0, 1.0)
+                }
+                None => 0.0,
+            })
+        })
+        .collect::<Result<Vec<f64>, AttenuationError>>()?;
+    Ok(AttenuationMap { vertices: pad.vertices.clone(), weights })
+}
+
+/// The movable-border scalar `m` along the pad border: 1 on `movable` vertices,
+/// ramping linearly to 0 over `ramp_edges` border edges away from them (DESIGN.md:
+/// a hard switch tears the skin where movable and fixed borders meet).
+pub fn movable_ramp(surface: &PadSurface, movable: &[u32], ramp_edges: usize) -> HashMap<u32, f64> {
+    let nv = surface.mesh.positions.len();
+    let mut adjacency = vec![Vec::new(); nv];
+    for &[a, b] in &surface.border_edges {
+        adjacency[a as usize].push(b);
+        adjacency[b as usize].push(a);
+    }
+    // Breadth-first hop count along the border from the movable set.
+    let mut hops = vec![usize::MAX; nv];
+    let mut queue = std::collections::VecDeque::new();
+    for fv in movable {
+        if let Some(&l) = surface.to_local.get(fv) {
+            if !adjacency[l as usize].is_empty() {
+                hops[l as usize] = 0;
+                queue.push_back(l);
+            }
+        }
+    }
+    while let Some(u) = queue.pop_front() {
+        for &w in &adjacency[u as usize] {
+            if hops[w as usize] == usize::MAX {
+                hops[w as usize] = hops[u as usize] + 1;
+                queue.push_back(w);
+            }
+        }
+    }
+    let mut m = HashMap::new();
+    for (l, &k) in hops.iter().enumerate() {
+        if k == usize::MAX {
+            continue;
+        }
+        let value = if ramp_edges == 0 {
+            if k == 0 {
+                1.0
+            } else {
+                0.0
+            }
+        } else {
+            (1.0 - k as f64 / (ramp_edges + 1) as f64).max(0.0)
+        };
+        if value > 0.0 {
+            m.insert(surface.to_face[l], value);
+        }
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shapes;
+
+    /// A flat disc of radius `r` (a grid clipped to the disc), handle at the centre vertex.
+    fn disc(n: usize, r: f64) -> (TriMesh, Vec<u32>, u32) {
+        let mesh = shapes::grid(n, n, 2.0 * r, 0.0, 0);
+        let c = DVec3::new(r, r, 0.0);
+        let pad: Vec<u32> = (0..mesh.positions.len() as u32)
+            .filter(|&i| (mesh.positions[i as usize] - c).length() <= r + 1e-12)
+            .collect();
+        let centre = ((n / 2) * n + n / 2) as u32;
+        (mesh, pad, centre)
+    }
+
+    #[test]
+    fn flat_disc_with_central_handle_gives_the_quadratic_falloff() {
+        let (mesh, pad, h) = disc(41, 1.0);
+        let region = PadRegion { vertices: pad.clone(), movable: HashMap::new() };
+        let map = attenuation(&mesh, &region, h, DVec3::Z).expect("weights");
+        let c = mesh.positions[h as usize];
+        let surface = PadSurface::new(&mesh, &pad).expect("surface");
+        let border = surface.border_vertices();
+        for (k, &v) in map.vertices.iter().enumerate() {
+            let w = map.weights[k];
+            assert!((0.0..=1.0).contains(&w));
+            let l = surface.to_local[&v];
+            if border[l as usize] {
+                assert_eq!(w, 0.0, "border vertex {v}");
+                continue;
+            }
+            // The clipped grid's border is a staircase inside the circle, so R is the
+            // border crossing along the ray, between R_in and 1; check the formula
+            // with the true crossing distance bracketed by the staircase.
+            // The clipped grid's border is a staircase between radius 0.9 (two cells of
+            // 0.05 inside) and 1, so the crossing R lies in [0.9, 1] and
+            // w = (1 − r/R)² lies between its values at those two radii.
+            let r = (mesh.positions[v as usize] - c).length();
+            let f = |big_r: f64| (1.0 - r / big_r).powi(2);
+            if r < 0.9 {
+                assert!(w >= f(0.9) - 1e-9 && w <= f(1.0) + 1e-9, "v {v} r {r}: w {w}");
+            }
+        }
+        let at_h = map.vertices.iter().position(|&v| v == h).expect("handle in pad");
+        assert_eq!(map.weights[at_h], 1.0);
+    }
+
+    #[test]
+    fn square_pad_axis_rays_hit_the_border_exactly() {
+        // Square pad [0,1]² on a grid of 0.05; handle at the centre; along the axes the
+        // border crossing is at distance 0.5 exactly: w = (r − 0.5)²/0.25.
+        let n = 21;
+        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
+        let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+        let h = (10 * n + 10) as u32;
+        let map = attenuation(&mesh, &PadRegion { vertices: pad, movable: HashMap::new() }, h, DVec3::Z)
+            .expect("weights");
+        for i in 11..20 {
+            let v = 10 * n + i;
+            let r = (i as f64 - 10.0) * 0.05;
+            let expect = (r - 0.5).powi(2) / 0.25;
+            assert!((map.weights[v] - expect).abs() < 1e-9, "i {i}: {} vs {expect}", map.weights[v]);
+        }
+        // Diagonal: crossing at the corner, distance √0.5.
+        let v = 15 * n + 15;
+        let r = 5.0 * 0.05 * 2f64.sqrt();
+        let d = 0.5f64.sqrt();
+        assert!((map.weights[v] - (r - d).powi(2) / (d * d)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn concave_pad_takes_the_crossing_just_beyond_v() {
+        // A U-shaped pad (the paper's nostril case): the ray from the handle crosses the
+        // notch; vertices before the notch use the notch's border, not the far one.
+        let n = 21;
+        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
+        let pad: Vec<u32> = (0..mesh.positions.len() as u32)
+            .filter(|&k| {
+                let (i, j) = (k as usize % n, k as usize / n);
+                !(8..=12).contains(&i) || j <= 6 // a notch from the top, x in [0.4, 0.6], y > 0.3
+            })
+            .collect();
+        let h = (2 * n + 10) as u32; // below the notch, (0.5, 0.1)
+        let map = attenuation(&mesh, &PadRegion { vertices: pad.clone(), movable: HashMap::new() }, h, DVec3::Z)
+            .expect("weights");
+        let idx = |k: usize| pad.iter().position(|&v| v == k as u32).expect("in pad");
+        // Vertex (0.5, 0.25) lies between h and the notch bottom at y = 0.3: d(h,i) = 0.2.
+        let v = 5 * n + 10;
+        let expect = (0.15f64 - 0.2).powi(2) / 0.04;
+        assert!((map.weights[idx(v)] - expect).abs() < 1e-9, "{} vs {expect}", map.weights[idx(v)]);
+        for w in &map.weights {
+            assert!((0.0..=1.0).contains(w));
+        }
+    }
+
+    #[test]
+    fn movable_border_moves_with_the_handle_and_ramps_into_the_fixed_one() {
+        // Square pad; its top edge (y = 1) is movable, as a lip edge at the mouth opening.
+        let n = 21;
+        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
+        let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+        let surface = PadSurface::new(&mesh, &pad).expect("surface");
+        let top: Vec<u32> = (0..n).map(|i| ((n - 1) * n + i) as u32).filter(|&k| (4..=16).contains(&(k as usize % n))).collect();
+        let movable = movable_ramp(&surface, &top, 3);
+        assert_eq!(movable[&top[0]], 1.0);
+        let left_of = ((n - 1) * n + 3) as u32;
+        assert!((movable[&left_of] - 0.75).abs() < 1e-12, "one edge into the ramp");
+        assert!(!movable.contains_key(&(((n - 1) * n) as u32)), "four edges away: fixed");
+        let region = PadRegion { vertices: pad, movable };
+        let h = (10 * n + 10) as u32;
+        let map = attenuation_on(&surface, &region, h, DVec3::Z).expect("weights");
+        // Top-edge vertices move freely; the vertex just below the movable border is ~1.
+        assert_eq!(map.weights[(n - 1) * n + 10], 1.0);
+        assert!(map.weights[(n - 2) * n + 10] > 0.999);
+        // The bottom border stays fixed; weights along the ray upward never decrease to 0.
+        assert_eq!(map.weights[10], 0.0);
+        for j in 10..n {
+            assert!(map.weights[j * n + 10] >= 0.999, "j {j}: {}", map.weights[j * n + 10]);
+        }
+    }
+
+    #[test]
+    fn handle_on_the_border_and_bad_inputs() {
+        let n = 11;
+        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
+        let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+        let region = PadRegion { vertices: pad, movable: HashMap::new() };
+        // A handle on the border: finite weights in [0, 1], handle itself 1.
+        let map = attenuation(&mesh, &region, 5, DVec3::Z).expect("weights");
+        assert!(map.weights.iter().all(|w| w.is_finite() && (0.0..=1.0).contains(w)));
+        assert_eq!(map.weights[5], 1.0);
+        assert!(matches!(attenuation(&mesh, &region, 999, DVec3::Z), Err(AttenuationError::HandleNotInPad { .. })));
+        assert!(matches!(attenuation(&mesh, &region, 60, DVec3::ZERO), Err(AttenuationError::BadNormal { .. })));
+        let tiny = PadRegion { vertices: vec![0, 1], movable: HashMap::new() };
+        assert!(matches!(attenuation(&mesh, &tiny, 0, DVec3::Z), Err(AttenuationError::EmptyPad { .. })));
+    }
+
+    #[test]
+    fn no_candidate_falls_back_to_the_nearest_border_vertex_beyond() {
+        // A handle normal lying in the surface makes P the surface's own plane: no edge
+        // crosses P transversally for most v, so the fallback must give sane weights.
+        let n = 11;
+        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
+        let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+        let region = PadRegion { vertices: pad, movable: HashMap::new() };
+        let h = (5 * n + 5) as u32;
+        let map = attenuation(&mesh, &region, h, DVec3::X).expect("weights");
+        assert!(map.weights.iter().all(|w| w.is_finite() && (0.0..=1.0).contains(w)));
+        // Next to the handle, still near 1; at the border 0.
+        assert!(map.weights[5 * n + 6] > 0.5);
+        assert_eq!(map.weights[0], 0.0);
+    }
+}
