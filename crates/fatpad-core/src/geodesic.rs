@@ -1,1 +1,1471 @@
-//! (in progress)
+//! Exact geodesic distances on triangle meshes by window propagation: the MMP
+//! algorithm (Mitchell, Mount, Papadimitriou 1987) in the form of Surazhsky,
+//! Surazhsky, Kirsanov, Gortler, Hoppe, "Fast exact and approximate geodesics on
+//! meshes", SIGGRAPH 2005 (§3 windows, §4 propagation and trimming).
+//!
+//! A *window* is a piece `[b0, b1]` of an edge whose shortest paths all come
+//! straight (in the unfolding of the faces crossed) from one source image `S`,
+//! at distance `σ + |x − S|` (σ: distance of the pseudo-source behind `S`).
+//! Windows are kept in one sorted, non-overlapping list per edge: a new window
+//! is clipped against the windows already there (the lower envelope of the two
+//! distance functions, whose difference changes sign at most twice), then the
+//! pieces it wins are queued by their smallest distance and later propagated
+//! across the next face. Saddle vertices (angle sum ≥ 2π), boundary vertices,
+//! vertices of non-manifold edges and of degenerate triangles become
+//! pseudo-sources: paths may bend there, so they emit windows into every face
+//! around them once their distance is final (they are events on the same queue).
+//!
+//! Conventions: the edge of a window runs from its vertex `v[0]` (x = 0) to
+//! `v[1]` (x = length); the source image lies at `(sx, −sy)`, `sy ≥ 0`, on the far
+//! side from the face the window propagates into.
+//!
+//! Numeric limits: pieces narrower than [`LEN_EPS`] × edge length are dropped
+//! (vertices they touch still get their distance); a window must beat another by
+//! [`TIE_REL`] × distance to replace it; windows whose source lies within
+//! [`LEN_EPS`] × edge length of the edge line are not propagated (they graze the
+//! edge and carry no area). Faces with an edge shorter than [`LEN_EPS`] × their
+//! longest edge are not crossed by windows; their vertices are pseudo-sources, so
+//! distances stay finite but are only upper bounds inside such faces.
+
+// `!(a > b)` is deliberate throughout: a NaN must take the safe branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use std::sync::Arc;
+
+use crate::mesh::{MeshError, TriMesh};
+
+/// Relative length (× edge length) below which a window piece counts as a point.
+pub const LEN_EPS: f64 = 1e-12;
+/// Relative margin (× distance) by which a new window must beat an existing one.
+/// Exact MMP on a flat mesh produces ties (the same straight line reached through
+/// different faces); the margin keeps the first and stops fragmentation by noise.
+pub const TIE_REL: f64 = 1e-12;
+/// Vertices whose angle sum exceeds 2π − this (radians) are pseudo-sources. Flat
+/// vertices (angle sum 2π, e.g. every inner vertex of a grid) must be included:
+/// rays passing exactly through them would otherwise leave a zero-width gap behind.
+pub const FLAT_ANGLE_TOL: f64 = 1e-6;
+
+const NONE: u32 = u32::MAX;
+/// Generation number that marks a vertex event on the queue.
+const VERTEX_EVENT: u32 = u32::MAX;
+
+/// Why a geodesic computation cannot be done.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GeodesicError {
+    /// The mesh does not pass [`TriMesh::validate`].
+    #[error("invalid mesh: {0}")]
+    InvalidMesh(#[from] MeshError),
+    /// A source or query vertex does not exist.
+    #[error("vertex {vertex} does not exist: the mesh has {vertex_count} vertices")]
+    NoSuchVertex {
+        /// The requested vertex.
+        vertex: u32,
+        /// Number of vertices of the mesh.
+        vertex_count: usize,
+    },
+    /// `solve` was called with an empty list of sources.
+    #[error("no source vertex given")]
+    NoSources,
+    /// Two vertices that no edge of the mesh joins.
+    #[error("vertices {a} and {b} are not joined by an edge of the mesh")]
+    NotAnEdge {
+        /// First vertex.
+        a: u32,
+        /// Second vertex.
+        b: u32,
+    },
+    /// A numeric argument outside its domain (NaN, negative distance, t ∉ [0, 1]).
+    #[error("{name} = {value} is out of range: expected {expected}")]
+    BadParameter {
+        /// The argument's name.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// What was expected.
+        expected: &'static str,
+    },
+}
+
+/// An undirected edge `v[0] < v[1]` and the first two triangles on it.
+#[derive(Clone, Copy, Debug)]
+struct Edge {
+    v: [u32; 2],
+    faces: [u32; 2],
+    len: f64,
+}
+
+/// The edges of a mesh and a vertex → edge lookup; shared by a solver and its fields.
+#[derive(Debug)]
+struct EdgeTable {
+    vertex_count: usize,
+    edges: Vec<Edge>,
+    /// CSR: the edges around vertex `a` are `around[offsets[a]..offsets[a + 1]]`,
+    /// as `(other vertex, edge)` sorted by other vertex.
+    offsets: Vec<u32>,
+    around: Vec<(u32, u32)>,
+}
+
+impl EdgeTable {
+    fn find(&self, a: u32, b: u32) -> Option<u32> {
+        let (lo, hi) = (self.offsets[a as usize] as usize, self.offsets[a as usize + 1] as usize);
+        let list = &self.around[lo..hi];
+        list.binary_search_by_key(&b, |&(o, _)| o).ok().map(|i| list[i].1)
+    }
+
+    /// The other face on edge `e` than `f`, or [`NONE`] (boundary, or `f` is a third face).
+    fn other_face(&self, e: u32, f: u32) -> u32 {
+        let faces = self.edges[e as usize].faces;
+        if faces[0] == f {
+            faces[1]
+        } else if faces[1] == f {
+            faces[0]
+        } else {
+            NONE
+        }
+    }
+}
+
+/// A triangle: its vertices, its edges (`e[k]` joins `v[k]` and `v[k+1]`) and, for
+/// each local edge `k`, the opposite vertex `v[k+2]` in the frame where `v[k]` is
+/// the origin and `v[k+1]` lies at `(len, 0)`; y ≥ 0.
+#[derive(Clone, Copy, Debug)]
+struct Face {
+    v: [u32; 3],
+    e: [u32; 3],
+    opposite: [[f64; 2]; 3],
+    traversable: bool,
+}
+
+/// A window template emitted by a pseudo-source vertex onto the edge opposite it in one face.
+#[derive(Clone, Copy, Debug)]
+struct Emission {
+    edge: u32,
+    sx: f64,
+    sy: f64,
+    into: u32,
+}
+
+/// Precomputed geometry of one mesh for exact geodesics (edge table, unfolded
+/// face frames, pseudo-source flags, emission templates). Build once with
+/// [`GeodesicSolver::new`], then [`GeodesicSolver::solve`] for any sources.
+#[derive(Clone, Debug)]
+pub struct GeodesicSolver {
+    table: Arc<EdgeTable>,
+    faces: Vec<Face>,
+    pseudo: Vec<bool>,
+    emit_offsets: Vec<u32>,
+    emissions: Vec<Emission>,
+}
+
+impl GeodesicSolver {
+    /// Validates the mesh ([`TriMesh::validate`]) and precomputes what every solve needs.
+    ///
+    /// Tolerated (warnings of `validate`): degenerate triangles, boundaries,
+    /// non-manifold edges (windows cross only the first two triangles of an edge),
+    /// inconsistent orientation, unreferenced vertices (distance `INFINITY` unless a source).
+    pub fn new(mesh: &TriMesh) -> Result<Self, GeodesicError> {
+        mesh.validate()?;
+        let n = mesh.positions.len();
+        let p = &mesh.positions;
+
+        // Edges: sort the 3·F directed half-edges by their undirected key.
+        let mut half: Vec<(u64, u32)> = Vec::with_capacity(mesh.triangles.len() * 3);
+        for (f, t) in mesh.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let key = ((a.min(b) as u64) << 32) | a.max(b) as u64;
+                half.push((key, (f * 3 + k) as u32));
+            }
+        }
+        half.sort_unstable();
+        let mut edges: Vec<Edge> = Vec::with_capacity(half.len() / 2 + 1);
+        let mut faces: Vec<Face> = mesh
+            .triangles
+            .iter()
+            .map(|&v| Face { v, e: [NONE; 3], opposite: [[0.0; 2]; 3], traversable: true })
+            .collect();
+        let mut pseudo = vec![false; n];
+        let mut i = 0;
+        while i < half.len() {
+            let key = half[i].0;
+            let mut j = i;
+            while j < half.len() && half[j].0 == key {
+                j += 1;
+            }
+            let (a, b) = ((key >> 32) as u32, key as u32);
+            let id = edges.len() as u32;
+            let mut ef = [NONE; 2];
+            for (slot, &(_, fk)) in half[i..j].iter().enumerate() {
+                let (f, k) = ((fk / 3) as usize, (fk % 3) as usize);
+                faces[f].e[k] = id;
+                if slot < 2 {
+                    ef[slot] = f as u32;
+                }
+            }
+            if j - i != 2 {
+                // Boundary (one face) or non-manifold (three or more): paths may bend here.
+                pseudo[a as usize] = true;
+                pseudo[b as usize] = true;
+            }
+            edges.push(Edge { v: [a, b], faces: ef, len: (p[b as usize] - p[a as usize]).length() });
+            i = j;
+        }
+
+        let mut angle_sum = vec![0.0f64; n];
+        for face in &mut faces {
+            let q = face.v.map(|v| p[v as usize]);
+            let lens = face.e.map(|e| edges[e as usize].len);
+            let longest = lens[0].max(lens[1]).max(lens[2]);
+            let area2 = (q[1] - q[0]).cross(q[2] - q[0]).length();
+            if !(lens[0].min(lens[1]).min(lens[2]) > LEN_EPS * longest) {
+                face.traversable = false;
+            }
+            if !(area2 > crate::mesh::DEGENERATE_RELATIVE_AREA * longest * longest) || !face.traversable {
+                for &v in &face.v {
+                    pseudo[v as usize] = true;
+                }
+            }
+            for k in 0..3 {
+                let (o, x, c) = (q[k], q[(k + 1) % 3], q[(k + 2) % 3]);
+                let (u, w) = (x - o, c - o);
+                angle_sum[face.v[k] as usize] += u.cross(w).length().atan2(u.dot(w));
+                let len = lens[k];
+                face.opposite[k] = if len > 0.0 {
+                    // Coordinates from 3D dot and cross products, not from the three
+                    // lengths: the law of cosines loses the height of slivers.
+                    [u.dot(w) / len, u.cross(w).length() / len]
+                } else {
+                    [0.0, w.length()]
+                };
+            }
+        }
+        for v in 0..n {
+            if angle_sum[v] >= std::f64::consts::TAU - FLAT_ANGLE_TOL {
+                pseudo[v] = true;
+            }
+        }
+
+        // Emission templates: for each vertex, the edge opposite it in each face.
+        let mut emit_offsets = vec![0u32; n + 1];
+        for face in &faces {
+            for &v in &face.v {
+                emit_offsets[v as usize + 1] += 1;
+            }
+        }
+        for v in 0..n {
+            emit_offsets[v + 1] += emit_offsets[v];
+        }
+        let mut fill = emit_offsets.clone();
+        let mut emissions = vec![Emission { edge: NONE, sx: 0.0, sy: 0.0, into: NONE }; 3 * faces.len()];
+        let mut around_count = vec![0u32; n + 1];
+        for e in &edges {
+            around_count[e.v[0] as usize + 1] += 1;
+            around_count[e.v[1] as usize + 1] += 1;
+        }
+        for v in 0..n {
+            around_count[v + 1] += around_count[v];
+        }
+        let offsets = around_count;
+        let mut around = vec![(0u32, 0u32); 2 * edges.len()];
+        let mut at = offsets.clone();
+        for (id, e) in edges.iter().enumerate() {
+            for s in 0..2 {
+                let v = e.v[s] as usize;
+                around[at[v] as usize] = (e.v[1 - s], id as u32);
+                at[v] += 1;
+            }
+        }
+        for v in 0..n {
+            around[offsets[v] as usize..offsets[v + 1] as usize].sort_unstable();
+        }
+        let table = EdgeTable { vertex_count: n, edges, offsets, around };
+        for (f, face) in faces.iter().enumerate() {
+            for j in 0..3 {
+                // Vertex v[j] is opposite local edge k = j + 1 (it is v[k + 2]).
+                let k = (j + 1) % 3;
+                let e = face.e[k];
+                let edge = table.edges[e as usize];
+                let [cx, cy] = face.opposite[k];
+                let sx = if edge.v[0] == face.v[k] { cx } else { edge.len - cx };
+                let v = face.v[j] as usize;
+                emissions[fill[v] as usize] =
+                    Emission { edge: e, sx, sy: cy, into: table.other_face(e, f as u32) };
+                fill[v] += 1;
+            }
+        }
+        Ok(Self { table: Arc::new(table), faces, pseudo, emit_offsets, emissions })
+    }
+
+    /// Number of vertices of the mesh.
+    pub fn vertex_count(&self) -> usize {
+        self.table.vertex_count
+    }
+
+    /// Exact geodesic distances from the nearest of `sources` (window propagation,
+    /// Surazhsky et al. 2005, §3–4; pseudo-sources as in MMP).
+    ///
+    /// With `max_distance`, windows whose smallest distance exceeds the bound are
+    /// neither kept nor propagated: vertices within the bound get their exact
+    /// distance, the others `INFINITY`.
+    pub fn solve(&self, sources: &[u32], max_distance: Option<f64>) -> Result<GeodesicField, GeodesicError> {
+        if sources.is_empty() {
+            return Err(GeodesicError::NoSources);
+        }
+        let n = self.table.vertex_count;
+        if let Some(&vertex) = sources.iter().find(|&&s| s as usize >= n) {
+            return Err(GeodesicError::NoSuchVertex { vertex, vertex_count: n });
+        }
+        let bound = match max_distance {
+            None => f64::INFINITY,
+            Some(d) if d >= 0.0 => d,
+            Some(value) => {
+                return Err(GeodesicError::BadParameter {
+                    name: "max_distance",
+                    value,
+                    expected: "a non-negative number",
+                })
+            }
+        };
+        let mut run = Propagation::new(self, bound);
+        for &s in sources {
+            run.dist[s as usize] = 0.0;
+            run.heap.push(Event { key: 0.0, id: s, gen: VERTEX_EVENT, win: Window::default() });
+        }
+        run.run();
+        Ok(run.into_field())
+    }
+}
+
+/// Exact geodesic distances of one solve, with the windows left on every edge so
+/// that distances inside edges can be asked for ([`GeodesicField::on_edge`]).
+#[derive(Clone, Debug)]
+pub struct GeodesicField {
+    table: Arc<EdgeTable>,
+    distances: Vec<f64>,
+    bound: f64,
+    /// CSR per edge: windows of edge `e` are `windows[offsets[e]..offsets[e + 1]]`.
+    offsets: Vec<u32>,
+    windows: Vec<Source>,
+    ranges: Vec<[f64; 2]>,
+}
+
+impl GeodesicField {
+    /// Distance of every vertex; `INFINITY` beyond the bound or where no path exists.
+    pub fn distances(&self) -> &[f64] {
+        &self.distances
+    }
+
+    /// Distance of vertex `v`; `INFINITY` for a vertex that does not exist.
+    pub fn at_vertex(&self, v: u32) -> f64 {
+        self.distances.get(v as usize).copied().unwrap_or(f64::INFINITY)
+    }
+
+    /// Number of windows kept on the edges (a measure of the work done).
+    pub fn window_count(&self) -> usize {
+        self.windows.len()
+    }
+
+    /// Exact distance at the point `(1 − t)·p_a + t·p_b` of the mesh edge `a`–`b`:
+    /// the smallest of the windows covering it and of the paths through either end
+    /// vertex along the edge. `INFINITY` beyond the bound.
+    pub fn on_edge(&self, a: u32, b: u32, t: f64) -> Result<f64, GeodesicError> {
+        let n = self.table.vertex_count;
+        for vertex in [a, b] {
+            if vertex as usize >= n {
+                return Err(GeodesicError::NoSuchVertex { vertex, vertex_count: n });
+            }
+        }
+        if !(0.0..=1.0).contains(&t) {
+            return Err(GeodesicError::BadParameter { name: "t", value: t, expected: "a number in [0, 1]" });
+        }
+        let e = self.table.find(a, b).ok_or(GeodesicError::NotAnEdge { a, b })?;
+        let edge = self.table.edges[e as usize];
+        let x = if edge.v[0] == a { t * edge.len } else { (1.0 - t) * edge.len };
+        let [d0, d1] = edge.v.map(|v| self.distances[v as usize]);
+        let mut best = (d0 + x).min(d1 + (edge.len - x));
+        let slack = LEN_EPS * edge.len;
+        let range = self.offsets[e as usize] as usize..self.offsets[e as usize + 1] as usize;
+        for (w, r) in self.windows[range.clone()].iter().zip(&self.ranges[range]) {
+            if r[0] - slack <= x && x <= r[1] + slack {
+                best = best.min(w.at(x));
+            }
+        }
+        Ok(if best <= self.bound { best } else { f64::INFINITY })
+    }
+}
+
+/// Geodesic distances from `sources` to every vertex in one call (builds a
+/// [`GeodesicSolver`] and solves once). See [`GeodesicSolver::solve`].
+pub fn geodesic_distances(
+    mesh: &TriMesh,
+    sources: &[u32],
+    max_distance: Option<f64>,
+) -> Result<Vec<f64>, GeodesicError> {
+    let solver = GeodesicSolver::new(mesh)?;
+    Ok(solver.solve(sources, max_distance)?.distances)
+}
+
+// ---------------------------------------------------------------------------------
+// Propagation
+
+/// The distance function of a window: `σ + |(x, 0) − (sx, −sy)|`.
+#[derive(Clone, Copy, Debug, Default)]
+struct Source {
+    sx: f64,
+    sy: f64,
+    sigma: f64,
+}
+
+impl Source {
+    #[inline]
+    fn at(&self, x: f64) -> f64 {
+        let dx = x - self.sx;
+        self.sigma + (dx * dx + self.sy * self.sy).sqrt()
+    }
+
+    /// Smallest distance over `[b0, b1]` (the function is convex in x).
+    #[inline]
+    fn min_over(&self, b0: f64, b1: f64) -> f64 {
+        self.at(self.sx.clamp(b0, b1))
+    }
+
+    /// Largest distance over `[b0, b1]`: at an end, by convexity.
+    #[inline]
+    fn max_over(&self, b0: f64, b1: f64) -> f64 {
+        self.at(b0).max(self.at(b1))
+    }
+}
+
+/// A window being inserted: not yet in the slab.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    src: Source,
+    b0: f64,
+    b1: f64,
+    edge: u32,
+    into: u32,
+}
+
+/// What propagating a window needs; queue entries carry it, so that popping
+/// reads the queue sequentially instead of a slab at random.
+#[derive(Clone, Copy, Debug, Default)]
+struct Window {
+    src: Source,
+    b0: f64,
+    b1: f64,
+    edge: u32,
+    into: u32,
+}
+
+/// A queue entry: window `id` as it was at generation `gen`, or a vertex event
+/// (`gen == VERTEX_EVENT`, `id` the vertex).
+#[derive(Clone, Copy, Debug)]
+struct Event {
+    key: f64,
+    id: u32,
+    gen: u32,
+    win: Window,
+}
+
+/// One piece of an edge in the new partition built while inserting a window.
+#[derive(Clone, Copy, Debug)]
+struct Segment {
+    a: f64,
+    b: f64,
+    /// Existing window id, or [`NONE`] for the window being inserted.
+    owner: u32,
+    into: u32,
+    src: Source,
+    /// The existing window's range before this insertion.
+    old: [f64; 2],
+}
+
+/// An entry of an edge's sorted window list: the range and distance function
+/// inline, so that clipping reads one contiguous array.
+#[derive(Clone, Copy, Debug)]
+struct Slot {
+    b0: f64,
+    b1: f64,
+    src: Source,
+    id: u32,
+    into: u32,
+}
+
+/// A monotone priority queue on the bit patterns of non-negative `f64` keys (a
+/// radix heap): push and pop in amortised O(1) instead of O(log n). Keys below
+/// the last popped one (round-off: a child window a few ulps nearer than its
+/// parent) are raised to it, which changes nothing but the order of near-ties.
+#[derive(Debug)]
+struct RadixHeap {
+    buckets: Vec<Vec<Event>>,
+    /// Bit `i` set when bucket `i` may be non-empty.
+    full: u128,
+    last: f64,
+}
+
+impl RadixHeap {
+    fn new() -> Self {
+        Self { buckets: (0..65).map(|_| Vec::new()).collect(), full: 0, last: 0.0 }
+    }
+
+    #[inline]
+    fn bucket(bits: u64, last: u64) -> usize {
+        64 - (bits ^ last).leading_zeros() as usize
+    }
+
+    #[inline]
+    fn push(&mut self, mut ev: Event) {
+        if !(ev.key >= self.last) {
+            ev.key = self.last;
+        }
+        let b = Self::bucket(ev.key.to_bits(), self.last.to_bits());
+        self.buckets[b].push(ev);
+        self.full |= 1 << b;
+    }
+
+    fn pop(&mut self) -> Option<Event> {
+        if self.buckets[0].is_empty() {
+            self.full &= !1;
+            if self.full == 0 {
+                return None;
+            }
+            let i = self.full.trailing_zeros() as usize;
+            self.full &= !(1 << i);
+            let mut moved = std::mem::take(&mut self.buckets[i]);
+            let last = moved.iter().map(|e| e.key.to_bits()).min().unwrap_or(0);
+            self.last = f64::from_bits(last);
+            for ev in moved.drain(..) {
+                let b = Self::bucket(ev.key.to_bits(), last);
+                self.buckets[b].push(ev);
+                self.full |= 1 << b;
+            }
+            self.buckets[i] = moved;
+        }
+        self.buckets[0].pop()
+    }
+}
+
+/// Pieces of an overlap `[l, r]`, each won by the new window or by the existing one.
+#[derive(Clone, Copy, Debug, Default)]
+struct Pieces {
+    bounds: [f64; 6],
+    new_wins: [bool; 5],
+    n: usize,
+}
+
+impl Pieces {
+    fn push(&mut self, b: f64, new_wins: bool) {
+        if self.n > 0 && self.new_wins[self.n - 1] == new_wins {
+            self.bounds[self.n] = b;
+        } else if self.n < 5 {
+            self.new_wins[self.n] = new_wins;
+            self.n += 1;
+            self.bounds[self.n] = b;
+        } else {
+            self.bounds[self.n] = b;
+        }
+    }
+}
+
+struct Propagation<'a> {
+    solver: &'a GeodesicSolver,
+    bound: f64,
+    dist: Vec<f64>,
+    /// σ with which each vertex last emitted pseudo-source windows.
+    emitted: Vec<f64>,
+    /// Per window id: generation << 1 | queued. Bumped whenever the window changes
+    /// or dies, so stale queue entries are skipped.
+    tags: Vec<u32>,
+    free: Vec<u32>,
+    lists: Vec<Vec<Slot>>,
+    heap: RadixHeap,
+    segs: Vec<Segment>,
+    repl: Vec<Slot>,
+    dead: Vec<u32>,
+}
+
+/// Where the path through the vertex at x = 0 and then along the edge, `d0 + x`,
+/// beats the window: a prefix `[0, x*)` because `σ + |x − S| − x` does not increase
+/// with x. Returns the new start of the window (`b0` when nothing is dominated) or
+/// `None` when the whole window is. This is the "vertex test" of window pruning
+/// (Surazhsky et al. 2005, §4): it never removes a window that carries a shortest path.
+fn trim_start(d0: f64, b0: f64, b1: f64, s: &Source) -> Option<f64> {
+    if !d0.is_finite() {
+        return Some(b0);
+    }
+    let r1 = s.at(b1) - s.sigma;
+    let tol = TIE_REL * (s.sigma + r1);
+    if d0 + b1 < s.sigma + r1 - tol {
+        return None;
+    }
+    let r0 = s.at(b0) - s.sigma;
+    if d0 + b0 >= s.sigma + r0 - tol {
+        return Some(b0);
+    }
+    // Solve d0 + x = σ + r(x) with x = b0 + y: (y + k)² = (y − s)² + sy², k = d0 + b0 − σ.
+    let k = d0 + b0 - s.sigma;
+    let sh = s.sx - b0;
+    let y = (r0 - k) * (r0 + k) / (2.0 * (k + sh));
+    let x = b0 + y;
+    Some(if x.is_finite() { x.clamp(b0, b1) } else { b0 })
+}
+
+/// Roots in `(lo, hi)` of `σw + |x − Sw| = σe + |x − Se|` (after squaring twice; spurious
+/// roots are harmless, the caller decides each piece by sampling). Coordinates are
+/// shifted by `m` to limit cancellation.
+fn crossings(w: &Source, e: &Source, m: f64, lo: f64, hi: f64, out: &mut [f64; 2]) -> usize {
+    let (a, b) = (w.sx - m, e.sx - m);
+    let (pw, pe) = (w.sy, e.sy);
+    let delta = e.sigma - w.sigma;
+    let alpha = 2.0 * (b - a);
+    let kk = (a * a + pw * pw) - (b * b + pe * pe);
+    let beta = kk - delta * delta;
+    let d2 = delta * delta;
+    let qa = alpha * alpha - 4.0 * d2;
+    let qb = 2.0 * alpha * beta + 8.0 * d2 * b;
+    let qc = beta * beta - 4.0 * d2 * (b * b + pe * pe);
+    let mut roots = [f64::NAN; 2];
+    if qa.abs() <= 1e-14 * (alpha * alpha + 4.0 * d2) {
+        if qb != 0.0 {
+            roots[0] = -qc / qb;
+        }
+    } else {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc >= 0.0 {
+            let q = -0.5 * (qb + disc.sqrt().copysign(qb));
+            roots[0] = q / qa;
+            if q != 0.0 {
+                roots[1] = qc / q;
+            }
+        }
+    }
+    let mut n = 0;
+    for r in roots {
+        let x = r + m;
+        if x > lo && x < hi {
+            out[n] = x;
+            n += 1;
+        }
+    }
+    if n == 2 && out[0] > out[1] {
+        out.swap(0, 1);
+    }
+    n
+}
+
+/// Splits the overlap `[l, r]` between a new window `w` and an existing one `e` into
+/// pieces won by one or the other: the lower envelope of Surazhsky et al. 2005, §3.3
+/// ("window intersection"), computed from the at most two crossings and then checked
+/// by sampling, with a bisection where sampling finds a crossing the algebra missed.
+fn compete(w: &Source, e: &Source, l: f64, r: f64, eps: f64) -> Pieces {
+    let mut out = Pieces { bounds: [l, 0.0, 0.0, 0.0, 0.0, 0.0], ..Pieces::default() };
+    let tol = |x: f64| TIE_REL * e.at(x);
+    // Quick decisions from bounds of both convex functions.
+    let (w_lo, e_hi) = (w.min_over(l, r), e.max_over(l, r));
+    if w_lo >= e_hi - TIE_REL * e_hi {
+        out.push(r, false);
+        return out;
+    }
+    let (e_lo, w_hi) = (e.min_over(l, r), w.max_over(l, r));
+    if w_hi < e_lo - TIE_REL * e_lo {
+        out.push(r, true);
+        return out;
+    }
+    let mut pts = [l, 0.0, 0.0, r];
+    let mut np = 1;
+    if r - l > 2.0 * eps {
+        let mut roots = [0.0; 2];
+        let nr = crossings(w, e, 0.5 * (l + r), l + eps, r - eps, &mut roots);
+        for &x in &roots[..nr] {
+            if x - pts[np - 1] > eps {
+                pts[np] = x;
+                np += 1;
+            }
+        }
+    }
+    pts[np] = r;
+    let f = |x: f64| w.at(x) - e.at(x);
+    let mut fa = f(l);
+    for i in 0..np {
+        let (a, b) = (pts[i], pts[i + 1]);
+        let m = 0.5 * (a + b);
+        let (fm, fb) = (f(m), f(b));
+        let (ta, tm, tb) = (tol(a), tol(m), tol(b));
+        let strong_neg = |v: f64, t: f64| v < -t;
+        let strong_pos = |v: f64, t: f64| v > t;
+        if (strong_neg(fa, ta) && strong_pos(fb, tb)) || (strong_pos(fa, ta) && strong_neg(fb, tb)) {
+            // A crossing the algebra missed: bisect on the unsquared difference.
+            let (mut lo, mut hi) = (a, b);
+            let lo_neg = fa < 0.0;
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if hi - lo <= eps {
+                    break;
+                }
+                if (f(mid) < 0.0) == lo_neg {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let x = 0.5 * (lo + hi);
+            out.push(x, lo_neg);
+            out.push(b, !lo_neg);
+        } else {
+            let new_wins = if strong_neg(fm, tm) {
+                true
+            } else if strong_pos(fm, tm) {
+                false
+            } else {
+                (strong_neg(fa, ta) || strong_neg(fb, tb)) && !(strong_pos(fa, ta) || strong_pos(fb, tb))
+            };
+            out.push(b, new_wins);
+        }
+        fa = fb;
+    }
+    out
+}
+
+impl<'a> Propagation<'a> {
+    fn new(solver: &'a GeodesicSolver, bound: f64) -> Self {
+        let n = solver.table.vertex_count;
+        let ne = solver.table.edges.len();
+        Self {
+            solver,
+            bound,
+            dist: vec![f64::INFINITY; n],
+            emitted: vec![f64::INFINITY; n],
+            tags: Vec::with_capacity(4 * ne),
+            free: Vec::new(),
+            lists: vec![Vec::new(); ne],
+            heap: RadixHeap::new(),
+            segs: Vec::with_capacity(16),
+            repl: Vec::with_capacity(16),
+            dead: Vec::with_capacity(8),
+        }
+    }
+
+    fn run(&mut self) {
+        while let Some(ev) = self.heap.pop() {
+            if ev.gen == VERTEX_EVENT {
+                let v = ev.id as usize;
+                // The queue may have raised the key by round-off, so read the
+                // distance itself; later events of the same vertex find it emitted.
+                let d = self.dist[v];
+                if !(d < self.emitted[v] - TIE_REL * d) || d > self.bound {
+                    continue;
+                }
+                self.emitted[v] = d;
+                self.emit(ev.id, d);
+            } else {
+                let tag = &mut self.tags[ev.id as usize];
+                if *tag != (ev.gen << 1) | 1 {
+                    continue;
+                }
+                *tag &= !1;
+                self.propagate(&ev.win);
+            }
+        }
+    }
+
+    /// Lowers the distance of vertex `v` to `d` if shorter; a pseudo-source then
+    /// queues an event to emit windows once its distance is final.
+    #[inline]
+    fn relax(&mut self, v: u32, d: f64) {
+        let vi = v as usize;
+        if d < self.dist[vi] {
+            self.dist[vi] = d;
+            if self.solver.pseudo[vi] && d <= self.bound && d < self.emitted[vi] - TIE_REL * d {
+                self.heap.push(Event { key: d, id: v, gen: VERTEX_EVENT, win: Window::default() });
+            }
+        }
+    }
+
+    /// A pseudo-source (or source) vertex at distance `sigma` emits a window onto
+    /// the opposite edge of every face around it (MMP; Surazhsky et al. 2005, §3.2).
+    fn emit(&mut self, v: u32, sigma: f64) {
+        let s = self.solver;
+        let range = s.emit_offsets[v as usize] as usize..s.emit_offsets[v as usize + 1] as usize;
+        for em in &s.emissions[range] {
+            let len = s.table.edges[em.edge as usize].len;
+            self.insert(Candidate {
+                src: Source { sx: em.sx, sy: em.sy, sigma },
+                b0: 0.0,
+                b1: len,
+                edge: em.edge,
+                into: em.into,
+            });
+        }
+    }
+
+    fn alloc(&mut self, queued: bool) -> u32 {
+        if let Some(id) = self.free.pop() {
+            let tag = &mut self.tags[id as usize];
+            *tag = (tag.wrapping_add(2) & !1) | queued as u32;
+            id
+        } else {
+            self.tags.push(queued as u32);
+            (self.tags.len() - 1) as u32
+        }
+    }
+
+    /// Marks window `id` changed: stale queue entries of it will be skipped.
+    fn bump(&mut self, id: u32) {
+        let tag = &mut self.tags[id as usize];
+        *tag = tag.wrapping_add(2);
+    }
+
+    fn enqueue(&mut self, id: u32, win: Window) {
+        let key = win.src.min_over(win.b0, win.b1);
+        self.heap.push(Event { key, id, gen: self.tags[id as usize] >> 1, win });
+    }
+
+    /// Inserts a window on its edge: updates the end vertices it reaches, prunes it
+    /// against them, then clips it against the windows already on the edge.
+    fn insert(&mut self, mut c: Candidate) {
+        let table = &self.solver.table;
+        let edge = table.edges[c.edge as usize];
+        let len = edge.len;
+        c.b0 = c.b0.max(0.0);
+        c.b1 = c.b1.min(len);
+        if !(c.b1 >= c.b0) {
+            return;
+        }
+        let eps = LEN_EPS * len;
+        if c.b0 <= eps {
+            self.relax(edge.v[0], c.src.at(0.0));
+        }
+        if c.b1 >= len - eps {
+            self.relax(edge.v[1], c.src.at(len));
+        }
+        if c.b1 - c.b0 <= eps {
+            return;
+        }
+        // Vertex test against both ends of the edge.
+        let [d0, d1] = edge.v.map(|v| self.dist[v as usize]);
+        match trim_start(d0, c.b0, c.b1, &c.src) {
+            Some(b0) => c.b0 = b0,
+            None => return,
+        }
+        let mirrored = Source { sx: len - c.src.sx, ..c.src };
+        match trim_start(d1, len - c.b1, len - c.b0, &mirrored) {
+            Some(x) => c.b1 = len - x,
+            None => return,
+        }
+        if c.b1 - c.b0 <= eps || c.src.min_over(c.b0, c.b1) > self.bound {
+            return;
+        }
+        self.clip_and_link(c, eps);
+    }
+
+    fn clip_and_link(&mut self, c: Candidate, eps: f64) {
+        let e = c.edge as usize;
+        let mut list = std::mem::take(&mut self.lists[e]);
+        let mut segs = std::mem::take(&mut self.segs);
+        let mut dead = std::mem::take(&mut self.dead);
+        segs.clear();
+        dead.clear();
+        // The list is sorted and non-overlapping: the windows that overlap the new
+        // one are a contiguous run.
+        let lo = list.partition_point(|s| s.b1 <= c.b0);
+        let mut hi = lo;
+        while hi < list.len() && list[hi].b0 < c.b1 {
+            hi += 1;
+        }
+        let mut new_wins_any = false;
+        let mut cursor = c.b0;
+        for ex in &list[lo..hi] {
+            let (eb0, eb1, id) = (ex.b0, ex.b1, ex.id);
+            let mine =
+                |a: f64, b: f64| Segment { a, b, owner: id, into: ex.into, src: ex.src, old: [eb0, eb1] };
+            if eb0 > cursor {
+                if eb0 - cursor > eps {
+                    segs.push(Segment {
+                        a: cursor,
+                        b: eb0,
+                        owner: NONE,
+                        into: c.into,
+                        src: c.src,
+                        old: [0.0; 2],
+                    });
+                    new_wins_any = true;
+                }
+                cursor = eb0;
+            }
+            let (l, r) = (eb0.max(c.b0), eb1.min(c.b1));
+            let mut survives = false;
+            if l - eb0 > eps {
+                segs.push(mine(eb0, l));
+                survives = true;
+            }
+            let pieces = compete(&c.src, &ex.src, l, r, eps);
+            for i in 0..pieces.n {
+                let (a, b) = (pieces.bounds[i], pieces.bounds[i + 1]);
+                segs.push(if pieces.new_wins[i] {
+                    Segment { a, b, owner: NONE, into: c.into, src: c.src, old: [0.0; 2] }
+                } else {
+                    mine(a, b)
+                });
+                new_wins_any |= pieces.new_wins[i];
+                survives |= !pieces.new_wins[i];
+            }
+            if eb1 - r > eps {
+                segs.push(mine(r, eb1));
+                survives = true;
+            }
+            if !survives {
+                dead.push(id);
+            }
+            cursor = cursor.max(r);
+        }
+        if c.b1 - cursor > eps {
+            segs.push(Segment { a: cursor, b: c.b1, owner: NONE, into: c.into, src: c.src, old: [0.0; 2] });
+            new_wins_any = true;
+        }
+        if new_wins_any {
+            let mut repl = std::mem::take(&mut self.repl);
+            repl.clear();
+            self.relink(&c, &segs, &mut repl);
+            list.splice(lo..hi, repl.drain(..));
+            self.repl = repl;
+            for &d in &dead {
+                let tag = &mut self.tags[d as usize];
+                *tag = tag.wrapping_add(2) & !1;
+                self.free.push(d);
+            }
+        }
+        self.lists[e] = list;
+        self.segs = segs;
+        self.dead = dead;
+    }
+
+    /// Turns the new partition of the overlapped run into list entries, merging
+    /// neighbouring pieces of one owner, reusing slots, and requeueing queued
+    /// windows that shrank.
+    fn relink(&mut self, c: &Candidate, segs: &[Segment], repl: &mut Vec<Slot>) {
+        let propagates = c.into != NONE
+            && self.solver.faces[c.into as usize].traversable
+            && c.src.sy > LEN_EPS * self.solver.table.edges[c.edge as usize].len;
+        let mut last_existing = NONE;
+        let mut i = 0;
+        while i < segs.len() {
+            let Segment { a, mut b, owner, into, src, old } = segs[i];
+            let mut j = i + 1;
+            while j < segs.len() && segs[j].owner == owner && segs[j].a <= b {
+                b = segs[j].b;
+                j += 1;
+            }
+            i = j;
+            let win = Window { src, b0: a, b1: b, edge: c.edge, into };
+            let id = if owner == NONE {
+                let id = self.alloc(propagates);
+                if propagates {
+                    self.enqueue(id, win);
+                }
+                id
+            } else if owner == last_existing {
+                // Second piece of a window split by the new one.
+                let queued = self.tags[owner as usize] & 1 == 1;
+                let id = self.alloc(queued);
+                if queued {
+                    self.enqueue(id, win);
+                }
+                id
+            } else {
+                last_existing = owner;
+                if old != [a, b] {
+                    self.bump(owner);
+                    if self.tags[owner as usize] & 1 == 1 {
+                        self.enqueue(owner, win);
+                    }
+                }
+                owner
+            };
+            repl.push(Slot { b0: a, b1: b, src, id, into });
+        }
+    }
+
+    /// Propagates a window across the face it points into (Surazhsky et al. 2005,
+    /// §3.1, Fig. 3): the rays from the source image through `[b0, b1]` hit the two
+    /// other edges of the face; each hit piece becomes a window with the source
+    /// re-expressed in that edge's frame. The ray through the opposite vertex splits them.
+    fn propagate(&mut self, w: &Window) {
+        let s = self.solver;
+        let f = w.into;
+        let face = s.faces[f as usize];
+        let Some(k) = face.e.iter().position(|&e| e == w.edge) else {
+            return;
+        };
+        let edge = s.table.edges[w.edge as usize];
+        let len = edge.len;
+        let forward = edge.v[0] == face.v[k];
+        let (mut x0, mut x1, sx) =
+            if forward { (w.b0, w.b1, w.src.sx) } else { (len - w.b1, len - w.b0, len - w.src.sx) };
+        let sy = w.src.sy;
+        let src = Source { sx, sy, sigma: w.src.sigma };
+        // Vertex test again: the end vertices may have got closer since insertion.
+        let (d0, d1) = (self.dist[face.v[k] as usize], self.dist[face.v[(k + 1) % 3] as usize]);
+        match trim_start(d0, x0, x1, &src) {
+            Some(b0) => x0 = b0,
+            None => return,
+        }
+        match trim_start(d1, len - x1, len - x0, &Source { sx: len - sx, ..src }) {
+            Some(x) => x1 = len - x,
+            None => return,
+        }
+        if !(x1 - x0 > LEN_EPS * len) {
+            return;
+        }
+        let [cx, cy] = face.opposite[k];
+        let xc = sx + (cx - sx) * sy / (cy + sy);
+        let hit = |num: f64, den: f64| {
+            if !(num > 0.0) {
+                0.0
+            } else if num >= den {
+                1.0
+            } else {
+                num / den
+            }
+        };
+        let s2 = [sx, -sy];
+        let (vk, vk1) = (face.v[k], face.v[(k + 1) % 3]);
+        if x0 < xc {
+            // Edge from v[k] (origin) to c.
+            let hi = x1.min(xc);
+            let t_of = |x: f64| hit(sy * x, cx * sy - cy * (x - sx));
+            let t0 = t_of(x0);
+            let t1 = if x1 >= xc { 1.0 } else { t_of(hi) };
+            let ea = face.e[(k + 2) % 3];
+            self.child(ea, f, [0.0, 0.0], vk, [cx, cy], [t0, t1], s2, w.src.sigma);
+        }
+        if x1 > xc {
+            // Edge from v[k+1] at (len, 0) to c.
+            let lo = x0.max(xc);
+            let t_of = |x: f64| hit(sy * (len - x), cy * (x - sx) - (cx - len) * sy);
+            let t0 = t_of(x1);
+            let t1 = if x0 <= xc { 1.0 } else { t_of(lo) };
+            let eb = face.e[(k + 1) % 3];
+            self.child(eb, f, [len, 0.0], vk1, [cx, cy], [t0, t1], s2, w.src.sigma);
+        }
+    }
+
+    /// Inserts the child window on edge `e` of face `f`, whose ends are `p` (vertex
+    /// `vp`) and `q` in the face frame, covering the parameters
+    /// `t ∈ [t[0], t[1]]` from `p` towards `q`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn child(
+        &mut self,
+        e: u32,
+        f: u32,
+        p: [f64; 2],
+        vp: u32,
+        q: [f64; 2],
+        t: [f64; 2],
+        s: [f64; 2],
+        sigma: f64,
+    ) {
+        let table = &self.solver.table;
+        let edge = table.edges[e as usize];
+        let len = edge.len;
+        // Express in the edge's own orientation: from edge.v[0].
+        let (p, q, t) = if edge.v[0] == vp { (p, q, t) } else { (q, p, [1.0 - t[1], 1.0 - t[0]]) };
+        let d = [q[0] - p[0], q[1] - p[1]];
+        let lq = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        if !(lq > 0.0) {
+            return;
+        }
+        let r = [s[0] - p[0], s[1] - p[1]];
+        let sx = (r[0] * d[0] + r[1] * d[1]) / lq;
+        let sy = (d[0] * r[1] - d[1] * r[0]).abs() / lq;
+        let into = table.other_face(e, f);
+        self.insert(Candidate {
+            src: Source { sx, sy, sigma },
+            b0: t[0] * len,
+            b1: t[1] * len,
+            edge: e,
+            into,
+        });
+    }
+
+    fn into_field(self) -> GeodesicField {
+        let table = Arc::clone(&self.solver.table);
+        let ne = table.edges.len();
+        let mut offsets = Vec::with_capacity(ne + 1);
+        let mut windows = Vec::new();
+        let mut ranges = Vec::new();
+        offsets.push(0u32);
+        for list in &self.lists {
+            for w in list {
+                windows.push(w.src);
+                ranges.push([w.b0, w.b1]);
+            }
+            offsets.push(windows.len() as u32);
+        }
+        let bound = self.bound;
+        let distances = self.dist.iter().map(|&d| if d <= bound { d } else { f64::INFINITY }).collect();
+        GeodesicField { table, distances, bound, offsets, windows, ranges }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+    use crate::shapes;
+    use glam::DVec3;
+    use std::f64::consts::{PI, TAU};
+
+    /// Round-off of window propagation on unit-size meshes is ~1e-13; 1e-9 is the
+    /// project's requirement for flat meshes (DESIGN.md) with a wide margin.
+    const FLAT_TOL: f64 = 1e-9;
+
+    fn solve(mesh: &TriMesh, sources: &[u32]) -> Vec<f64> {
+        geodesic_distances(mesh, sources, None).expect("solvable")
+    }
+
+    fn assert_euclidean(mesh: &TriMesh, source: u32) {
+        let d = solve(mesh, &[source]);
+        let s = mesh.positions[source as usize];
+        for (v, p) in mesh.positions.iter().enumerate() {
+            let expect = (*p - s).length();
+            assert!((d[v] - expect).abs() <= FLAT_TOL, "vertex {v}: {} vs {expect}", d[v]);
+        }
+    }
+
+    /// A height field over the unit square with smooth random bumps and jitter:
+    /// saddles, convex and concave vertices everywhere.
+    fn bumpy(n: usize, amplitude: f64, seed: u64) -> TriMesh {
+        let mut mesh = shapes::grid(n, n, 1.0, 0.25, seed);
+        let mut rng = SplitMix64::new(seed ^ 0x5eed);
+        let bumps: Vec<(f64, f64, f64, f64)> = (0..6)
+            .map(|_| (rng.next_f64(), rng.next_f64(), rng.range(0.1, 0.3), rng.range(-1.0, 1.0)))
+            .collect();
+        for p in &mut mesh.positions {
+            p.z = bumps
+                .iter()
+                .map(|&(x, y, r, a)| {
+                    a * amplitude * (-((p.x - x).powi(2) + (p.y - y).powi(2)) / (r * r)).exp()
+                })
+                .sum();
+        }
+        mesh
+    }
+
+    fn vertex_at(mesh: &TriMesh, p: DVec3) -> u32 {
+        mesh.positions.iter().position(|q| (*q - p).length() < 1e-12).expect("vertex exists") as u32
+    }
+
+    #[test]
+    fn flat_regular_grid_is_euclidean() {
+        let mesh = shapes::grid(17, 13, 1.0, 0.0, 0);
+        for source in [0, 8 + 6 * 17, 16, 5 * 17 + 3] {
+            assert_euclidean(&mesh, source);
+        }
+    }
+
+    #[test]
+    fn flat_jittered_grid_is_euclidean() {
+        // Jitter 0.3 of a cell keeps every triangle counter-clockwise for these seeds
+        // (checked: a flipped triangle folds the sheet and Euclidean is then wrong).
+        for seed in 1..6 {
+            let mesh = shapes::grid(21, 21, 1.0, 0.3, seed);
+            let flipped = mesh.triangles.iter().filter(|t| {
+                let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+                (b - a).cross(c - a).z <= 0.0
+            });
+            assert_eq!(flipped.count(), 0, "seed {seed}");
+            assert_euclidean(&mesh, 10 * 21 + 10);
+            assert_euclidean(&mesh, 21 + 3);
+        }
+    }
+
+    #[test]
+    fn open_cylinder_matches_its_unrolled_strip() {
+        // The polyhedral cylinder is developable: a flat strip of width around·chord,
+        // closed on itself; distance = straight line the shorter way round.
+        let (around, rings, radius, height) = (24usize, 9usize, 1.0, 2.0);
+        let mesh = shapes::cylinder(around, rings, radius, height);
+        let chord = 2.0 * radius * (PI / around as f64).sin();
+        for source in [0u32, (4 * around + 5) as u32] {
+            let d = solve(&mesh, &[source]);
+            let (sk, sr) = (source as usize % around, source as usize / around);
+            for (v, &dv) in d.iter().enumerate() {
+                let (k, r) = (v % around, v / around);
+                let dk = (k as i64 - sk as i64).unsigned_abs() as usize;
+                let dk = dk.min(around - dk) as f64 * chord;
+                let dz = (r as f64 - sr as f64) * height / (rings - 1) as f64;
+                let expect = (dk * dk + dz * dz).sqrt();
+                assert!((dv - expect).abs() <= FLAT_TOL, "vertex {v}: {dv} vs {expect}");
+            }
+        }
+    }
+
+    #[test]
+    fn cone_frustum_matches_its_developed_sector() {
+        // The frustum of a regular pyramid is developable: each lateral face develops
+        // to a triangle with apex angle β at the pyramid's apex, so vertex (k, ring) lies
+        // at polar coordinates (slant, k·β). Straight lines that stay outside the circle
+        // of the top ring's slant and within a convex sector are the geodesics.
+        let (around, rings, r0, r1, h) = (16usize, 7usize, 1.0, 0.4, 1.2);
+        let mesh = shapes::cone_frustum(around, rings, r0, r1, h);
+        let apex_z = h * r0 / (r0 - r1);
+        let slant = |p: DVec3| (p.x * p.x + p.y * p.y + (apex_z - p.z).powi(2)).sqrt();
+        let chord = 2.0 * r0 * (PI / around as f64).sin();
+        let s0 = slant(mesh.positions[0]);
+        let beta = 2.0 * (0.5 * chord / s0).asin();
+        let top = slant(mesh.positions[(rings - 1) * around]);
+        let develop = |v: usize| {
+            let p = mesh.positions[v];
+            let k = (v % around) as f64;
+            let s = slant(p);
+            (s * (k * beta).cos(), s * (k * beta).sin())
+        };
+        let source = 0u32;
+        let d = solve(&mesh, &[source]);
+        let a = develop(0);
+        let mut checked = 0;
+        for (v, &dv) in d.iter().enumerate() {
+            let k = v % around;
+            if k as f64 * beta > 0.5 * PI {
+                continue;
+            }
+            let b = develop(v);
+            // Distance from the apex (origin) to the segment a-b.
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let l2 = dx * dx + dy * dy;
+            let t = if l2 > 0.0 { (-(a.0 * dx + a.1 * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+            let closest = ((a.0 + t * dx).powi(2) + (a.1 + t * dy).powi(2)).sqrt();
+            if closest <= top * 1.0001 {
+                continue;
+            }
+            let expect = l2.sqrt();
+            assert!((dv - expect).abs() <= FLAT_TOL, "vertex {v}: {dv} vs {expect}");
+            checked += 1;
+        }
+        assert!(checked > 20, "only {checked} vertices checked");
+    }
+
+    #[test]
+    fn icosphere_converges_to_great_circle_distance() {
+        // The polyhedron's geodesics are shorter than great circles (chords); the
+        // error shrinks about 4x per subdivision. Sources at an original vertex.
+        let mut errors = Vec::new();
+        for level in [2, 4] {
+            let mesh = shapes::icosphere(level, 1.0);
+            let d = solve(&mesh, &[0]);
+            let s = mesh.positions[0];
+            let worst = mesh
+                .positions
+                .iter()
+                .zip(&d)
+                .map(|(p, &d)| {
+                    let exact = s.dot(*p).clamp(-1.0, 1.0).acos();
+                    (d - exact).abs() / exact.max(0.1)
+                })
+                .fold(0.0f64, f64::max);
+            errors.push(worst);
+        }
+        assert!(errors[1] < 0.5 * errors[0], "errors {errors:?}");
+        assert!(errors[1] < 0.01, "errors {errors:?}");
+    }
+
+    #[test]
+    fn symmetric_and_triangle_inequality_on_bumpy_surface() {
+        // Exact distances are a metric; each solve has round-off ~1e-13, so 1e-10
+        // absolute on a unit-size surface separates round-off from real asymmetry.
+        let mesh = bumpy(15, 0.3, 11);
+        let mut rng = SplitMix64::new(3);
+        let n = mesh.positions.len() as u64;
+        let picks: Vec<u32> = (0..6).map(|_| rng.below(n) as u32).collect();
+        let solver = GeodesicSolver::new(&mesh).expect("valid");
+        let fields: Vec<Vec<f64>> =
+            picks.iter().map(|&s| solver.solve(&[s], None).expect("ok").distances().to_vec()).collect();
+        for (i, &a) in picks.iter().enumerate() {
+            for (j, &b) in picks.iter().enumerate() {
+                let (ab, ba) = (fields[i][b as usize], fields[j][a as usize]);
+                assert!((ab - ba).abs() <= 1e-10, "d({a},{b}) = {ab} but d({b},{a}) = {ba}");
+            }
+        }
+        for (i, fi) in fields.iter().enumerate() {
+            for (j, fj) in fields.iter().enumerate() {
+                let ij = fi[picks[j] as usize];
+                for v in 0..n as usize {
+                    assert!(fi[v] <= ij + fj[v] + 1e-10, "triangle inequality fails at {v} ({i},{j})");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn path_goes_around_the_hole() {
+        // 9x9 grid, cell h = 1/8, hole [3h, 5h]². From (2h, 4h) to (6h, 4h) the
+        // straight line crosses the hole; the shortest path touches two corners:
+        // (2h,4h) → (3h,3h) → (5h,3h) → (6h,4h), length (2 + 2√2)h.
+        let mesh = shapes::grid_with_hole(9, 9, 1.0, 3, 5);
+        let h = 1.0 / 8.0;
+        let a = vertex_at(&mesh, DVec3::new(2.0 * h, 4.0 * h, 0.0));
+        let b = vertex_at(&mesh, DVec3::new(6.0 * h, 4.0 * h, 0.0));
+        let d = solve(&mesh, &[a]);
+        let expect = (2.0 + 2.0 * 2f64.sqrt()) * h;
+        assert!((d[b as usize] - expect).abs() <= FLAT_TOL, "{} vs {expect}", d[b as usize]);
+        // Every vertex: the shortest path around the convex hole is straight if
+        // visible, else wraps over the corners; compare against a visibility graph.
+        let corners =
+            [(3.0, 3.0), (5.0, 3.0), (5.0, 5.0), (3.0, 5.0)].map(|(x, y)| DVec3::new(x * h, y * h, 0.0));
+        let blocked = |p: DVec3, q: DVec3| {
+            // Does the open segment p-q pass through the open square (3h,5h)²?
+            let (lo, hi) = (3.0 * h + 1e-12, 5.0 * h - 1e-12);
+            let (mut t0, mut t1) = (0.0f64, 1.0f64);
+            for axis in 0..2 {
+                let (a, d) = (p[axis], q[axis] - p[axis]);
+                if d.abs() < 1e-15 {
+                    if a <= lo || a >= hi {
+                        return false;
+                    }
+                } else {
+                    let (u, w) = ((lo - a) / d, (hi - a) / d);
+                    t0 = t0.max(u.min(w));
+                    t1 = t1.min(u.max(w));
+                }
+            }
+            t0 < t1
+        };
+        let s = mesh.positions[a as usize];
+        let mut corner_d = corners.map(|c| if blocked(s, c) { f64::INFINITY } else { (c - s).length() });
+        for _ in 0..4 {
+            for i in 0..4 {
+                for j in 0..4 {
+                    if !blocked(corners[i], corners[j]) {
+                        corner_d[j] = corner_d[j].min(corner_d[i] + (corners[j] - corners[i]).length());
+                    }
+                }
+            }
+        }
+        for (v, p) in mesh.positions.iter().enumerate() {
+            let mut expect = if blocked(s, *p) { f64::INFINITY } else { (*p - s).length() };
+            for (c, dc) in corners.iter().zip(corner_d) {
+                if !blocked(*c, *p) {
+                    expect = expect.min(dc + (*p - *c).length());
+                }
+            }
+            assert!((d[v] - expect).abs() <= FLAT_TOL, "vertex {v} at {p}: {} vs {expect}", d[v]);
+        }
+    }
+
+    #[test]
+    fn bounded_solve_is_exact_within_the_bound() {
+        let mesh = bumpy(21, 0.2, 5);
+        let solver = GeodesicSolver::new(&mesh).expect("valid");
+        let full = solver.solve(&[200], None).expect("ok");
+        let bound = 0.35;
+        let part = solver.solve(&[200], Some(bound)).expect("ok");
+        let mut inside = 0;
+        for (v, (&f, &p)) in full.distances().iter().zip(part.distances()).enumerate() {
+            if f <= bound - 1e-9 {
+                // Same windows below the bound: identical up to round-off.
+                assert!((f - p).abs() <= 1e-12, "vertex {v}: {f} vs {p}");
+                inside += 1;
+            } else if f > bound + 1e-9 {
+                assert_eq!(p, f64::INFINITY, "vertex {v} at {f} should be beyond the bound");
+            }
+        }
+        assert!(inside > 20 && inside < mesh.positions.len() - 20, "{inside}");
+        assert!(part.window_count() < full.window_count());
+    }
+
+    #[test]
+    fn several_sources_give_the_minimum() {
+        let mesh = bumpy(17, 0.3, 9);
+        let solver = GeodesicSolver::new(&mesh).expect("valid");
+        let sources = [3u32, 140, 250];
+        let joint = solver.solve(&sources, None).expect("ok");
+        let singles: Vec<_> = sources.iter().map(|&s| solver.solve(&[s], None).expect("ok")).collect();
+        for v in 0..mesh.positions.len() {
+            let m = singles.iter().map(|f| f.distances()[v]).fold(f64::INFINITY, f64::min);
+            // The same windows win either way; only tie-breaking round-off differs.
+            assert!((joint.distances()[v] - m).abs() <= 1e-10, "vertex {v}");
+        }
+    }
+
+    #[test]
+    fn on_edge_interpolates_exactly() {
+        let mesh = shapes::grid(11, 11, 1.0, 0.3, 4);
+        let source = 5 * 11 + 5;
+        let field = GeodesicSolver::new(&mesh).expect("valid").solve(&[source], None).expect("ok");
+        let s = mesh.positions[source as usize];
+        let topo = crate::mesh::Topology::new(&mesh);
+        let mut edges: Vec<_> = topo.edge_triangles.keys().copied().collect();
+        edges.sort_unstable();
+        for &(a, b) in &edges {
+            assert_eq!(field.on_edge(a, b, 0.0).expect("edge"), field.at_vertex(a));
+            assert_eq!(field.on_edge(b, a, 0.0).expect("edge"), field.at_vertex(b));
+            assert_eq!(field.on_edge(a, b, 1.0).expect("edge"), field.at_vertex(b));
+            for t in [0.1, 0.37, 0.5, 0.93] {
+                let p = mesh.positions[a as usize].lerp(mesh.positions[b as usize], t);
+                let got = field.on_edge(a, b, t).expect("edge");
+                assert!((got - (p - s).length()).abs() <= FLAT_TOL, "edge {a}-{b} t {t}: {got}");
+                let back = field.on_edge(b, a, 1.0 - t).expect("edge");
+                assert!((got - back).abs() <= 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_input_gives_typed_errors() {
+        let mesh = shapes::grid(4, 4, 1.0, 0.0, 0);
+        let solver = GeodesicSolver::new(&mesh).expect("valid");
+        assert_eq!(
+            solver.solve(&[16], None).err(),
+            Some(GeodesicError::NoSuchVertex { vertex: 16, vertex_count: 16 })
+        );
+        assert_eq!(solver.solve(&[], None).err(), Some(GeodesicError::NoSources));
+        assert!(matches!(solver.solve(&[0], Some(-1.0)), Err(GeodesicError::BadParameter { .. })));
+        assert!(matches!(solver.solve(&[0], Some(f64::NAN)), Err(GeodesicError::BadParameter { .. })));
+        let field = solver.solve(&[0], None).expect("ok");
+        assert_eq!(field.on_edge(0, 15, 0.5).err(), Some(GeodesicError::NotAnEdge { a: 0, b: 15 }));
+        assert!(matches!(field.on_edge(0, 1, 1.5), Err(GeodesicError::BadParameter { .. })));
+        assert!(matches!(field.on_edge(0, 1, f64::NAN), Err(GeodesicError::BadParameter { .. })));
+        assert!(matches!(field.on_edge(0, 99, 0.5), Err(GeodesicError::NoSuchVertex { vertex: 99, .. })));
+        let mut broken = mesh.clone();
+        broken.triangles[0][0] = 40;
+        assert!(matches!(GeodesicSolver::new(&broken), Err(GeodesicError::InvalidMesh(_))));
+        assert!(matches!(
+            geodesic_distances(&TriMesh::default(), &[0], None),
+            Err(GeodesicError::InvalidMesh(_))
+        ));
+    }
+
+    #[test]
+    fn degenerate_and_non_manifold_input_stays_finite() {
+        // A vertex on the line of an edge (zero-area triangle), a third triangle on
+        // that edge, and a triangle with two coincident corners.
+        let mut mesh = shapes::grid(5, 5, 1.0, 0.2, 2);
+        let n = mesh.positions.len() as u32;
+        mesh.positions.push(DVec3::new(0.125, 0.0, 0.0));
+        mesh.triangles.push([0, 1, n]);
+        mesh.triangles.push([0, 1, 6]);
+        mesh.positions.push(mesh.positions[24]);
+        mesh.triangles.push([23, 24, n + 1]);
+        for source in [0, 12, n, n + 1] {
+            let d = solve(&mesh, &[source]);
+            assert!(d.iter().all(|x| x.is_finite() && *x >= 0.0), "source {source}: {d:?}");
+            let s = mesh.positions[source as usize];
+            for (v, p) in mesh.positions.iter().enumerate() {
+                // Flat input: never shorter than the straight line.
+                assert!(d[v] >= (*p - s).length() - FLAT_TOL, "vertex {v}");
+            }
+        }
+        assert!(solve(&mesh, &[0])[(n + 1) as usize] > 0.0);
+    }
+
+    #[test]
+    fn unreferenced_vertex_is_unreachable() {
+        let mut mesh = shapes::grid(3, 3, 1.0, 0.0, 0);
+        mesh.positions.push(DVec3::new(5.0, 5.0, 0.0));
+        let d = solve(&mesh, &[0]);
+        assert_eq!(d[9], f64::INFINITY);
+        assert_eq!(solve(&mesh, &[9])[9], 0.0);
+        let _ = TAU;
+    }
+}
