@@ -16,6 +16,7 @@ use fatpad_core::green::Cage;
 use fatpad_core::{DVec3, Topology, TriMesh};
 use fatpad_gltf::ImportedMesh;
 
+mod bake;
 mod face;
 mod template;
 
@@ -25,6 +26,15 @@ mod template;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+/// How a pose deforms the face.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum PoseMode {
+    /// Fat Pad cages: per-pad attenuated Green coordinates, two cages.
+    Fatpad,
+    /// One plain Green-coordinate cage over the whole face, no attenuation.
+    Gc,
 }
 
 #[derive(Subcommand)]
@@ -72,6 +82,41 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Bakes the rig of a face (HM08 topology) from a fat pad template into a .glb.
+    Bake {
+        /// Face made by `fatpad face` (.glb with its base.obj vertex map).
+        face: PathBuf,
+        /// Fat pad template (default: the bundled HM08 template).
+        #[arg(long)]
+        template: Option<PathBuf>,
+        /// Output rig file (.glb).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Writes the face of a rig deformed by a pose.
+    Pose {
+        /// Rig file made by `fatpad bake`.
+        rig: PathBuf,
+        /// Pose JSON: `{"handles": {"NAME": [dx, dy, dz], ...}}` (metres, cage-vertex offsets).
+        #[arg(long)]
+        pose: PathBuf,
+        /// Output mesh (.glb or .obj), in the rig file's vertex order.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// `fatpad`: Fat Pad cages; `gc`: the paper's baseline, one plain Green-coordinate cage.
+        #[arg(long, value_enum, default_value_t = PoseMode::Fatpad)]
+        mode: PoseMode,
+    },
+    /// Converts a mesh between .obj and .glb (positions, triangles; normals and UVs for .glb).
+    Convert {
+        /// Input mesh (.obj, .gltf, .glb).
+        input: PathBuf,
+        /// Output mesh (.obj or .glb).
+        output: PathBuf,
+        /// Write the welded mesh (one vertex per position) instead of the file's vertices.
+        #[arg(long)]
+        weld: bool,
+    },
     /// Builds the default face (MakeHuman HM08 head, anny 0.6.2) with optional MakeHuman targets.
     Face(face::FaceArgs),
 }
@@ -112,6 +157,9 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Hausdorff { a, b, json } => hausdorff(&a, &b, json, out),
         Command::Inspect { mesh, json } => inspect(&mesh, json, out),
         Command::Face(args) => face::run(&args),
+        Command::Pose { rig, pose, output, mode } => pose_command(&rig, &pose, &output, mode),
+        Command::Convert { input, output, weld } => convert(&input, &output, weld),
+        Command::Bake { face, template, output } => bake_command(&face, template.as_deref(), &output, out),
     }
 }
 
@@ -223,6 +271,7 @@ fn inspect(path: &Path, json: bool, out: &mut impl Write) -> Result<()> {
     let loops = topo.boundary_loops(welded);
     let (lo, hi) = welded.bounds().unwrap_or((DVec3::ZERO, DVec3::ZERO));
     let warnings: Vec<String> = m.warnings.iter().map(|w| w.to_string()).collect();
+    let rig = rig_report(path, &m)?;
     if json {
         let v = serde_json::json!({
             "file": path.display().to_string(),
@@ -235,6 +284,7 @@ fn inspect(path: &Path, json: bool, out: &mut impl Write) -> Result<()> {
             "bounds": {"min": lo.to_array(), "max": hi.to_array()},
             "groups": m.groups.iter().map(|g| serde_json::json!({"name": g.name, "triangles": g.triangles.len()})).collect::<Vec<_>>(),
             "warnings": warnings,
+            "rig": rig.as_ref().map(|r| r.json.clone()),
         });
         writeln!(out, "{v}")?;
         return Ok(());
@@ -249,6 +299,11 @@ fn inspect(path: &Path, json: bool, out: &mut impl Write) -> Result<()> {
     for g in &m.groups {
         writeln!(out, "group       {} ({} triangles)", g.name, g.triangles.len())?;
     }
+    if let Some(r) = &rig {
+        for line in &r.lines {
+            writeln!(out, "{line}")?;
+        }
+    }
     writeln!(out, "warnings    {}", warnings.len())?;
     for w in warnings.iter().take(50) {
         writeln!(out, "  {w}")?;
@@ -257,4 +312,195 @@ fn inspect(path: &Path, json: bool, out: &mut impl Write) -> Result<()> {
         writeln!(out, "  … and {} more (see --json)", warnings.len() - 50)?;
     }
     Ok(())
+}
+
+fn bake_command(face_path: &Path, template: Option<&Path>, output: &Path, out: &mut impl Write) -> Result<()> {
+    let template = match template {
+        Some(p) => template::Template::load(p)?,
+        None => template::Template::hm08()?,
+    };
+    let face = bake::load_face(face_path)?;
+    let rig = bake::bake_face(&face, &template, &fatpad_core::rig::BakeParams::default())?;
+    let rigged = fatpad_gltf::rig::RiggedFace::from_imported(&face.mesh, Some(face.base_vertex.clone()));
+    let bytes = fatpad_gltf::rig::write_rig_glb(&rigged, &rig)?;
+    std::fs::write(output, &bytes).with_context(|| format!("cannot write {}", output.display()))?;
+    let pairs: usize = rig.coordinates.iter().map(|c| c.vertices.len()).sum();
+    writeln!(
+        out,
+        "{}: {} pads, {} handles, cages of {} vertices, {} weighted vertex-handle pairs, {} bytes",
+        output.display(),
+        rig.pads.len(),
+        rig.handles.len(),
+        rig.cages.iter().map(|c| c.cage.vertex_count().to_string()).collect::<Vec<_>>().join(" and "),
+        pairs,
+        bytes.len()
+    )?;
+    Ok(())
+}
+
+/// Reads `{"handles": {"NAME": [dx, dy, dz]}}`.
+fn read_pose(path: &Path) -> Result<fatpad_core::rig::Pose> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    parse_pose(&text).with_context(|| format!("in {}", path.display()))
+}
+
+fn parse_pose(text: &str) -> Result<fatpad_core::rig::Pose> {
+    let v: serde_json::Value = serde_json::from_str(text).context("not JSON")?;
+    let handles = v
+        .get("handles")
+        .and_then(|h| h.as_object())
+        .context(r#"expected {"handles": {"NAME": [dx, dy, dz], ...}}"#)?;
+    let mut pose = fatpad_core::rig::Pose::default();
+    for (name, offset) in handles {
+        let xyz = offset
+            .as_array()
+            .filter(|a| a.len() == 3)
+            .and_then(|a| a.iter().map(|x| x.as_f64()).collect::<Option<Vec<f64>>>())
+            .with_context(|| format!("handle `{name}`: expected [dx, dy, dz] numbers"))?;
+        pose.offsets.insert(name.clone(), DVec3::new(xyz[0], xyz[1], xyz[2]));
+    }
+    Ok(pose)
+}
+
+fn pose_command(rig_path: &Path, pose_path: &Path, output: &Path, mode: PoseMode) -> Result<()> {
+    let bytes = std::fs::read(rig_path).with_context(|| format!("cannot read {}", rig_path.display()))?;
+    let (face, rig) =
+        fatpad_gltf::rig::read_rig_glb(&bytes).with_context(|| format!("cannot read the rig of {}", rig_path.display()))?;
+    let pose = read_pose(pose_path)?;
+    let welded = match mode {
+        PoseMode::Fatpad => rig.deform(&pose)?,
+        PoseMode::Gc => {
+            let gc = fatpad_core::rig::GcBaseline::new(&rig, &fatpad_core::rig::BakeParams::default())?;
+            gc.deform(&rig, &pose)?
+        }
+    };
+    // Smooth normals on the welded surface, so seams stay invisible.
+    let welded_normals = TriMesh::new(welded.clone(), rig.triangles.clone()).vertex_normals();
+    let positions: Vec<DVec3> = face.render_to_welded.iter().map(|&w| welded[w as usize]).collect();
+    let normals: Vec<DVec3> = face.render_to_welded.iter().map(|&w| welded_normals[w as usize]).collect();
+    write_mesh(output, &positions, &face.triangles, Some(normals), face.uvs.clone())
+}
+
+/// Writes a mesh as .obj or .glb (normals computed if not given) by the output's extension.
+fn write_mesh(
+    output: &Path,
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    normals: Option<Vec<DVec3>>,
+    uvs: Option<Vec<[f64; 2]>>,
+) -> Result<()> {
+    let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let bytes = match ext.as_str() {
+        "obj" => fatpad_gltf::write_obj(positions, triangles).into_bytes(),
+        "glb" => {
+            let normals =
+                normals.unwrap_or_else(|| TriMesh::new(positions.to_vec(), triangles.to_vec()).vertex_normals());
+            fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh {
+                positions: positions.to_vec(),
+                triangles: triangles.to_vec(),
+                normals: Some(normals),
+                uvs,
+                ..Default::default()
+            })?
+        }
+        _ => bail!("output {} must end in .obj or .glb", output.display()),
+    };
+    std::fs::write(output, bytes).with_context(|| format!("cannot write {}", output.display()))
+}
+
+/// What `inspect` says of a rig: counts, and each cage checked against the skin.
+struct RigReport {
+    json: serde_json::Value,
+    lines: Vec<String>,
+}
+
+/// The rig of a file, if it has one (`mesh.extras.fatpad.pads`); an error if it has
+/// one that cannot be read.
+fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
+    let has_rig = m.extras.as_ref().and_then(|e| e.pointer("/fatpad/pads")).is_some();
+    if !has_rig {
+        return Ok(None);
+    }
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let (_, rig) =
+        fatpad_gltf::rig::read_rig_glb(&bytes).with_context(|| format!("cannot read the rig of {}", path.display()))?;
+    let skin = TriMesh::new(rig.rest.clone(), rig.triangles.clone());
+    let mut cages = Vec::new();
+    let mut lines = vec![format!("rig         {} pads, {} handles", rig.pads.len(), rig.handles.len())];
+    for (ci, rc) in rig.cages.iter().enumerate() {
+        let members: Vec<&fatpad_core::rig::Handle> = rig.handles.iter().filter(|h| h.cage == ci as u32).collect();
+        let built = fatpad_core::cage::BuiltCage {
+            region: if ci == 0 { fatpad_core::cage::CageRegion::Upper } else { fatpad_core::cage::CageRegion::Lower },
+            vertices: rc.cage.vertices().to_vec(),
+            triangles: rc.cage.triangles().to_vec(),
+            fixed: rc.fixed.clone(),
+            handle_vertex: members.iter().map(|h| h.cage_vertex).collect(),
+        };
+        let handles: Vec<fatpad_core::cage::CageHandle> = members
+            .iter()
+            .map(|h| {
+                fatpad_core::cage::CageHandle::new(
+                    h.name.clone(),
+                    rig.rest[h.vertex as usize],
+                    DVec3::Z,
+                    fatpad_core::cage::OffsetRule::Normal,
+                )
+            })
+            .collect();
+        let r = fatpad_core::cage::check_cage(&built, &handles, Some(&skin));
+        lines.push(format!(
+            "cage        {}: {} vertices, {} triangles, closed {}, manifold {}, outward {}, handles {} ({} inside), skin crossings {}, min angle {:.1}°",
+            rc.name,
+            rc.cage.vertex_count(),
+            rc.cage.face_count(),
+            r.closed,
+            r.manifold,
+            r.outward,
+            members.len(),
+            if r.handles_inside { "all" } else { "not all" },
+            r.skin_crossings,
+            r.min_angle_deg
+        ));
+        cages.push(serde_json::json!({
+            "name": rc.name,
+            "vertices": rc.cage.vertex_count(),
+            "triangles": rc.cage.face_count(),
+            "handles": members.len(),
+            "closed": r.closed,
+            "manifold": r.manifold,
+            "outward": r.outward,
+            "handles_present": r.handles_present,
+            "handles_inside": r.handles_inside,
+            "skin_crossings": r.skin_crossings,
+            "skin_outside": r.skin_outside,
+            "self_intersections": r.self_intersections,
+            "min_angle_deg": r.min_angle_deg,
+        }));
+    }
+    // DESIGN.md: flag handles whose skin point follows little of the cage move.
+    let weak: Vec<&str> = rig.handles.iter().filter(|h| h.skin_factor < 0.05).map(|h| h.name.as_str()).collect();
+    if !weak.is_empty() {
+        lines.push(format!("weak        φ_h < 0.05 (hard to drag directly): {}", weak.join(", ")));
+    }
+    let json = serde_json::json!({
+        "pads": rig.pads.len(),
+        "handles": rig.handles.len(),
+        "cages": cages,
+        "weak_handles": weak,
+    });
+    Ok(Some(RigReport { json, lines }))
+}
+
+fn convert(input: &Path, output: &Path, weld: bool) -> Result<()> {
+    let m = load(input)?;
+    if weld {
+        let w = &m.welded.mesh;
+        return write_mesh(output, &w.positions, &w.triangles, None, None);
+    }
+    let positions = m.render_positions();
+    // OBJ keeps `vt` as written (v up); glTF wants v down.
+    let flip = matches!(m.format, fatpad_gltf::MeshFormat::Obj);
+    let uvs = m.render.uvs.clone().map(|uv| uv.into_iter().map(|[u, v]| if flip { [u, 1.0 - v] } else { [u, v] }).collect());
+    let normals = m.render.normals.clone();
+    write_mesh(output, &positions, &m.render.triangles, normals, uvs)
 }

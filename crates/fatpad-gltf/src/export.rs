@@ -23,7 +23,7 @@ pub enum ExportError {
     /// An attribute array whose length differs from the positions'.
     #[error("{attribute} has {count} entries but there are {expected} positions")]
     AttributeCount {
-        /// `normals` or `uvs`.
+        /// `normals`, `uvs` or `morph target`.
         attribute: &'static str,
         /// Its length.
         count: usize,
@@ -43,7 +43,7 @@ pub enum ExportError {
     /// A value that is NaN, infinite, or overflows f32.
     #[error("{attribute} {vertex} is not finite in f32")]
     NonFinite {
-        /// `position`, `normal` or `uv`.
+        /// `position`, `normal`, `uv` or `morph target`.
         attribute: &'static str,
         /// Vertex number.
         vertex: usize,
@@ -51,6 +51,9 @@ pub enum ExportError {
     /// More than a glb's 32-bit length field can hold.
     #[error("the glb would exceed 4 GiB")]
     TooLarge,
+    /// Morph target names go in `mesh.extras.targetNames`, but the extras are not a JSON object.
+    #[error("mesh extras must be a JSON object to hold targetNames")]
+    ExtrasNotAnObject,
 }
 
 /// One mesh to write as glTF: one primitive, u32 indices, optional normals and UVs.
@@ -68,6 +71,10 @@ pub struct GlbMesh {
     pub name: Option<String>,
     /// The mesh's `extras` (the rig goes in `extras.fatpad`).
     pub extras: Option<Value>,
+    /// Morph targets: a name and a position offset per vertex each. Written as
+    /// primitive `targets` (`POSITION` with min/max), `mesh.weights` all zero and
+    /// the names in `mesh.extras.targetNames` (the Blender / three.js convention).
+    pub targets: Vec<(String, Vec<DVec3>)>,
 }
 
 /// OBJ text: `v` lines with full f64 precision (Rust's shortest round-trip
@@ -114,102 +121,204 @@ pub fn assemble_glb(json: &[u8], bin: Option<&[u8]>) -> Result<Vec<u8>, ExportEr
     Ok(out)
 }
 
+/// glTF `componentType` of f32 components.
+pub(crate) const FLOAT: u32 = 5126;
+/// glTF `componentType` of u32 components.
+pub(crate) const UNSIGNED_INT: u32 = 5125;
+/// glTF `componentType` of u8 components.
+pub(crate) const UNSIGNED_BYTE: u32 = 5121;
+const ARRAY_BUFFER: u32 = 34962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+
+/// The binary buffer of a document being written, with its buffer views and
+/// accessors. Every view starts on a 4-byte boundary (the buffer is zero-padded
+/// after each view), so accessors of any component type are aligned.
+#[derive(Default)]
+pub(crate) struct Buffers {
+    pub bin: Vec<u8>,
+    pub views: Vec<Value>,
+    pub accessors: Vec<Value>,
+}
+
+impl Buffers {
+    /// Appends `data` as a buffer view (with `target` if it feeds the GPU) and
+    /// returns the view's index.
+    fn view(&mut self, data: &[u8], target: Option<u32>) -> usize {
+        let mut view = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": data.len()});
+        if let Some(target) = target {
+            view["target"] = json!(target);
+        }
+        self.views.push(view);
+        self.bin.extend_from_slice(data);
+        self.bin.resize(self.bin.len().next_multiple_of(4), 0);
+        self.views.len() - 1
+    }
+
+    /// Appends a tightly packed accessor over a new view and returns its index.
+    /// `fields` (`min`, `max`, `name`, …) are merged into the accessor object.
+    fn accessor(
+        &mut self,
+        data: &[u8],
+        component_type: u32,
+        count: usize,
+        ty: &str,
+        target: Option<u32>,
+        fields: Value,
+    ) -> usize {
+        let view = self.view(data, target);
+        let mut accessor =
+            json!({"bufferView": view, "componentType": component_type, "count": count, "type": ty});
+        if let (Some(a), Value::Object(extra)) = (accessor.as_object_mut(), fields) {
+            a.extend(extra);
+        }
+        self.accessors.push(accessor);
+        self.accessors.len() - 1
+    }
+
+    /// A `SCALAR` accessor of u32 values (not a vertex attribute, no target).
+    pub(crate) fn u32_scalars(&mut self, values: &[u32], name: &str) -> usize {
+        let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        self.accessor(&data, UNSIGNED_INT, values.len(), "SCALAR", None, json!({"name": name}))
+    }
+
+    /// A `SCALAR` accessor of u8 values (not a vertex attribute, no target).
+    pub(crate) fn u8_scalars(&mut self, values: &[u8], name: &str) -> usize {
+        self.accessor(values, UNSIGNED_BYTE, values.len(), "SCALAR", None, json!({"name": name}))
+    }
+
+    /// An f32 accessor of `values.len() / components` elements (`SCALAR` or `VEC3`;
+    /// not a vertex attribute, no target). The caller has checked the values are
+    /// finite in f32.
+    pub(crate) fn f32_elements(&mut self, values: &[f32], components: usize, name: &str) -> usize {
+        let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let ty = if components == 3 { "VEC3" } else { "SCALAR" };
+        self.accessor(&data, FLOAT, values.len() / components.max(1), ty, None, json!({"name": name}))
+    }
+}
+
+/// `values` as f32, or [`ExportError::NonFinite`] naming the first element
+/// (`values.len() / components` elements) that is not finite in f32.
+fn to_f32(attribute: &'static str, values: &[f64], components: usize) -> Result<Vec<f32>, ExportError> {
+    let v: Vec<f32> = values.iter().map(|&x| x as f32).collect();
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(v),
+        Some(i) => Err(ExportError::NonFinite { attribute, vertex: i / components.max(1) }),
+    }
+}
+
+/// Per-component min and max of f32 VEC3 data, as the exact f64 value of each
+/// f32 bound so that a validator's check holds.
+fn bounds(data: &[f32]) -> Value {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in data.chunks_exact(3) {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    json!({"min": lo.map(f64::from), "max": hi.map(f64::from)})
+}
+
+fn flatten(v: &[DVec3]) -> Vec<f64> {
+    v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
+}
+
 /// The document (with its one buffer left without `uri`) and the buffer's bytes.
 fn document(mesh: &GlbMesh) -> Result<(Value, Vec<u8>), ExportError> {
+    document_with(mesh, |_| Ok::<_, ExportError>(None))
+}
+
+/// [`document`], with `extras` called after the mesh's own accessors are written:
+/// it may add accessors and returns extras that replace `mesh.extras` (`None`:
+/// keep them). With morph targets, `targetNames` is added to the extras object.
+pub(crate) fn document_with<E: From<ExportError>>(
+    mesh: &GlbMesh,
+    extras: impl FnOnce(&mut Buffers) -> Result<Option<Value>, E>,
+) -> Result<(Value, Vec<u8>), E> {
     let n = mesh.positions.len();
     if n == 0 || mesh.triangles.is_empty() {
-        return Err(ExportError::Empty { vertices: n, triangles: mesh.triangles.len() });
+        return Err(ExportError::Empty { vertices: n, triangles: mesh.triangles.len() }.into());
     }
     for (attribute, count) in
         [("normals", mesh.normals.as_ref().map(Vec::len)), ("uvs", mesh.uvs.as_ref().map(Vec::len))]
+            .into_iter()
+            .chain(mesh.targets.iter().map(|(_, d)| ("morph target", Some(d.len()))))
     {
         if let Some(count) = count.filter(|&c| c != n) {
-            return Err(ExportError::AttributeCount { attribute, count, expected: n });
+            return Err(ExportError::AttributeCount { attribute, count, expected: n }.into());
         }
     }
     for (triangle, t) in mesh.triangles.iter().enumerate() {
         if let Some(&index) = t.iter().find(|&&i| i as usize >= n) {
-            return Err(ExportError::IndexOutOfRange { triangle, index, vertex_count: n });
+            return Err(ExportError::IndexOutOfRange { triangle, index, vertex_count: n }.into());
         }
     }
-    let f32s = |attribute: &'static str, vertex: usize, values: &[f64]| -> Result<Vec<f32>, ExportError> {
-        let v: Vec<f32> = values.iter().map(|&x| x as f32).collect();
-        if v.iter().all(|x| x.is_finite()) {
-            Ok(v)
-        } else {
-            Err(ExportError::NonFinite { attribute, vertex })
-        }
-    };
 
-    let mut bin: Vec<u8> = Vec::new();
-    let mut views = Vec::new();
-    let mut accessors = Vec::new();
+    let mut buffers = Buffers::default();
     let mut attributes = serde_json::Map::new();
-    // Every section is a multiple of 4 bytes (f32 and u32 elements), so offsets
-    // stay aligned without padding.
-    let mut section = |bin: &mut Vec<u8>, data: &[u8], target: u32| -> usize {
-        views.push(json!({
-            "buffer": 0, "byteOffset": bin.len(), "byteLength": data.len(), "target": target
-        }));
-        bin.extend_from_slice(data);
-        views.len() - 1
-    };
-
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    let mut data = Vec::with_capacity(n * 12);
-    for (vertex, p) in mesh.positions.iter().enumerate() {
-        let v = f32s("position", vertex, &[p.x, p.y, p.z])?;
-        for k in 0..3 {
-            lo[k] = lo[k].min(v[k]);
-            hi[k] = hi[k].max(v[k]);
-            data.extend_from_slice(&v[k].to_le_bytes());
-        }
-    }
-    let view = section(&mut bin, &data, 34962);
-    // min/max as the exact f64 value of each f32 bound, so a validator's check holds.
-    accessors.push(json!({
-        "bufferView": view, "componentType": 5126, "count": n, "type": "VEC3",
-        "min": lo.map(f64::from), "max": hi.map(f64::from)
-    }));
-    attributes.insert("POSITION".into(), json!(accessors.len() - 1));
-
+    let positions = to_f32("position", &flatten(&mesh.positions), 3)?;
+    let fields = bounds(&positions);
+    let data: Vec<u8> = positions.iter().flat_map(|x| x.to_le_bytes()).collect();
+    let a = buffers.accessor(&data, FLOAT, n, "VEC3", Some(ARRAY_BUFFER), fields);
+    attributes.insert("POSITION".into(), json!(a));
     if let Some(normals) = &mesh.normals {
-        let mut data = Vec::with_capacity(n * 12);
-        for (vertex, p) in normals.iter().enumerate() {
-            for x in f32s("normal", vertex, &[p.x, p.y, p.z])? {
-                data.extend_from_slice(&x.to_le_bytes());
-            }
-        }
-        let view = section(&mut bin, &data, 34962);
-        accessors.push(json!({"bufferView": view, "componentType": 5126, "count": n, "type": "VEC3"}));
-        attributes.insert("NORMAL".into(), json!(accessors.len() - 1));
+        let data: Vec<u8> =
+            to_f32("normal", &flatten(normals), 3)?.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let a = buffers.accessor(&data, FLOAT, n, "VEC3", Some(ARRAY_BUFFER), json!({}));
+        attributes.insert("NORMAL".into(), json!(a));
     }
     if let Some(uvs) = &mesh.uvs {
-        let mut data = Vec::with_capacity(n * 8);
-        for (vertex, uv) in uvs.iter().enumerate() {
-            for x in f32s("uv", vertex, uv)? {
-                data.extend_from_slice(&x.to_le_bytes());
-            }
-        }
-        let view = section(&mut bin, &data, 34962);
-        accessors.push(json!({"bufferView": view, "componentType": 5126, "count": n, "type": "VEC2"}));
-        attributes.insert("TEXCOORD_0".into(), json!(accessors.len() - 1));
+        let flat: Vec<f64> = uvs.iter().flatten().copied().collect();
+        let data: Vec<u8> = to_f32("uv", &flat, 2)?.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let a = buffers.accessor(&data, FLOAT, n, "VEC2", Some(ARRAY_BUFFER), json!({}));
+        attributes.insert("TEXCOORD_0".into(), json!(a));
     }
     let data: Vec<u8> = mesh.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
-    let view = section(&mut bin, &data, 34963);
-    accessors.push(json!({
-        "bufferView": view, "componentType": 5125, "count": mesh.triangles.len() * 3, "type": "SCALAR"
-    }));
-    let indices = accessors.len() - 1;
+    let indices = buffers.accessor(
+        &data,
+        UNSIGNED_INT,
+        mesh.triangles.len() * 3,
+        "SCALAR",
+        Some(ELEMENT_ARRAY_BUFFER),
+        json!({}),
+    );
+    let mut targets = Vec::with_capacity(mesh.targets.len());
+    for (name, deltas) in &mesh.targets {
+        let deltas = to_f32("morph target", &flatten(deltas), 3)?;
+        let mut fields = bounds(&deltas);
+        fields["name"] = json!(name);
+        let data: Vec<u8> = deltas.iter().flat_map(|x| x.to_le_bytes()).collect();
+        targets
+            .push(json!({"POSITION": buffers.accessor(&data, FLOAT, n, "VEC3", Some(ARRAY_BUFFER), fields)}));
+    }
 
-    let mut gltf_mesh = json!({"primitives": [{"attributes": attributes, "indices": indices, "mode": 4}]});
+    let mut primitive = json!({"attributes": attributes, "indices": indices, "mode": 4});
+    let mut gltf_mesh = json!({});
+    if !targets.is_empty() {
+        primitive["targets"] = json!(targets);
+        gltf_mesh["weights"] = json!(vec![0.0; targets.len()]);
+    }
+    gltf_mesh["primitives"] = json!([primitive]);
     if let Some(name) = &mesh.name {
         gltf_mesh["name"] = json!(name);
     }
-    if let Some(extras) = &mesh.extras {
-        gltf_mesh["extras"] = extras.clone();
+    let mut extras = extras(&mut buffers)?.or_else(|| mesh.extras.clone());
+    if !mesh.targets.is_empty() {
+        let names: Vec<&str> = mesh.targets.iter().map(|(name, _)| name.as_str()).collect();
+        match &mut extras {
+            Some(Value::Object(map)) => {
+                map.insert("targetNames".into(), json!(names));
+            }
+            None => extras = Some(json!({"targetNames": names})),
+            // Extras that are not an object cannot name the targets.
+            Some(_) => return Err(ExportError::ExtrasNotAnObject.into()),
+        }
     }
+    if let Some(extras) = extras {
+        gltf_mesh["extras"] = extras;
+    }
+    let Buffers { bin, views, accessors } = buffers;
     let doc = json!({
         "asset": {"version": "2.0", "generator": concat!("fatpad-gltf ", env!("CARGO_PKG_VERSION"))},
         "scene": 0,
@@ -225,7 +334,7 @@ fn document(mesh: &GlbMesh) -> Result<(Value, Vec<u8>), ExportError> {
 
 /// A minimal valid glTF 2.0 binary: one mesh with one indexed `TRIANGLES`
 /// primitive (`POSITION` with min/max, optional `NORMAL` and `TEXCOORD_0`, u32
-/// indices), one node, one scene, the mesh's extras if any.
+/// indices, optional morph targets), one node, one scene, the mesh's extras if any.
 pub fn write_glb(mesh: &GlbMesh) -> Result<Vec<u8>, ExportError> {
     let (doc, bin) = document(mesh)?;
     assemble_glb(doc.to_string().as_bytes(), Some(&bin))

@@ -65,9 +65,13 @@
 //!   edges, flipped orientation, unused vertices) are reported in welded numbering;
 //!   [`ImportedMesh::welded_triangle_to_file`] maps welded triangles back.
 //! - **Writers** ([`write_obj`], [`write_glb`], [`write_gltf_embedded`],
-//!   [`write_gltf_external`]) write one mesh with one primitive. glTF stores
+//!   [`write_gltf_external`]) write one mesh with one primitive, with optional
+//!   morph targets ([`GlbMesh::targets`], named in `mesh.extras.targetNames`). glTF stores
 //!   positions as f32, so a glTF round trip is exact only for f32 values; OBJ is
 //!   written with full f64 precision.
+//! - **Rig files** ([`rig`]: [`write_rig_glb`], [`read_rig_glb`]): the face plus
+//!   the baked rig in `mesh.extras.fatpad`, every array an accessor referenced by
+//!   index from the extras; the schema is `docs/rig-format.md`.
 //! - **Platforms**: the readers take byte slices and a resolver for external
 //!   buffers, so they run in WebAssembly; [`load_mesh`] (files, native only)
 //!   resolves external buffers relative to the file's directory.
@@ -77,6 +81,7 @@ mod export;
 mod glb;
 mod import;
 mod obj;
+pub mod rig;
 
 use std::ops::Range;
 #[cfg(not(target_arch = "wasm32"))]
@@ -93,6 +98,10 @@ pub use export::{
 pub use glb::percent_decode;
 pub use import::{no_external, read_gltf, GltfAsset, MeshSelector};
 pub use obj::read_obj;
+pub use rig::{
+    read_rig, read_rig_glb, write_rig_glb, write_rig_gltf_embedded, RigFileError, RiggedFace, RIG_SCHEMA,
+    RIG_UNITS,
+};
 
 /// The file format a mesh was read from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -1,0 +1,137 @@
+//! `fatpad bake`: a face of the HM08 topology plus a fat pad template → a rigged face.
+//!
+//! The face must carry its base.obj vertex map (`mesh.extras.fatpad.baseVertexAccessor`,
+//! written by `fatpad face`), which is how a template keyed by base.obj indices
+//! finds its vertices on any face of the topology.
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use fatpad_core::cage::CageRegion;
+use fatpad_core::rig::{bake, BakeParams, BakeStage, HandleSpec, PadSpec, Rig};
+use fatpad_core::TriMesh;
+use fatpad_gltf::ImportedMesh;
+
+use crate::template::{CageSide, Template};
+
+/// A face ready to bake: its file, its topological mesh, its base.obj map.
+pub struct FaceInput {
+    /// The imported file.
+    pub mesh: ImportedMesh,
+    /// For each render (file) vertex, its HM08 base.obj vertex.
+    pub base_vertex: Vec<u32>,
+}
+
+/// Reads a face file and its base.obj vertex map.
+pub fn load_face(path: &Path) -> Result<FaceInput> {
+    let mesh = fatpad_gltf::load_mesh(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let base_vertex = base_vertex_map(path, &mesh)?;
+    Ok(FaceInput { mesh, base_vertex })
+}
+
+fn base_vertex_map(path: &Path, mesh: &ImportedMesh) -> Result<Vec<u32>> {
+    let accessor = mesh
+        .extras
+        .as_ref()
+        .and_then(|e| e.pointer("/fatpad/baseVertexAccessor"))
+        .and_then(|v| v.as_u64())
+        .with_context(|| {
+            format!(
+                "{} has no base.obj vertex map (mesh.extras.fatpad.baseVertexAccessor): make faces with `fatpad face`",
+                path.display()
+            )
+        })?;
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let resolve = move |uri: &str| fatpad_gltf::file_resolver(&base, uri);
+    let asset = fatpad_gltf::GltfAsset::parse(&bytes, &resolve)?;
+    let data = asset.read_accessor(accessor as usize)?;
+    if data.count != mesh.file_positions.len() || data.components != 1 {
+        bail!(
+            "{}: base vertex accessor {accessor} has {}×{} values for {} vertices",
+            path.display(),
+            data.count,
+            data.components,
+            mesh.file_positions.len()
+        );
+    }
+    Ok(data.values.iter().map(|&v| v as u32).collect())
+}
+
+/// The template mapped onto the face's welded vertices, as the core's pad specification.
+pub fn pad_specs(face: &FaceInput, template: &Template) -> Result<Vec<PadSpec>> {
+    let mut base_to_welded = HashMap::new();
+    for (r, &b) in face.base_vertex.iter().enumerate() {
+        base_to_welded.insert(b, face.mesh.welded.original_to_welded[r]);
+    }
+    let mapped = template.to_face(&base_to_welded)?;
+    Ok(mapped
+        .pads
+        .iter()
+        .map(|p| PadSpec {
+            name: p.name.clone(),
+            cage: match p.cage {
+                CageSide::Upper => CageRegion::Upper,
+                CageSide::Lower => CageRegion::Lower,
+            },
+            vertices: p.vertices.clone(),
+            movable_border: p.movable_border.clone(),
+            handles: p
+                .handles
+                .iter()
+                .map(|h| HandleSpec { name: h.name.clone(), vertex: h.vertex, twin: Some(h.twin.clone()) })
+                .collect(),
+        })
+        .collect())
+}
+
+/// Bakes the rig of a face, with a progress bar on stderr when it is a terminal.
+pub fn bake_face(face: &FaceInput, template: &Template, params: &BakeParams) -> Result<Rig> {
+    let specs = pad_specs(face, template)?;
+    let mesh: &TriMesh = &face.mesh.welded.mesh;
+    let bar = Progress::new();
+    let started = Instant::now();
+    let rig = bake(mesh, &specs, params, &mut |stage, done, total| bar.update(stage, done, total))?;
+    bar.finish(started.elapsed().as_secs_f64());
+    Ok(rig)
+}
+
+/// A terminal progress bar (indicatif), silent when stderr is not a terminal.
+struct Progress {
+    bar: indicatif::ProgressBar,
+}
+
+impl Progress {
+    fn new() -> Self {
+        use std::io::IsTerminal;
+        let bar = if std::io::stderr().is_terminal() {
+            indicatif::ProgressBar::new(1)
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        Self { bar }
+    }
+
+    fn update(&self, stage: BakeStage, done: usize, total: usize) {
+        let msg = match stage {
+            BakeStage::Cages => "cages",
+            BakeStage::Weights => "weights",
+            BakeStage::Coordinates => "coordinates",
+        };
+        self.bar.set_message(msg);
+        self.bar.set_length(total as u64);
+        self.bar.set_position(done as u64);
+    }
+
+    fn finish(&self, seconds: f64) {
+        self.bar.finish_and_clear();
+        eprintln!("baked in {seconds:.2} s");
+    }
+}

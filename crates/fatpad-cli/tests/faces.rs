@@ -1,0 +1,115 @@
+//! The rig on real faces: the default face and faces of the same topology made
+//! with MakeHuman identity targets, baked with the bundled template, posed.
+//!
+//! The default-face tests use the committed `public/face.glb`. The identity-target
+//! tests need the pinned anny package (`scripts/face/fetch-anny.sh`, which
+//! `scripts/test` runs); they are `#[ignore]`d in a plain `cargo test` and run by
+//! `scripts/test` with `--ignored`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn fatpad(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
+}
+
+fn ok(o: &Output) -> String {
+    assert!(o.status.success(), "fatpad failed: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("fatpad-faces-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// Bakes a face and checks what `inspect` says of its rig: every cage closed,
+/// 2-manifold, outward, with every handle, and not crossing the skin.
+fn bake_and_check(face: &Path, dir: &Path) -> serde_json::Value {
+    let rig = dir.join("rig.glb");
+    ok(&fatpad(&["bake", &face.display().to_string(), "-o", &rig.display().to_string()]));
+    let report: serde_json::Value =
+        serde_json::from_str(ok(&fatpad(&["inspect", &rig.display().to_string(), "--json"])).trim()).expect("JSON");
+    let r = &report["rig"];
+    assert_eq!(r["pads"], 30, "{r}");
+    assert_eq!(r["handles"], 55, "{r}");
+    let cages = r["cages"].as_array().expect("cages");
+    assert_eq!(cages.len(), 2);
+    for c in cages {
+        for key in ["closed", "manifold", "outward", "handles_present"] {
+            assert_eq!(c[key], true, "{key}: {c}");
+        }
+        assert_eq!(c["skin_crossings"], 0, "{c}");
+    }
+    report
+}
+
+#[test]
+fn the_default_face_bakes_and_poses() {
+    let dir = scratch("default");
+    let face = repo().join("public/face.glb");
+    bake_and_check(&face, &dir);
+    let rig = dir.join("rig.glb").display().to_string();
+    let pose = dir.join("pose.json");
+    std::fs::write(&pose, r#"{"handles": {"upperLip.L.corner": [0.004, 0.006, 0.0]}}"#).expect("pose");
+    let rest = dir.join("rest.json");
+    std::fs::write(&rest, r#"{"handles": {}}"#).expect("pose");
+    for mode in ["fatpad", "gc"] {
+        let out = dir.join(format!("{mode}.obj")).display().to_string();
+        ok(&fatpad(&["pose", &rig, "--pose", &pose.display().to_string(), "-o", &out, "--mode", mode]));
+        let rest_out = dir.join(format!("{mode}-rest.obj")).display().to_string();
+        ok(&fatpad(&["pose", &rig, "--pose", &rest.display().to_string(), "-o", &rest_out, "--mode", mode]));
+        let h: serde_json::Value =
+            serde_json::from_str(ok(&fatpad(&["hausdorff", &out, &rest_out, "--json"])).trim()).expect("JSON");
+        let max = h["max"].as_f64().expect("max");
+        assert!(max > 1e-4 && max < 0.02, "{mode}: the pose moves the face by {max} m");
+    }
+    // The file vertex order is the rig file's: one `v` line per render vertex.
+    let obj = std::fs::read_to_string(dir.join("fatpad.obj")).expect("obj");
+    assert_eq!(obj.lines().filter(|l| l.starts_with("v ")).count(), 3311);
+}
+
+#[test]
+fn pose_errors_are_one_line() {
+    let dir = scratch("errors");
+    let face = repo().join("public/face.glb");
+    let rig = dir.join("rig.glb");
+    ok(&fatpad(&["bake", &face.display().to_string(), "-o", &rig.display().to_string()]));
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, r#"{"handles": {"noSuchHandle": [0, 0, 0]}}"#).expect("pose");
+    let o = fatpad(&["pose", &rig.display().to_string(), "--pose", &bad.display().to_string(), "-o", "/tmp/x.obj"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("noSuchHandle"));
+    // A plain glTF without a rig.
+    let o = fatpad(&["pose", &face.display().to_string(), "--pose", &bad.display().to_string(), "-o", "/tmp/x.obj"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("rig"), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+#[ignore = "needs the anny package: scripts/face/fetch-anny.sh (scripts/test runs it)"]
+fn faces_made_with_identity_targets_bake_with_the_same_template() {
+    for (name, targets) in [
+        ("african-old-wide-nose", ["macrodetails/african-male-old.target.gz=1", "nose/nose-flaring-incr.target.gz=1"]),
+        ("asian-young-chin", ["macrodetails/asian-female-young.target.gz=1", "chin/chin-prognathism-incr.target.gz=1"]),
+        ("caucasian-child-round", ["macrodetails/caucasian-male-child.target.gz=1", "head/head-fat-incr.target.gz=1"]),
+    ] {
+        let dir = scratch(name);
+        let face = dir.join("face.glb");
+        let mut args = vec!["face".to_string()];
+        for t in targets {
+            args.push("--target".into());
+            args.push(t.into());
+        }
+        args.push("-o".into());
+        args.push(face.display().to_string());
+        ok(&fatpad(&args.iter().map(String::as_str).collect::<Vec<_>>()));
+        bake_and_check(&face, &dir);
+    }
+}

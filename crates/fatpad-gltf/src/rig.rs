@@ -1,0 +1,827 @@
+//! The rig inside glTF (DESIGN.md, "Data: the rig inside glTF"; the schema is
+//! documented in `docs/rig-format.md`).
+//!
+//! A rig file is an ordinary glTF 2.0 asset of one mesh (the face, its render
+//! vertices, optional morph targets) whose `mesh.extras.fatpad` holds the baked
+//! [`Rig`]: pads, handles, cages and, per handle, the sparse attenuation weights and
+//! Green coordinates a pose needs. Small per-item values are JSON; every per-vertex
+//! array is a binary accessor referenced by index. Values are computed in f64 and
+//! stored as f32, so reading a rig back needs no geodesic or Green-coordinate
+//! computation, only [`Cage::new`] (normals and areas) per cage.
+//!
+//! Reading validates every index and count and returns a [`RigFileError`] naming
+//! the field; no input makes it panic. Writing runs the same checks, so a file that
+//! [`write_rig_glb`] accepts reads back.
+
+use std::collections::HashSet;
+
+use fatpad_core::green::{Cage, GreenError};
+use fatpad_core::rig::{Handle, HandleCoordinates, Pad, Rig, RigCage};
+use fatpad_core::{DVec3, TriMesh};
+use gltf::json::accessor::{ComponentType, Type};
+use gltf::json::mesh::Mode;
+use gltf::json::validation::Checked;
+use serde_json::{json, Map, Value};
+
+use crate::accessor::type_name;
+use crate::export::{document_with, Buffers};
+use crate::{
+    assemble_glb, encode_data_uri, no_external, ExportError, GlbMesh, GltfAsset, ImportError, ImportedMesh,
+    MeshSelector,
+};
+
+/// The schema version this crate writes and reads (`mesh.extras.fatpad.schema`).
+pub const RIG_SCHEMA: u32 = 1;
+
+/// The only length unit of rig files (`mesh.extras.fatpad.units`), as `fatpad face` writes it.
+pub const RIG_UNITS: &str = "metres";
+
+/// What a rig file holds besides the rig: the face as a renderer draws it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RiggedFace {
+    /// Render vertex positions, metres (f32 in the file).
+    pub positions: Vec<DVec3>,
+    /// Per render vertex normals (`NORMAL`), if any; unit length for the validator.
+    pub normals: Option<Vec<DVec3>>,
+    /// Per render vertex texture coordinates (`TEXCOORD_0`, glTF convention: v down).
+    pub uvs: Option<Vec<[f64; 2]>>,
+    /// Triangles in render vertex indices, counter-clockwise front faces.
+    pub triangles: Vec<[u32; 3]>,
+    /// For each render vertex, its welded (rig) vertex: the index into [`Rig::rest`].
+    pub render_to_welded: Vec<u32>,
+    /// For each render vertex, its HM08 base.obj vertex (`fatpad face` writes it), if known.
+    pub base_vertex: Option<Vec<u32>>,
+    /// Morph targets (expressions): a name and a position offset per render vertex each.
+    pub targets: Vec<(String, Vec<DVec3>)>,
+    /// The mesh's name.
+    pub name: Option<String>,
+}
+
+impl RiggedFace {
+    /// The face of an imported mesh, the rig being baked on `mesh.welded.mesh`
+    /// (as `fatpad bake` does): render positions, normals, UVs and triangles, the
+    /// render → welded map through the file vertices, and the mesh's name.
+    pub fn from_imported(mesh: &ImportedMesh, base_vertex: Option<Vec<u32>>) -> Self {
+        let welded = &mesh.welded.original_to_welded;
+        Self {
+            positions: mesh.render_positions(),
+            normals: mesh.render.normals.clone(),
+            uvs: mesh.render.uvs.clone(),
+            triangles: mesh.render.triangles.clone(),
+            render_to_welded: mesh
+                .render
+                .file_vertex
+                .iter()
+                .map(|&f| welded.get(f as usize).copied().unwrap_or(u32::MAX))
+                .collect(),
+            base_vertex,
+            targets: Vec::new(),
+            name: mesh.name.clone(),
+        }
+    }
+
+    /// The welded triangles: render triangles mapped through
+    /// [`RiggedFace::render_to_welded`], those that collapse dropped (what
+    /// [`fatpad_core::weld_by_position`] gives, and so [`Rig::triangles`]).
+    pub fn welded_triangles(&self) -> Vec<[u32; 3]> {
+        let map = |i: u32| self.render_to_welded.get(i as usize).copied().unwrap_or(u32::MAX);
+        self.triangles
+            .iter()
+            .map(|t| t.map(map))
+            .filter(|w| w[0] != w[1] && w[1] != w[2] && w[0] != w[2])
+            .collect()
+    }
+}
+
+/// Why a rig file cannot be written or read. Paths (`handles[3].pad`) are relative
+/// to `mesh.extras.fatpad`.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RigFileError {
+    /// A plain glTF (or a face from `fatpad face`): no `mesh.extras.fatpad.schema`.
+    #[error("this glTF has no fatpad rig (mesh.extras.fatpad missing)")]
+    NoRig,
+    /// A rig of another schema version.
+    #[error("rig schema {found} is not supported (this version reads schema {expected})")]
+    Schema {
+        /// `mesh.extras.fatpad.schema` as found.
+        found: u64,
+        /// [`RIG_SCHEMA`].
+        expected: u32,
+    },
+    /// A field that is missing, of the wrong kind, out of range or inconsistent.
+    #[error("rig field {path}: {reason}")]
+    Field {
+        /// Where, e.g. `handles[3].pad`.
+        path: String,
+        /// What is wrong, e.g. `40 out of range (30 pads)`.
+        reason: String,
+    },
+    /// An accessor a field refers to is missing, of the wrong type or count, or unreadable.
+    #[error("rig field {path}: accessor {accessor}: {reason}")]
+    Accessor {
+        /// The referring field.
+        path: String,
+        /// The accessor index.
+        accessor: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A morph target that cannot be read.
+    #[error("morph target {target}: {reason}")]
+    Target {
+        /// Target number.
+        target: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A cage that is not a valid Green-coordinate cage (open, inward, degenerate…).
+    #[error("cage `{cage}`: {source}")]
+    Green {
+        /// The cage's name.
+        cage: String,
+        /// Why.
+        source: GreenError,
+    },
+    /// The glTF itself cannot be read.
+    #[error(transparent)]
+    Import(#[from] ImportError),
+    /// The face cannot be written as glTF.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+}
+
+fn field(path: impl Into<String>, reason: impl Into<String>) -> RigFileError {
+    RigFileError::Field { path: path.into(), reason: reason.into() }
+}
+
+/// `index` is below `count` of `what`, else the typed error `"{index} out of range ({count} {what})"`.
+fn in_range(path: impl FnOnce() -> String, index: u32, count: usize, what: &str) -> Result<(), RigFileError> {
+    if (index as usize) < count {
+        Ok(())
+    } else {
+        Err(field(path(), format!("{index} out of range ({count} {what})")))
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Checks shared by the writer and the reader.
+
+/// Everything [`Rig::deform`], [`Rig::skin_point`] and [`Rig::solve_handle`] index,
+/// in range and consistent; every stored value finite.
+fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
+    let n = rig.rest.len();
+    if let Some(v) = rig.rest.iter().position(|p| !p.is_finite()) {
+        return Err(field("rest", format!("welded vertex {v} is not finite")));
+    }
+    for (t, tri) in rig.triangles.iter().enumerate() {
+        for &i in tri {
+            in_range(|| format!("triangles[{t}]"), i, n, "welded vertices")?;
+        }
+    }
+    for (c, rc) in rig.cages.iter().enumerate() {
+        let vertices = rc.cage.vertex_count();
+        if rc.fixed.len() != vertices {
+            return Err(field(
+                format!("cages[{c}].fixed"),
+                format!("{} flags for {vertices} cage vertices", rc.fixed.len()),
+            ));
+        }
+    }
+    // Sorted vertex sets: memory proportional to the pads, whatever the vertex count.
+    let mut pad_sets: Vec<Vec<u32>> = Vec::with_capacity(rig.pads.len());
+    for (p, pad) in rig.pads.iter().enumerate() {
+        in_range(|| format!("pads[{p}].cage"), pad.cage, rig.cages.len(), "cages")?;
+        for (i, &v) in pad.vertices.iter().enumerate() {
+            in_range(|| format!("pads[{p}].vertices[{i}]"), v, n, "welded vertices")?;
+        }
+        let mut set = pad.vertices.clone();
+        set.sort_unstable();
+        set.dedup();
+        for (i, &(v, m)) in pad.movable.iter().enumerate() {
+            if set.binary_search(&v).is_err() {
+                return Err(field(
+                    format!("pads[{p}].movable.vertices[{i}]"),
+                    format!("{v} is not a vertex of the pad"),
+                ));
+            }
+            if !(0.0..=1.0).contains(&m) {
+                return Err(field(format!("pads[{p}].movable.m[{i}]"), format!("{m} is not in [0, 1]")));
+            }
+        }
+        pad_sets.push(set);
+    }
+    let mut names = HashSet::with_capacity(rig.handles.len());
+    for (h, handle) in rig.handles.iter().enumerate() {
+        let at = |f: &str| format!("handles[{h}].{f}");
+        if !names.insert(handle.name.as_str()) {
+            return Err(field(at("name"), format!("`{}` is used by an earlier handle", handle.name)));
+        }
+        in_range(|| at("vertex"), handle.vertex, n, "welded vertices")?;
+        if let Some(twin) = handle.twin {
+            in_range(|| at("twin"), twin, rig.handles.len(), "handles")?;
+        }
+        in_range(|| at("pad"), handle.pad, rig.pads.len(), "pads")?;
+        in_range(|| at("cage"), handle.cage, rig.cages.len(), "cages")?;
+        let pad_cage = rig.pads[handle.pad as usize].cage;
+        if handle.cage != pad_cage {
+            return Err(field(at("cage"), format!("{} but its pad is on cage {pad_cage}", handle.cage)));
+        }
+        let cage = &rig.cages[handle.cage as usize].cage;
+        in_range(|| at("cageVertex"), handle.cage_vertex, cage.vertex_count(), "cage vertices")?;
+        if !handle.skin_factor.is_finite() {
+            return Err(field(at("skinFactor"), "not finite"));
+        }
+    }
+    if rig.coordinates.len() != rig.handles.len() {
+        return Err(field(
+            "coordinates",
+            format!("{} entries for {} handles", rig.coordinates.len(), rig.handles.len()),
+        ));
+    }
+    for (h, c) in rig.coordinates.iter().enumerate() {
+        let at = |f: &str| format!("coordinates[{h}].{f}");
+        let handle = &rig.handles[h];
+        let cage = &rig.cages[handle.cage as usize].cage;
+        let k = c.vertices.len();
+        for (name, len) in [("weights", c.weights.len()), ("phi", c.phi.len())] {
+            if len != k {
+                return Err(field(at(name), format!("{len} values for {k} vertices")));
+            }
+        }
+        let psi = k.checked_mul(c.faces.len());
+        if psi != Some(c.psi.len()) {
+            return Err(field(
+                at("psi"),
+                format!("{} values for {k} vertices × {} faces", c.psi.len(), c.faces.len()),
+            ));
+        }
+        for (i, &f) in c.faces.iter().enumerate() {
+            in_range(|| format!("coordinates[{h}].faces[{i}]"), f, cage.face_count(), "cage faces")?;
+        }
+        let pad = &pad_sets[handle.pad as usize];
+        for (i, &v) in c.vertices.iter().enumerate() {
+            if pad.binary_search(&v).is_err() {
+                return Err(field(
+                    format!("coordinates[{h}].vertices[{i}]"),
+                    format!("{v} is not a vertex of pad {}", handle.pad),
+                ));
+            }
+        }
+        if let Some((i, w)) = c.weights.iter().enumerate().find(|(_, w)| !(0.0..=1.0).contains(*w)) {
+            return Err(field(format!("coordinates[{h}].weights[{i}]"), format!("{w} is not in [0, 1]")));
+        }
+        for (name, values) in [("phi", &c.phi), ("psi", &c.psi)] {
+            if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+                return Err(field(format!("coordinates[{h}].{name}[{i}]"), "not finite"));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The face fits the rig: every welded vertex has a render vertex at its exact
+/// position, and the welded triangles are the rig's.
+fn check_face(face: &RiggedFace, rig: &Rig) -> Result<(), RigFileError> {
+    let (r, n) = (face.positions.len(), rig.rest.len());
+    if face.render_to_welded.len() != r {
+        return Err(field(
+            "renderToWelded",
+            format!("{} entries for {r} render vertices", face.render_to_welded.len()),
+        ));
+    }
+    let mut seen = vec![false; n];
+    for (i, &w) in face.render_to_welded.iter().enumerate() {
+        in_range(|| format!("renderToWelded[{i}]"), w, n, "welded vertices")?;
+        if face.positions[i] != rig.rest[w as usize] {
+            return Err(field(
+                format!("renderToWelded[{i}]"),
+                format!(
+                    "render vertex {i} is at {} but welded vertex {w} of the rig is at {}",
+                    face.positions[i], rig.rest[w as usize]
+                ),
+            ));
+        }
+        seen[w as usize] = true;
+    }
+    if let Some(w) = seen.iter().position(|s| !s) {
+        return Err(field("renderToWelded", format!("no render vertex maps to welded vertex {w}")));
+    }
+    if let Some(base) = &face.base_vertex {
+        if base.len() != r {
+            return Err(field(
+                "baseVertexAccessor",
+                format!("{} entries for {r} render vertices", base.len()),
+            ));
+        }
+    }
+    let welded = face.welded_triangles();
+    if welded != rig.triangles {
+        let t = welded
+            .iter()
+            .zip(&rig.triangles)
+            .position(|(a, b)| a != b)
+            .unwrap_or(welded.len().min(rig.triangles.len()));
+        return Err(field(
+            "triangles",
+            format!(
+                "the rig's triangles ({}) differ from the face's, mapped through renderToWelded ({}), at triangle {t}",
+                rig.triangles.len(),
+                welded.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
+// Writing.
+
+/// `values` as f32, or a field error naming the first that overflows f32.
+fn f32s(path: &str, values: &[f64]) -> Result<Vec<f32>, RigFileError> {
+    let v: Vec<f32> = values.iter().map(|&x| x as f32).collect();
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(v),
+        Some(i) => Err(field(format!("{path}[{i}]"), format!("{} is not finite in f32", values[i]))),
+    }
+}
+
+/// The accessor index of a new u32 accessor, or `[]` for an empty list (glTF
+/// accessors hold at least one element).
+fn u32_field(b: &mut Buffers, path: &str, values: &[u32]) -> Value {
+    if values.is_empty() {
+        json!([])
+    } else {
+        json!(b.u32_scalars(values, &format!("fatpad.{path}")))
+    }
+}
+
+/// Like [`u32_field`] for f32 values, `components` (1 or 3) per element.
+fn f32_field(b: &mut Buffers, path: &str, values: &[f64], components: usize) -> Result<Value, RigFileError> {
+    if values.is_empty() {
+        return Ok(json!([]));
+    }
+    Ok(json!(b.f32_elements(&f32s(path, values)?, components, &format!("fatpad.{path}"))))
+}
+
+/// `mesh.extras` of a rig file; the accessors go into `b`.
+fn rig_extras(face: &RiggedFace, rig: &Rig, b: &mut Buffers) -> Result<Value, RigFileError> {
+    let mut fatpad = Map::new();
+    fatpad.insert("schema".into(), json!(RIG_SCHEMA));
+    fatpad.insert("units".into(), json!(RIG_UNITS));
+    fatpad.insert("weldedVertexCount".into(), json!(rig.rest.len()));
+    fatpad.insert("renderToWelded".into(), u32_field(b, "renderToWelded", &face.render_to_welded));
+    if let Some(base) = &face.base_vertex {
+        fatpad.insert("baseVertexAccessor".into(), u32_field(b, "baseVertex", base));
+    }
+    let mut pads = Vec::with_capacity(rig.pads.len());
+    for (p, pad) in rig.pads.iter().enumerate() {
+        let mut o = json!({
+            "name": pad.name,
+            "cage": pad.cage,
+            "vertices": u32_field(b, &format!("pads[{p}].vertices"), &pad.vertices),
+        });
+        if !pad.movable.is_empty() {
+            let (v, m): (Vec<u32>, Vec<f64>) = pad.movable.iter().copied().unzip();
+            o["movable"] = json!({
+                "vertices": u32_field(b, &format!("pads[{p}].movable.vertices"), &v),
+                "m": f32_field(b, &format!("pads[{p}].movable.m"), &m, 1)?,
+            });
+        }
+        pads.push(o);
+    }
+    fatpad.insert("pads".into(), json!(pads));
+    let handles: Vec<Value> = rig
+        .handles
+        .iter()
+        .map(|h| {
+            let mut o = json!({
+                "name": h.name,
+                "vertex": h.vertex,
+                "pad": h.pad,
+                "cage": h.cage,
+                "cageVertex": h.cage_vertex,
+                // f32 like every stored value: the JSON decimal then reads back exactly.
+                "skinFactor": f64::from(h.skin_factor as f32),
+            });
+            if let Some(twin) = h.twin {
+                o["twin"] = json!(twin);
+            }
+            o
+        })
+        .collect();
+    fatpad.insert("handles".into(), json!(handles));
+    let mut cages = Vec::with_capacity(rig.cages.len());
+    for (c, rc) in rig.cages.iter().enumerate() {
+        let vertices: Vec<f64> = rc.cage.vertices().iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let triangles: Vec<u32> = rc.cage.triangles().iter().flatten().copied().collect();
+        let fixed: Vec<u8> = rc.fixed.iter().map(|&f| u8::from(f)).collect();
+        cages.push(json!({
+            "name": rc.name,
+            "vertices": f32_field(b, &format!("cages[{c}].vertices"), &vertices, 3)?,
+            "triangles": u32_field(b, &format!("cages[{c}].triangles"), &triangles),
+            "fixed": if fixed.is_empty() { json!([]) } else { json!(b.u8_scalars(&fixed, &format!("fatpad.cages[{c}].fixed"))) },
+        }));
+    }
+    fatpad.insert("cages".into(), json!(cages));
+    let mut coordinates = Vec::with_capacity(rig.coordinates.len());
+    for (h, c) in rig.coordinates.iter().enumerate() {
+        let at = |f: &str| format!("coordinates[{h}].{f}");
+        coordinates.push(json!({
+            "vertices": u32_field(b, &at("vertices"), &c.vertices),
+            "weights": f32_field(b, &at("weights"), &c.weights, 1)?,
+            "phi": f32_field(b, &at("phi"), &c.phi, 1)?,
+            "faces": c.faces,
+            "psi": f32_field(b, &at("psi"), &c.psi, 1)?,
+        }));
+    }
+    fatpad.insert("coordinates".into(), json!(coordinates));
+    Ok(json!({ "fatpad": fatpad }))
+}
+
+/// The glTF document of a rig file and its binary buffer.
+fn rig_document(face: &RiggedFace, rig: &Rig) -> Result<(Value, Vec<u8>), RigFileError> {
+    check_face(face, rig)?;
+    check_rig(rig)?;
+    let mesh = GlbMesh {
+        positions: face.positions.clone(),
+        triangles: face.triangles.clone(),
+        normals: face.normals.clone(),
+        uvs: face.uvs.clone(),
+        name: face.name.clone(),
+        extras: None,
+        targets: face.targets.clone(),
+    };
+    document_with(&mesh, |b| rig_extras(face, rig, b).map(Some))
+}
+
+/// A rig file as binary glTF (`.glb`): the face as one mesh with one primitive
+/// (`POSITION`, optional `NORMAL`, `TEXCOORD_0`, morph targets) and the rig in
+/// `mesh.extras.fatpad` (see `docs/rig-format.md`). Checks that the face fits the
+/// rig and that every index of the rig is in range, so the file reads back.
+pub fn write_rig_glb(face: &RiggedFace, rig: &Rig) -> Result<Vec<u8>, RigFileError> {
+    let (doc, bin) = rig_document(face, rig)?;
+    Ok(assemble_glb(doc.to_string().as_bytes(), Some(&bin))?)
+}
+
+/// The same rig file as [`write_rig_glb`] as `.gltf` JSON with the buffer in a data URI.
+pub fn write_rig_gltf_embedded(face: &RiggedFace, rig: &Rig) -> Result<String, RigFileError> {
+    let (mut doc, bin) = rig_document(face, rig)?;
+    doc["buffers"][0]["uri"] = json!(encode_data_uri(&bin));
+    Ok(doc.to_string())
+}
+
+// ---------------------------------------------------------------------------
+// Reading.
+
+/// What an accessor referenced from the rig must hold.
+#[derive(Clone, Copy)]
+enum Kind {
+    /// `SCALAR` of unsigned integers (u8, u16 or u32), not normalized.
+    Indices,
+    /// `SCALAR` float.
+    Scalars,
+    /// `VEC3` float.
+    Vec3s,
+}
+
+struct Reader<'b, 'a> {
+    asset: &'b GltfAsset<'a>,
+}
+
+fn get<'v>(object: &'v Value, key: &str, path: &str) -> Result<&'v Value, RigFileError> {
+    object.get(key).ok_or_else(|| field(join(path, key), "missing"))
+}
+
+fn join(path: &str, key: &str) -> String {
+    if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    }
+}
+
+fn as_u32(value: &Value, path: &str) -> Result<u32, RigFileError> {
+    value
+        .as_u64()
+        .and_then(|v| u32::try_from(v).ok())
+        .ok_or_else(|| field(path, format!("{value} is not an integer in 0..2^32")))
+}
+
+fn as_str<'v>(value: &'v Value, path: &str) -> Result<&'v str, RigFileError> {
+    value.as_str().ok_or_else(|| field(path, "not a string"))
+}
+
+fn as_array<'v>(value: &'v Value, path: &str) -> Result<&'v [Value], RigFileError> {
+    value.as_array().map(Vec::as_slice).ok_or_else(|| field(path, "not an array"))
+}
+
+impl Reader<'_, '_> {
+    /// The values of the accessor `value` refers to (`[]`: none), checked against
+    /// `kind` and, if given, its element count.
+    fn accessor(
+        &self,
+        value: &Value,
+        path: &str,
+        kind: Kind,
+        count: Option<usize>,
+    ) -> Result<Vec<f64>, RigFileError> {
+        if value.as_array().is_some_and(Vec::is_empty) {
+            return match count {
+                Some(c) if c > 0 => Err(field(path, format!("empty, but {c} elements are needed"))),
+                _ => Ok(Vec::new()),
+            };
+        }
+        let index = value
+            .as_u64()
+            .and_then(|v| usize::try_from(v).ok())
+            .ok_or_else(|| field(path, format!("{value} is not an accessor index (or [] when empty)")))?;
+        let err = |reason: String| RigFileError::Accessor { path: path.to_string(), accessor: index, reason };
+        if let Some((ty, ct, normalized)) = self.asset.accessor_type(index) {
+            let ok = match kind {
+                Kind::Indices => {
+                    ty == Type::Scalar
+                        && matches!(ct, ComponentType::U8 | ComponentType::U16 | ComponentType::U32)
+                        && !normalized
+                }
+                Kind::Scalars => ty == Type::Scalar && ct == ComponentType::F32,
+                Kind::Vec3s => ty == Type::Vec3 && ct == ComponentType::F32,
+            };
+            if !ok {
+                let want = match kind {
+                    Kind::Indices => "SCALAR unsigned integers",
+                    Kind::Scalars => "SCALAR FLOAT",
+                    Kind::Vec3s => "VEC3 FLOAT",
+                };
+                let norm = if normalized { " normalized" } else { "" };
+                return Err(err(format!("must be {want}, not {} {ct:?}{norm}", type_name(ty))));
+            }
+        }
+        let data = self.asset.read_accessor_from(index, path).map_err(|e| match e {
+            ImportError::InvalidAccessor { reason, .. } => err(reason),
+            other => err(other.to_string()),
+        })?;
+        if let Some(c) = count.filter(|&c| c != data.count) {
+            return Err(err(format!("{} elements, {c} expected", data.count)));
+        }
+        if let Some(i) = data.values.iter().position(|v| !v.is_finite()) {
+            return Err(err(format!("value {i} is not finite")));
+        }
+        Ok(data.values)
+    }
+
+    /// Unsigned integers (exact in f64).
+    fn indices(&self, value: &Value, path: &str, count: Option<usize>) -> Result<Vec<u32>, RigFileError> {
+        Ok(self.accessor(value, path, Kind::Indices, count)?.into_iter().map(|v| v as u32).collect())
+    }
+}
+
+/// Reads a rig file: `.glb` or `.gltf`, its buffers in the glb BIN chunk, data URIs
+/// or external files that `external` loads by URI. The rig is in the first mesh.
+/// Every index and count is checked; only the cages' normals and areas are computed.
+pub fn read_rig(
+    bytes: &[u8],
+    external: &dyn Fn(&str) -> Option<Vec<u8>>,
+) -> Result<(RiggedFace, Rig), RigFileError> {
+    let asset = GltfAsset::parse(bytes, external)?;
+    let mesh = asset.import_mesh(&MeshSelector::First)?;
+    let fatpad = mesh.extras.as_ref().and_then(|e| e.get("fatpad")).ok_or(RigFileError::NoRig)?;
+    // `fatpad face` writes extras.fatpad without a schema: a face, not yet a rig.
+    let schema = fatpad.get("schema").ok_or(RigFileError::NoRig)?;
+    let found =
+        schema.as_u64().ok_or_else(|| field("schema", format!("{schema} is not a version number")))?;
+    if found != u64::from(RIG_SCHEMA) {
+        return Err(RigFileError::Schema { found, expected: RIG_SCHEMA });
+    }
+    let units = as_str(get(fatpad, "units", "")?, "units")?;
+    if units != RIG_UNITS {
+        return Err(field("units", format!("\"{units}\", expected \"{RIG_UNITS}\"")));
+    }
+    let r = Reader { asset: &asset };
+    let positions = mesh.render_positions();
+    let count = positions.len();
+
+    // Welded vertices: each at the position of its render vertices, which agree.
+    let n = as_u32(get(fatpad, "weldedVertexCount", "")?, "weldedVertexCount")? as usize;
+    if n == 0 || n > count {
+        return Err(field("weldedVertexCount", format!("{n}, but there are {count} render vertices")));
+    }
+    let render_to_welded = r.indices(get(fatpad, "renderToWelded", "")?, "renderToWelded", Some(count))?;
+    let mut rest: Vec<Option<DVec3>> = vec![None; n];
+    for (i, &w) in render_to_welded.iter().enumerate() {
+        in_range(|| format!("renderToWelded[{i}]"), w, n, "welded vertices")?;
+        match rest[w as usize] {
+            None => rest[w as usize] = Some(positions[i]),
+            Some(p) if p == positions[i] => {}
+            Some(p) => {
+                return Err(field(
+                    format!("renderToWelded[{i}]"),
+                    format!(
+                        "render vertex {i} at {} and an earlier one at {p} map to welded vertex {w}",
+                        positions[i]
+                    ),
+                ))
+            }
+        }
+    }
+    let rest = rest
+        .into_iter()
+        .enumerate()
+        .map(|(w, p)| {
+            p.ok_or_else(|| field("renderToWelded", format!("no render vertex maps to welded vertex {w}")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let base_vertex = match fatpad.get("baseVertexAccessor") {
+        Some(v) => Some(r.indices(v, "baseVertexAccessor", Some(count))?),
+        None => None,
+    };
+
+    let mut pads = Vec::new();
+    for (p, v) in as_array(get(fatpad, "pads", "")?, "pads")?.iter().enumerate() {
+        let at = format!("pads[{p}]");
+        let mut movable = Vec::new();
+        if let Some(m) = v.get("movable") {
+            let at = join(&at, "movable");
+            let vertices = r.indices(get(m, "vertices", &at)?, &join(&at, "vertices"), None)?;
+            let values =
+                r.accessor(get(m, "m", &at)?, &join(&at, "m"), Kind::Scalars, Some(vertices.len()))?;
+            movable = vertices.into_iter().zip(values).collect();
+        }
+        pads.push(Pad {
+            name: as_str(get(v, "name", &at)?, &join(&at, "name"))?.to_string(),
+            cage: as_u32(get(v, "cage", &at)?, &join(&at, "cage"))?,
+            vertices: r.indices(get(v, "vertices", &at)?, &join(&at, "vertices"), None)?,
+            movable,
+        });
+    }
+
+    let mut handles = Vec::new();
+    for (h, v) in as_array(get(fatpad, "handles", "")?, "handles")?.iter().enumerate() {
+        let at = format!("handles[{h}]");
+        let u = |key: &str| as_u32(get(v, key, &at)?, &join(&at, key));
+        let twin = match v.get("twin") {
+            None | Some(Value::Null) => None,
+            Some(t) => Some(as_u32(t, &join(&at, "twin"))?),
+        };
+        let skin = get(v, "skinFactor", &at)?;
+        let skin_factor = skin.as_f64().ok_or_else(|| field(join(&at, "skinFactor"), "not a number"))?;
+        handles.push(Handle {
+            name: as_str(get(v, "name", &at)?, &join(&at, "name"))?.to_string(),
+            vertex: u("vertex")?,
+            twin,
+            pad: u("pad")?,
+            cage: u("cage")?,
+            cage_vertex: u("cageVertex")?,
+            skin_factor: f64::from(skin_factor as f32),
+        });
+    }
+
+    let mut cages = Vec::new();
+    for (c, v) in as_array(get(fatpad, "cages", "")?, "cages")?.iter().enumerate() {
+        let at = format!("cages[{c}]");
+        let name = as_str(get(v, "name", &at)?, &join(&at, "name"))?.to_string();
+        let vertices = r.accessor(get(v, "vertices", &at)?, &join(&at, "vertices"), Kind::Vec3s, None)?;
+        let vertices: Vec<DVec3> = vertices.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect();
+        let corners = r.indices(get(v, "triangles", &at)?, &join(&at, "triangles"), None)?;
+        if corners.len() % 3 != 0 {
+            return Err(field(
+                join(&at, "triangles"),
+                format!("{} indices is not a multiple of 3", corners.len()),
+            ));
+        }
+        let triangles: Vec<[u32; 3]> = corners.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+        let fixed = r.indices(get(v, "fixed", &at)?, &join(&at, "fixed"), Some(vertices.len()))?;
+        let fixed = fixed
+            .iter()
+            .enumerate()
+            .map(|(i, &f)| match f {
+                0 => Ok(false),
+                1 => Ok(true),
+                _ => Err(field(format!("{at}.fixed[{i}]"), format!("{f} is not 0 or 1"))),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let cage = Cage::new(TriMesh::new(vertices, triangles))
+            .map_err(|source| RigFileError::Green { cage: name.clone(), source })?;
+        cages.push(RigCage { name, cage, fixed });
+    }
+
+    let mut coordinates = Vec::new();
+    for (h, v) in as_array(get(fatpad, "coordinates", "")?, "coordinates")?.iter().enumerate() {
+        let at = format!("coordinates[{h}]");
+        let key = |k: &str| join(&at, k);
+        let vertices = r.indices(get(v, "vertices", &at)?, &key("vertices"), None)?;
+        let k = vertices.len();
+        let faces = as_array(get(v, "faces", &at)?, &key("faces"))?
+            .iter()
+            .enumerate()
+            .map(|(i, f)| as_u32(f, &format!("{at}.faces[{i}]")))
+            .collect::<Result<Vec<_>, _>>()?;
+        let psi_count = k.checked_mul(faces.len()).ok_or_else(|| field(key("psi"), "too many values"))?;
+        coordinates.push(HandleCoordinates {
+            weights: r.accessor(get(v, "weights", &at)?, &key("weights"), Kind::Scalars, Some(k))?,
+            phi: r.accessor(get(v, "phi", &at)?, &key("phi"), Kind::Scalars, Some(k))?,
+            psi: r.accessor(get(v, "psi", &at)?, &key("psi"), Kind::Scalars, Some(psi_count))?,
+            vertices,
+            faces,
+        });
+    }
+
+    let face = RiggedFace {
+        targets: read_targets(&asset, mesh.extras.as_ref(), count)?,
+        positions,
+        normals: mesh.render.normals,
+        uvs: mesh.render.uvs,
+        triangles: mesh.render.triangles,
+        render_to_welded,
+        base_vertex,
+        name: mesh.name,
+    };
+    let rig = Rig { triangles: face.welded_triangles(), rest, pads, handles, cages, coordinates };
+    check_rig(&rig)?;
+    Ok((face, rig))
+}
+
+/// [`read_rig`] for a self-contained file (`.glb`, or `.gltf` with data URIs).
+pub fn read_rig_glb(bytes: &[u8]) -> Result<(RiggedFace, Rig), RigFileError> {
+    read_rig(bytes, &no_external)
+}
+
+/// The first mesh's morph targets, concatenated over its triangle primitives in
+/// the importer's order; names from `mesh.extras.targetNames` (else `target <i>`).
+/// A target without `POSITION` offsets nothing.
+fn read_targets(
+    asset: &GltfAsset<'_>,
+    extras: Option<&Value>,
+    count: usize,
+) -> Result<Vec<(String, Vec<DVec3>)>, RigFileError> {
+    let Some(mesh) = asset.root().meshes.first() else { return Ok(Vec::new()) };
+    let kept: Vec<_> = mesh
+        .primitives
+        .iter()
+        .filter(|p| {
+            matches!(p.mode, Checked::Valid(Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan))
+        })
+        .collect();
+    let per_primitive: Vec<usize> = kept.iter().map(|p| p.targets.as_ref().map_or(0, Vec::len)).collect();
+    let Some(&targets) = per_primitive.first() else { return Ok(Vec::new()) };
+    if let Some(i) = per_primitive.iter().position(|&t| t != targets) {
+        return Err(RigFileError::Target {
+            target: 0,
+            reason: format!(
+                "triangle primitive {i} has {} targets, the first has {targets}",
+                per_primitive[i]
+            ),
+        });
+    }
+    let names = extras.and_then(|e| e.get("targetNames")).and_then(Value::as_array);
+    let mut out = Vec::with_capacity(targets);
+    for t in 0..targets {
+        let err = |reason: String| RigFileError::Target { target: t, reason };
+        let mut deltas = Vec::with_capacity(count);
+        for prim in &kept {
+            let vertices = prim
+                .attributes
+                .get(&Checked::Valid(gltf::json::mesh::Semantic::Positions))
+                .and_then(|a| asset.root().accessors.get(a.value()))
+                .map_or(0, |a| a.count.0 as usize);
+            let target = prim.targets.as_ref().and_then(|ts| ts.get(t));
+            match target.and_then(|target| target.positions) {
+                None => deltas.extend(std::iter::repeat_n(DVec3::ZERO, vertices.min(count))),
+                Some(index) => {
+                    let index = index.value();
+                    match asset.accessor_type(index) {
+                        Some((Type::Vec3, ComponentType::F32, _)) | None => {}
+                        Some((ty, ct, _)) => {
+                            return Err(err(format!(
+                                "POSITION accessor {index} is {} {ct:?}, not VEC3 FLOAT",
+                                type_name(ty)
+                            )))
+                        }
+                    }
+                    let data = asset
+                        .read_accessor_from(index, &format!("morph target {t} POSITION"))
+                        .map_err(|e| err(e.to_string()))?;
+                    if data.count != vertices {
+                        return Err(err(format!("{} offsets for {vertices} vertices", data.count)));
+                    }
+                    deltas.extend(data.values.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])));
+                }
+            }
+            if deltas.len() > count {
+                break;
+            }
+        }
+        if deltas.len() != count {
+            return Err(err(format!("{} offsets for {count} render vertices", deltas.len())));
+        }
+        if deltas.iter().any(|d| !d.is_finite()) {
+            return Err(err("an offset is not finite".into()));
+        }
+        let name = names
+            .and_then(|n| n.get(t))
+            .and_then(Value::as_str)
+            .map_or_else(|| format!("target {t}"), str::to_string);
+        out.push((name, deltas));
+    }
+    Ok(out)
+}

@@ -1,0 +1,535 @@
+//! The rig inside glTF: a rig baked on a synthetic face is written as glb and read
+//! back with the same pads, handles, cages and poses; broken files give typed errors
+//! naming the field; no input makes the reader panic.
+//!
+//! Set `FATPAD_RIG_GLB_OUT=<dir>` to keep `rig.glb` and `rig-targets.glb` there,
+//! for the Khronos validator (`scripts/face/validate-gltf.mjs`).
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::OnceLock;
+
+use fatpad_core::cage::CageRegion;
+use fatpad_core::rig::{bake, BakeParams, HandleSpec, PadSpec, Pose, Rig};
+use fatpad_core::rng::SplitMix64;
+use fatpad_core::{shapes, DVec3, TriMesh};
+use fatpad_gltf::{
+    assemble_glb, no_external, read_gltf, read_rig_glb, write_glb, write_rig_glb, write_rig_gltf_embedded,
+    GlbMesh, GltfAsset, MeshSelector, RigFileError, RiggedFace, RIG_SCHEMA,
+};
+use serde_json::{json, Value};
+
+const N: usize = 41;
+/// Grid column whose vertices carry two UVs (a seam): render vertices ≠ welded.
+const SEAM: usize = 20;
+
+/// A face-like dome (a 41×41 grid over 16 cm bent toward +Z) with four pads, upper
+/// and lower, left and right, two handles each (the core's rig test fixture).
+fn dome() -> (TriMesh, Vec<PadSpec>) {
+    let mut face = shapes::grid(N, N, 0.16, 0.0, 0);
+    for p in &mut face.positions {
+        p.x -= 0.08;
+        p.y -= 0.08;
+        p.z = 0.1 * (1.0 - (p.x * p.x + p.y * p.y) / 0.04).max(0.0).sqrt();
+    }
+    let at = |i: usize, j: usize| (j * N + i) as u32;
+    let region = |i0: usize, i1: usize, j0: usize, j1: usize| -> Vec<u32> {
+        (j0..=j1).flat_map(|j| (i0..=i1).map(move |i| at(i, j))).collect()
+    };
+    let handle = |name: &str, i, j, twin: &str| HandleSpec {
+        name: name.into(),
+        vertex: at(i, j),
+        twin: Some(twin.into()),
+    };
+    let pads = vec![
+        PadSpec {
+            name: "upper.L".into(),
+            cage: CageRegion::Upper,
+            vertices: region(4, 21, 21, 36),
+            movable_border: vec![],
+            handles: vec![handle("u.L.a", 12, 28, "u.R.a"), handle("u.L.b", 16, 24, "u.R.b")],
+        },
+        PadSpec {
+            name: "upper.R".into(),
+            cage: CageRegion::Upper,
+            vertices: region(19, 36, 21, 36),
+            movable_border: vec![],
+            handles: vec![handle("u.R.a", 28, 28, "u.L.a"), handle("u.R.b", 24, 24, "u.L.b")],
+        },
+        PadSpec {
+            name: "lower.L".into(),
+            cage: CageRegion::Lower,
+            vertices: region(4, 21, 4, 19),
+            movable_border: (4..=21).map(|i| at(i, 19)).collect(),
+            handles: vec![handle("l.L.a", 12, 12, "l.R.a"), handle("l.L.b", 16, 16, "l.R.b")],
+        },
+        PadSpec {
+            name: "lower.R".into(),
+            cage: CageRegion::Lower,
+            vertices: region(19, 36, 4, 19),
+            movable_border: (19..=36).map(|i| at(i, 19)).collect(),
+            handles: vec![handle("l.R.a", 28, 12, "l.L.a"), handle("l.R.b", 24, 16, "l.L.b")],
+        },
+    ];
+    (face, pads)
+}
+
+/// The dome as a renderer draws it: column `SEAM` is split (its vertices appear
+/// twice, with two UVs), normals of the ellipsoid, a base-vertex map.
+fn render_face(face: &TriMesh) -> RiggedFace {
+    let welded = face.positions.len();
+    let mut positions = face.positions.clone();
+    let mut render_to_welded: Vec<u32> = (0..welded as u32).collect();
+    let mut uvs: Vec<[f64; 2]> =
+        (0..welded).map(|v| [(v % N) as f64 / 40.0, (v / N) as f64 / 40.0]).collect();
+    let mut duplicate = vec![u32::MAX; welded];
+    for j in 0..N {
+        let w = j * N + SEAM;
+        duplicate[w] = positions.len() as u32;
+        positions.push(face.positions[w]);
+        render_to_welded.push(w as u32);
+        uvs.push([0.75, j as f64 / 40.0]);
+    }
+    // Cells right of the seam use the duplicates (two triangles per cell, in cell order).
+    let triangles = face
+        .triangles
+        .iter()
+        .enumerate()
+        .map(|(t, tri)| {
+            if (t / 2) % (N - 1) >= SEAM {
+                tri.map(|v| if duplicate[v as usize] != u32::MAX { duplicate[v as usize] } else { v })
+            } else {
+                *tri
+            }
+        })
+        .collect();
+    let normals =
+        positions.iter().map(|p| DVec3::new(p.x / 0.04, p.y / 0.04, p.z / 0.01).normalize()).collect();
+    RiggedFace {
+        base_vertex: Some((0..positions.len() as u32).map(|r| 1000 + r).collect()),
+        positions,
+        normals: Some(normals),
+        uvs: Some(uvs),
+        triangles,
+        render_to_welded,
+        targets: Vec::new(),
+        name: Some("dome".into()),
+    }
+}
+
+struct Fixture {
+    rig: Rig,
+    face: RiggedFace,
+    glb: Vec<u8>,
+}
+
+fn fixture() -> &'static Fixture {
+    static FIXTURE: OnceLock<Fixture> = OnceLock::new();
+    FIXTURE.get_or_init(|| {
+        let (mesh, pads) = dome();
+        let rig = bake(&mesh, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("the dome bakes");
+        let face = render_face(&mesh);
+        let glb = write_rig_glb(&face, &rig).expect("rig glb");
+        Fixture { rig, face, glb }
+    })
+}
+
+fn f32_exact(x: f64) -> f64 {
+    f64::from(x as f32)
+}
+
+fn f32_vec(p: DVec3) -> DVec3 {
+    DVec3::new(f32_exact(p.x), f32_exact(p.y), f32_exact(p.z))
+}
+
+fn random_pose(rig: &Rig, seed: u64) -> Pose {
+    let mut rng = SplitMix64::new(seed);
+    let offsets: BTreeMap<String, DVec3> = rig
+        .handles
+        .iter()
+        .map(|h| {
+            let d = DVec3::new(rng.range(-0.01, 0.01), rng.range(-0.01, 0.01), rng.range(-0.01, 0.01));
+            (h.name.clone(), d)
+        })
+        .collect();
+    Pose { offsets }
+}
+
+/// The glb's JSON document.
+fn json_of(glb: &[u8]) -> Value {
+    let len = u32::from_le_bytes([glb[12], glb[13], glb[14], glb[15]]) as usize;
+    serde_json::from_slice(&glb[20..20 + len]).expect("json chunk")
+}
+
+/// The glb with its JSON replaced by `edit` of it (same BIN chunk).
+fn edited(glb: &[u8], edit: impl FnOnce(&mut Value)) -> Vec<u8> {
+    let len = u32::from_le_bytes([glb[12], glb[13], glb[14], glb[15]]) as usize;
+    let mut doc = json_of(glb);
+    edit(&mut doc);
+    let bin = &glb[20 + len + 8..];
+    assemble_glb(doc.to_string().as_bytes(), Some(bin)).expect("glb")
+}
+
+fn field_error(result: Result<(RiggedFace, Rig), RigFileError>) -> (String, String) {
+    match result {
+        Err(RigFileError::Field { path, reason }) => (path, reason),
+        other => panic!("expected a field error, got {:?}", other.map(|_| ())),
+    }
+}
+
+#[test]
+fn a_rig_round_trips_through_glb() {
+    let Fixture { rig, face, glb } = fixture();
+    let (face2, rig2) = read_rig_glb(glb).expect("reads back");
+
+    // The face, up to f32 storage.
+    assert_eq!(face2.positions, face.positions.iter().map(|&p| f32_vec(p)).collect::<Vec<_>>());
+    assert_eq!(face2.triangles, face.triangles);
+    assert_eq!(face2.render_to_welded, face.render_to_welded);
+    assert_eq!(face2.base_vertex, face.base_vertex);
+    assert_eq!(face2.name, face.name);
+    assert_eq!(face2.uvs.as_ref().map(Vec::len), Some(face.positions.len()));
+    assert!(face2.targets.is_empty());
+
+    // The rig: indices exactly, values up to f32 rounding.
+    assert_eq!(rig2.rest, rig.rest.iter().map(|&p| f32_vec(p)).collect::<Vec<_>>());
+    assert_eq!(rig2.triangles, rig.triangles);
+    assert_eq!(rig2.pads.len(), rig.pads.len());
+    for (a, b) in rig2.pads.iter().zip(&rig.pads) {
+        assert_eq!((&a.name, a.cage, &a.vertices), (&b.name, b.cage, &b.vertices));
+        let movable: Vec<(u32, f64)> = b.movable.iter().map(|&(v, m)| (v, f32_exact(m))).collect();
+        assert_eq!(a.movable, movable);
+    }
+    assert!(rig.pads.iter().any(|p| !p.movable.is_empty()), "the fixture has movable borders");
+    assert_eq!(rig2.handles.len(), rig.handles.len());
+    for (a, b) in rig2.handles.iter().zip(&rig.handles) {
+        let mut b = b.clone();
+        b.skin_factor = f32_exact(b.skin_factor);
+        assert_eq!(*a, b);
+    }
+    for (a, b) in rig2.cages.iter().zip(&rig.cages) {
+        assert_eq!(a.name, b.name);
+        assert_eq!(a.fixed, b.fixed);
+        assert_eq!(a.cage.triangles(), b.cage.triangles());
+        assert_eq!(a.cage.vertices(), b.cage.vertices().iter().map(|&p| f32_vec(p)).collect::<Vec<_>>());
+    }
+    assert_eq!(rig2.cages.len(), rig.cages.len());
+    for (a, b) in rig2.coordinates.iter().zip(&rig.coordinates) {
+        assert_eq!((&a.vertices, &a.faces), (&b.vertices, &b.faces));
+        for (x, y) in [(&a.weights, &b.weights), (&a.phi, &b.phi), (&a.psi, &b.psi)] {
+            assert_eq!(*x, y.iter().map(|&v| f32_exact(v)).collect::<Vec<_>>());
+        }
+    }
+
+    // The rest pose is the stored face exactly; a random pose within f32 storage error.
+    assert_eq!(rig2.deform(&Pose::default()).expect("rest"), face2.positions[..rig.rest.len()].to_vec());
+    for seed in [1, 2, 3] {
+        let pose = random_pose(rig, seed);
+        let (a, b) = (rig2.deform(&pose).expect("pose"), rig.deform(&pose).expect("pose"));
+        let worst = a.iter().zip(&b).map(|(p, q)| (*p - *q).length()).fold(0.0, f64::max);
+        // f32 rest positions (~4e-9 m at 10 cm) and f32 coordinates (relative 6e-8 of a
+        // ≤ 2 cm displacement): far below the 1 µm a pose must reproduce.
+        assert!(worst < 1e-6, "pose {seed}: {worst:e} m");
+        assert!(b.iter().zip(&rig.rest).any(|(p, q)| (*p - *q).length() > 1e-3), "the pose moves the face");
+    }
+
+    // An ordinary glTF reader sees the face.
+    let plain = read_gltf(glb, &no_external, MeshSelector::First).expect("plain glTF");
+    assert_eq!(plain.welded.mesh.positions.len(), rig.rest.len());
+    assert_eq!(plain.render.triangles, face.triangles);
+
+    // Writing what was read gives the same file.
+    assert_eq!(write_rig_glb(&face2, &rig2).expect("rewrite"), *glb);
+
+    if let Some(dir) = std::env::var_os("FATPAD_RIG_GLB_OUT") {
+        std::fs::write(std::path::Path::new(&dir).join("rig.glb"), glb).expect("write rig.glb");
+    }
+}
+
+#[test]
+fn large_arrays_are_accessors_not_json_lists() {
+    let doc = json_of(&fixture().glb);
+    let fatpad = &doc["meshes"][0]["extras"]["fatpad"];
+    assert_eq!(fatpad["schema"], json!(RIG_SCHEMA));
+    assert_eq!(fatpad["units"], json!("metres"));
+    assert!(fatpad["renderToWelded"].is_u64());
+    assert!(fatpad["baseVertexAccessor"].is_u64());
+    for key in ["vertices", "triangles", "fixed"] {
+        assert!(fatpad["cages"][0][key].is_u64(), "cages[0].{key}");
+    }
+    assert!(fatpad["pads"][2]["movable"]["m"].is_u64());
+    assert!(fatpad["pads"][0].get("movable").is_none(), "an empty movable border is left out");
+    for key in ["vertices", "weights", "phi", "psi"] {
+        assert!(fatpad["coordinates"][0][key].is_u64(), "coordinates[0].{key}");
+    }
+    // The only JSON lists: cage faces around a handle (a handful).
+    let faces = fatpad["coordinates"][0]["faces"].as_array().expect("faces");
+    assert!(!faces.is_empty() && faces.len() < 20);
+    // Extras accessors are plain SCALAR/VEC3 u8/u32/f32 over 4-aligned views.
+    for v in doc["bufferViews"].as_array().expect("views") {
+        assert_eq!(v["byteOffset"].as_u64().expect("offset") % 4, 0);
+    }
+    let fixed = &doc["accessors"][fatpad["cages"][0]["fixed"].as_u64().expect("index") as usize];
+    assert_eq!(fixed["componentType"], json!(5121));
+}
+
+#[test]
+fn morph_targets_and_embedded_gltf_round_trip() {
+    let Fixture { rig, face, .. } = fixture();
+    let mut face = face.clone();
+    let n = face.positions.len();
+    face.targets = vec![
+        ("jawOpen".into(), (0..n).map(|r| DVec3::new(0.0, -0.001 * (r % 7) as f64, 0.0)).collect()),
+        ("mouthSmile_L".into(), (0..n).map(|r| DVec3::new(0.0005 * (r % 3) as f64, 0.0, 0.0)).collect()),
+    ];
+    let glb = write_rig_glb(&face, rig).expect("glb");
+    let doc = json_of(&glb);
+    assert_eq!(doc["meshes"][0]["weights"], json!([0.0, 0.0]));
+    assert_eq!(doc["meshes"][0]["extras"]["targetNames"], json!(["jawOpen", "mouthSmile_L"]));
+    let target = &doc["accessors"]
+        [doc["meshes"][0]["primitives"][0]["targets"][0]["POSITION"].as_u64().expect("a") as usize];
+    assert!(target["min"].is_array() && target["max"].is_array());
+    let (read, _) = read_rig_glb(&glb).expect("reads");
+    assert_eq!(read.targets.len(), 2);
+    for ((name, d), (name2, d2)) in read.targets.iter().zip(&face.targets) {
+        assert_eq!(name, name2);
+        assert_eq!(*d, d2.iter().map(|&p| f32_vec(p)).collect::<Vec<_>>());
+    }
+    if let Some(dir) = std::env::var_os("FATPAD_RIG_GLB_OUT") {
+        std::fs::write(std::path::Path::new(&dir).join("rig-targets.glb"), &glb).expect("write");
+    }
+
+    let gltf = write_rig_gltf_embedded(&face, rig).expect("gltf");
+    let (face3, rig3) = read_rig_glb(gltf.as_bytes()).expect("embedded reads");
+    assert_eq!(face3, read);
+    assert_eq!(rig3.handles.len(), rig.handles.len());
+
+    // Morph targets on a plain mesh too.
+    let mut mesh = common::split_cube();
+    mesh.targets = vec![("bulge".into(), mesh.positions.iter().map(|p| *p * 0.1).collect())];
+    let cube = write_glb(&mesh).expect("cube");
+    assert_eq!(json_of(&cube)["meshes"][0]["extras"]["targetNames"], json!(["bulge"]));
+    mesh.extras = Some(json!(3));
+    assert!(write_glb(&mesh).is_err(), "targetNames need object extras");
+}
+
+#[test]
+fn plain_gltf_and_faces_have_no_rig() {
+    let cube = write_glb(&common::split_cube()).expect("cube");
+    let err = read_rig_glb(&cube).map(|_| ()).expect_err("no rig");
+    assert!(matches!(err, RigFileError::NoRig));
+    assert_eq!(err.to_string(), "this glTF has no fatpad rig (mesh.extras.fatpad missing)");
+    // What `fatpad face` writes: extras.fatpad without a schema.
+    let face = edited(&fixture().glb, |d| {
+        d["meshes"][0]["extras"] = json!({"fatpad": {"units": "metres", "baseVertexAccessor": 4}});
+    });
+    assert!(matches!(read_rig_glb(&face), Err(RigFileError::NoRig)));
+    let newer = edited(&fixture().glb, |d| d["meshes"][0]["extras"]["fatpad"]["schema"] = json!(2));
+    assert!(matches!(read_rig_glb(&newer), Err(RigFileError::Schema { found: 2, expected: 1 })));
+    // Not glTF at all.
+    assert!(matches!(read_rig_glb(b"hello"), Err(RigFileError::Import(_))));
+}
+
+#[test]
+fn broken_references_name_the_field() {
+    let glb = &fixture().glb;
+    // Reads the fixture with `edit` applied to its `mesh.extras.fatpad`.
+    let case = |edit: &dyn Fn(&mut Value)| {
+        read_rig_glb(&edited(glb, |d| edit(&mut d["meshes"][0]["extras"]["fatpad"])))
+    };
+    let (path, reason) = field_error(case(&|f| f["handles"][3]["pad"] = json!(40)));
+    assert_eq!((path.as_str(), reason.as_str()), ("handles[3].pad", "40 out of range (4 pads)"));
+    let (path, _) = field_error(case(&|f| f["handles"][1]["cage"] = json!(1)));
+    assert_eq!(path, "handles[1].cage", "a handle on another cage than its pad");
+    let (path, reason) = field_error(case(&|f| f["handles"][0]["twin"] = json!(8)));
+    assert_eq!((path.as_str(), reason.as_str()), ("handles[0].twin", "8 out of range (8 handles)"));
+    let (path, _) = field_error(case(&|f| f["handles"][2]["cageVertex"] = json!(100_000)));
+    assert_eq!(path, "handles[2].cageVertex");
+    let (path, _) = field_error(case(&|f| f["handles"][5]["name"] = json!("u.L.a")));
+    assert_eq!(path, "handles[5].name", "duplicate handle names");
+    let (path, _) = field_error(case(&|f| f["pads"][1]["cage"] = json!(2)));
+    assert_eq!(path, "pads[1].cage");
+    let (path, _) = field_error(case(&|f| f["coordinates"][4]["faces"][0] = json!(100_000)));
+    assert_eq!(path, "coordinates[4].faces[0]");
+    let short = case(&|f| f["coordinates"][4]["faces"] = json!([0]));
+    assert!(
+        matches!(&short, Err(RigFileError::Accessor { path, .. }) if path == "coordinates[4].psi"),
+        "ψ no longer has vertices × faces values: {:?}",
+        short.map(|_| ())
+    );
+    let (path, _) = field_error(case(&|f| {
+        let last = f["coordinates"].as_array_mut().expect("array").pop();
+        assert!(last.is_some());
+    }));
+    assert_eq!(path, "coordinates");
+    let (path, _) = field_error(case(&|f| f["weldedVertexCount"] = json!(5)));
+    assert_eq!(path, "renderToWelded[5]");
+    let (path, _) = field_error(case(&|f| f["weldedVertexCount"] = json!(1_000_000_000)));
+    assert_eq!(path, "weldedVertexCount");
+    let (path, reason) = field_error(case(&|f| {
+        f.as_object_mut().expect("object").remove("pads");
+    }));
+    assert_eq!((path.as_str(), reason.as_str()), ("pads", "missing"));
+    let (path, _) = field_error(case(&|f| f["units"] = json!("cm")));
+    assert_eq!(path, "units");
+    // The pad vertices of a lower pad, swapped with an upper one: coordinates fall outside.
+    let (path, reason) = field_error(case(&|f| f["pads"][2]["vertices"] = f["pads"][0]["vertices"].clone()));
+    assert!(
+        path.starts_with("pads[2].movable.vertices") || path.starts_with("coordinates[4].vertices"),
+        "{path}: {reason}"
+    );
+
+    // Accessors of the wrong kind or count, or missing.
+    let accessor = |r: Result<(RiggedFace, Rig), RigFileError>| match r {
+        Err(RigFileError::Accessor { path, accessor, reason }) => (path, accessor, reason),
+        other => panic!("expected an accessor error, got {:?}", other.map(|_| ())),
+    };
+    let (path, accessor_index, _) = accessor(case(&|f| f["pads"][0]["vertices"] = json!(99_999)));
+    assert_eq!((path.as_str(), accessor_index), ("pads[0].vertices", 99_999));
+    let (path, _, reason) =
+        accessor(case(&|f| f["coordinates"][0]["phi"] = f["coordinates"][0]["vertices"].clone()));
+    assert_eq!(path, "coordinates[0].phi");
+    assert!(reason.contains("SCALAR FLOAT"), "{reason}");
+    let (path, _, reason) = accessor(case(&|f| f["renderToWelded"] = f["pads"][0]["vertices"].clone()));
+    assert_eq!(path, "renderToWelded");
+    assert!(reason.contains("expected"), "{reason}");
+    // A cage that is not closed: its triangles cut short.
+    let cut = edited(glb, |d| {
+        let i = d["meshes"][0]["extras"]["fatpad"]["cages"][1]["triangles"].as_u64().expect("index") as usize;
+        let count = d["accessors"][i]["count"].as_u64().expect("count");
+        d["accessors"][i]["count"] = json!(count - 3);
+    });
+    assert!(matches!(read_rig_glb(&cut), Err(RigFileError::Green { cage, .. }) if cage == "lower"));
+}
+
+#[test]
+fn the_writer_refuses_what_would_not_read_back() {
+    let Fixture { rig, face, .. } = fixture();
+    let write = |face: &RiggedFace, rig: &Rig| write_rig_glb(face, rig).map(|_| ());
+    let field = |r: Result<(), RigFileError>| match r {
+        Err(RigFileError::Field { path, .. }) => path,
+        other => panic!("expected a field error, got {other:?}"),
+    };
+    let mut bad = rig.clone();
+    bad.coordinates[0].weights[3] = 1.5;
+    assert_eq!(field(write(face, &bad)), "coordinates[0].weights[3]");
+    let mut bad = rig.clone();
+    bad.coordinates[6].vertices[0] = 0;
+    assert_eq!(field(write(face, &bad)), "coordinates[6].vertices[0]");
+    let mut bad = rig.clone();
+    bad.handles[3].pad = 40;
+    assert_eq!(field(write(face, &bad)), "handles[3].pad");
+    let mut bad = rig.clone();
+    bad.coordinates[2].psi[0] = 1e300;
+    assert_eq!(field(write(face, &bad)), "coordinates[2].psi[0]", "overflows f32");
+    let mut moved = face.clone();
+    moved.positions[7].x += 1e-3;
+    assert_eq!(field(write(&moved, rig)), "renderToWelded[7]");
+    let mut lost = face.clone();
+    lost.render_to_welded[3] = 4;
+    assert_eq!(field(write(&lost, rig)), "renderToWelded[3]");
+    let mut flipped = face.clone();
+    flipped.triangles.swap(0, 1);
+    assert_eq!(field(write(&flipped, rig)), "triangles");
+    let mut short = face.clone();
+    short.base_vertex = Some(vec![0; 3]);
+    assert_eq!(field(write(&short, rig)), "baseVertexAccessor");
+    let mut targets = face.clone();
+    targets.targets = vec![("t".into(), vec![DVec3::ZERO; 3])];
+    assert!(matches!(write(&targets, rig), Err(RigFileError::Export(_))));
+}
+
+#[test]
+fn from_imported_maps_render_to_welded_vertices() {
+    let face = &fixture().face;
+    let glb = write_glb(&GlbMesh {
+        positions: face.positions.clone(),
+        triangles: face.triangles.clone(),
+        uvs: face.uvs.clone(),
+        ..GlbMesh::default()
+    })
+    .expect("glb");
+    let mesh = read_gltf(&glb, &no_external, MeshSelector::First).expect("reads");
+    let imported = RiggedFace::from_imported(&mesh, None);
+    assert_eq!(imported.render_to_welded, face.render_to_welded);
+    assert_eq!(imported.welded_triangles(), mesh.welded.mesh.triangles);
+    assert_eq!(imported.positions.len(), face.positions.len());
+}
+
+// ---------------------------------------------------------------------------
+// No input makes the reader panic.
+
+/// Reads `bytes` as a rig and, if that works, poses it: both must return, not panic.
+fn survives(bytes: &[u8], what: &str) -> bool {
+    let r = catch_unwind(AssertUnwindSafe(|| match read_rig_glb(bytes) {
+        Ok((_, rig)) => {
+            let pose = random_pose(&rig, 7);
+            let _ = rig.deform(&pose);
+            if !rig.handles.is_empty() {
+                let _ = rig.skin_point(&pose, 0);
+            }
+            true
+        }
+        Err(_) => false,
+    }));
+    r.unwrap_or_else(|_| panic!("rig reader panicked on {what}"))
+}
+
+#[test]
+fn truncated_rig_files_never_panic() {
+    let glb = &fixture().glb;
+    let json_end = 20 + u32::from_le_bytes([glb[12], glb[13], glb[14], glb[15]]) as usize;
+    // Every prefix through the JSON chunk's header and end, then a stride through the rest.
+    let prefixes = (0..64).chain(json_end - 64..json_end + 64).chain((0..glb.len()).step_by(997));
+    for n in prefixes {
+        assert!(!survives(&glb[..n.min(glb.len())], &format!("prefix of {n} bytes")) || n >= glb.len());
+    }
+}
+
+#[test]
+fn byte_flipped_rig_files_never_panic() {
+    let glb = &fixture().glb;
+    let json_end = 20 + u32::from_le_bytes([glb[12], glb[13], glb[14], glb[15]]) as usize;
+    let mut rng = SplitMix64::new(0x0F1A_7BAD);
+    let mut ok = 0;
+    for round in 0..1500 {
+        let mut bytes = glb.clone();
+        for _ in 0..1 + rng.below(3) {
+            // Half the flips in the JSON, where the references are; half anywhere.
+            let at = if rng.below(2) == 0 { rng.below(json_end as u64) } else { rng.below(glb.len() as u64) };
+            bytes[at as usize] ^= 1 << rng.below(8);
+        }
+        ok += usize::from(survives(&bytes, &format!("flip round {round}")));
+    }
+    // Flips in vertex data or coordinates still read: the deep paths are reached.
+    eprintln!("{ok} of 1500 flipped files read");
+    assert!((100..1450).contains(&ok), "{ok} of 1500 flipped files read");
+}
+
+#[test]
+fn edited_rig_numbers_never_panic() {
+    let glb = &fixture().glb;
+    let doc = json_of(glb);
+    let text = doc.to_string();
+    let start = text.find("\"fatpad\"").expect("rig");
+    let digits: Vec<usize> = (start..text.len()).filter(|&i| text.as_bytes()[i].is_ascii_digit()).collect();
+    let mut rng = SplitMix64::new(99);
+    let mut ok = 0;
+    for round in 0..1500 {
+        let mut edited_text = text.clone().into_bytes();
+        let at = digits[rng.below(digits.len() as u64) as usize];
+        edited_text[at] = b"0123456789"[rng.below(10) as usize];
+        if rng.below(4) == 0 {
+            edited_text.insert(at, b'9');
+        }
+        let len = u32::from_le_bytes([glb[12], glb[13], glb[14], glb[15]]) as usize;
+        let bytes = assemble_glb(&edited_text, Some(&glb[20 + len + 8..])).expect("glb");
+        ok += usize::from(survives(&bytes, &format!("digit edit round {round}")));
+    }
+    eprintln!("{ok} of 1500 edited files read");
+    assert!((50..1450).contains(&ok), "{ok} of 1500 edited files read");
+    // The asset machinery itself still parses the original.
+    assert!(GltfAsset::parse(glb, &no_external).is_ok());
+}
