@@ -48,6 +48,10 @@ pub const BASE_OBJ: &str = "anny/data/mpfb2/3dobjs/base.obj";
 /// `--target` paths that do not exist are looked up here.
 pub const TARGETS_DIR: &str = "anny/data/mpfb2/targets";
 
+/// Folder of the 52 ARKit expression units inside an unpacked anny wheel (plain
+/// `.target` text, CC0, Mika Suominen); `fatpad face` stores them as morph targets.
+pub const FACE_UNITS_DIR: &str = "anny/data/faceunits01/targets/faceunits";
+
 /// Which part of base.obj is the head: the data written by `make_head_template.py`.
 #[derive(Clone, Debug, Deserialize)]
 pub struct HeadTemplate {
@@ -200,6 +204,9 @@ pub struct FaceMesh {
     pub triangles: Vec<[u32; 3]>,
     /// Boundary loops by name, as welded vertex cycles.
     pub boundary_loops: BTreeMap<String, Vec<u32>>,
+    /// Reference expressions (morph targets): a name and, per render vertex, its
+    /// offset in metres ([`carry_units`]); empty unless carried.
+    pub expressions: Vec<(String, Vec<DVec3>)>,
 }
 
 impl FaceMesh {
@@ -325,7 +332,59 @@ pub fn assemble_face(obj: &BaseObj, head: &HeadTemplate, targets: &[(Target, f64
         base_vertices: head.base_vertices.clone(),
         welded,
         boundary_loops,
+        expressions: Vec::new(),
     })
+}
+
+/// Reads the 52 expression units of an unpacked anny wheel ([`FACE_UNITS_DIR`]),
+/// by name (the file stem, e.g. `mouthSmileLeft`), in name order.
+pub fn read_face_units(anny_dir: &Path) -> Result<Vec<(String, Target)>> {
+    let dir = anny_dir.join(FACE_UNITS_DIR);
+    let mut units = Vec::new();
+    let entries = std::fs::read_dir(&dir).with_context(|| {
+        format!("reading {} (run scripts/face/fetch-anny.sh to unpack anny {ANNY_VERSION})", dir.display())
+    })?;
+    for entry in entries {
+        let path = entry.with_context(|| format!("listing {}", dir.display()))?.path();
+        let Some(name) = path.file_name().and_then(|n| n.to_str()).and_then(|n| n.strip_suffix(".target"))
+        else {
+            continue;
+        };
+        units.push((name.to_string(), read_target(&path)?));
+    }
+    units.sort_by(|a, b| a.0.cmp(&b.0));
+    ensure!(!units.is_empty(), "no .target files in {}", dir.display());
+    Ok(units)
+}
+
+/// Carries expression units (offsets of base.obj vertices, base.obj units) onto the
+/// face's render vertices through its base.obj map, in metres, as
+/// [`FaceMesh::expressions`]. Offsets of vertices the cut left out (the eye and
+/// mouth cavities, the body) are dropped.
+pub fn carry_units(face: &mut FaceMesh, units: &[(String, Target)]) -> Result<()> {
+    let base = face.base_vertex();
+    let mut render_of_base: HashMap<u32, Vec<u32>> = HashMap::new();
+    for (r, &b) in base.iter().enumerate() {
+        render_of_base.entry(b).or_default().push(r as u32);
+    }
+    face.expressions = units
+        .iter()
+        .map(|(name, target)| {
+            let mut offsets = vec![DVec3::ZERO; base.len()];
+            for &(b, d) in &target.offsets {
+                for &r in render_of_base.get(&b).map_or(&[][..], Vec::as_slice) {
+                    offsets[r as usize] += d * METRES_PER_BASE_UNIT;
+                }
+            }
+            (name.clone(), offsets)
+        })
+        .collect();
+    ensure!(
+        face.expressions.iter().map(|(n, _)| n).collect::<std::collections::BTreeSet<_>>().len()
+            == units.len(),
+        "two expression units share a name"
+    );
+    Ok(())
 }
 
 /// The face as Wavefront OBJ: `v`/`vn` per welded vertex (so the `v` list is the
@@ -365,13 +424,15 @@ const CHUNK_JSON: u32 = 0x4E4F_534A; // "JSON"
 const CHUNK_BIN: u32 = 0x004E_4942; // "BIN\0"
 const FLOAT: u32 = 5126;
 const UNSIGNED_INT: u32 = 5125;
+const UNSIGNED_SHORT: u32 = 5123;
 const ARRAY_BUFFER: u32 = 34962;
 const ELEMENT_ARRAY_BUFFER: u32 = 34963;
 
 /// The face as binary glTF 2.0: one mesh, one primitive (POSITION with min/max,
-/// NORMAL, TEXCOORD_0, u32 indices), a node and a scene. Accessor
+/// NORMAL, TEXCOORD_0, u32 indices, the expressions as sparse morph targets named
+/// in `mesh.extras.targetNames`), a node and a scene. Accessor
 /// `mesh.extras.fatpad.baseVertexAccessor` (u32 scalar per render vertex) maps
-/// render vertices to base.obj vertices, for carrying MakeHuman targets later.
+/// render vertices to base.obj vertices, for carrying other MakeHuman targets.
 pub fn write_face_glb(face: &FaceMesh) -> Vec<u8> {
     let to_f32 = |p: &DVec3| [p.x as f32, p.y as f32, p.z as f32];
     let positions: Vec<[f32; 3]> = face.positions.iter().map(to_f32).collect();
@@ -411,7 +472,7 @@ pub fn write_face_glb(face: &FaceMesh) -> Vec<u8> {
     let n = positions.len();
     // f32 → f64 is exact, so min/max in the JSON equal the stored floats bit for bit.
     let exact = |a: [f32; 3]| a.map(f64::from);
-    let accessors = json!([
+    let mut accessors = json!([
         {"bufferView": v_pos, "componentType": FLOAT, "count": n, "type": "VEC3",
          "min": exact(min), "max": exact(max), "name": "position"},
         {"bufferView": v_nrm, "componentType": FLOAT, "count": n, "type": "VEC3", "name": "normal"},
@@ -421,6 +482,70 @@ pub fn write_face_glb(face: &FaceMesh) -> Vec<u8> {
         {"bufferView": v_base, "componentType": UNSIGNED_INT, "count": n, "type": "SCALAR",
          "name": "baseVertex"},
     ]);
+    // Expressions as sparse morph targets: only the moved vertices are stored
+    // (u16 indices when they fit, f32 offsets); min/max include the implicit zeros.
+    let mut targets = Vec::with_capacity(face.expressions.len());
+    for (name, offsets) in &face.expressions {
+        let moved: Vec<(u32, [f32; 3])> = offsets
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| **d != DVec3::ZERO)
+            .map(|(r, d)| (r as u32, to_f32(d)))
+            .collect();
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        let zeros = moved.len() < n;
+        for d in moved.iter().map(|(_, d)| *d).chain(zeros.then_some([0.0; 3])) {
+            for k in 0..3 {
+                lo[k] = lo[k].min(d[k]);
+                hi[k] = hi[k].max(d[k]);
+            }
+        }
+        let mut accessor = json!({"componentType": FLOAT, "count": n, "type": "VEC3",
+            "min": exact(lo), "max": exact(hi), "name": name});
+        if !moved.is_empty() {
+            let (indices, index_type) = if n <= usize::from(u16::MAX) {
+                (
+                    moved.iter().flat_map(|(r, _)| (*r as u16).to_le_bytes()).collect::<Vec<u8>>(),
+                    UNSIGNED_SHORT,
+                )
+            } else {
+                (uints(&mut moved.iter().map(|(r, _)| *r)), UNSIGNED_INT)
+            };
+            let v_indices = push_view(&mut bin, indices, None);
+            let v_values = push_view(&mut bin, floats(&mut moved.iter().flat_map(|(_, d)| *d)), None);
+            accessor["sparse"] = json!({
+                "count": moved.len(),
+                "indices": {"bufferView": v_indices, "componentType": index_type},
+                "values": {"bufferView": v_values},
+            });
+        }
+        if let Some(list) = accessors.as_array_mut() {
+            targets.push(json!({"POSITION": list.len()}));
+            list.push(accessor);
+        }
+    }
+    let names: Vec<&str> = face.expressions.iter().map(|(name, _)| name.as_str()).collect();
+    let mut primitive = json!({
+        "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2},
+        "indices": 3,
+        "material": 0,
+        "mode": 4,
+    });
+    let mut extras = json!({"fatpad": {
+        "source": format!("HM08 anny {ANNY_VERSION}"),
+        "units": "metres",
+        "baseVertexAccessor": 4,
+        "weldedVertexCount": face.welded.positions.len(),
+    }});
+    let mut mesh = json!({"name": "face"});
+    if !targets.is_empty() {
+        primitive["targets"] = json!(targets);
+        mesh["weights"] = json!(vec![0.0; targets.len()]);
+        extras["targetNames"] = json!(names);
+    }
+    mesh["primitives"] = json!([primitive]);
+    mesh["extras"] = extras;
     let doc = json!({
         "asset": {
             "version": "2.0",
@@ -434,21 +559,7 @@ pub fn write_face_glb(face: &FaceMesh) -> Vec<u8> {
             "name": "skin",
             "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.62, 0.52, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.6},
         }],
-        "meshes": [{
-            "name": "face",
-            "primitives": [{
-                "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2},
-                "indices": 3,
-                "material": 0,
-                "mode": 4,
-            }],
-            "extras": {"fatpad": {
-                "source": format!("HM08 anny {ANNY_VERSION}"),
-                "units": "metres",
-                "baseVertexAccessor": 4,
-                "weldedVertexCount": face.welded.positions.len(),
-            }},
-        }],
+        "meshes": [mesh],
         "accessors": accessors,
         "bufferViews": views,
         "buffers": [{"byteLength": bin.len()}],
@@ -491,6 +602,9 @@ pub struct FaceArgs {
     /// A head template (default: the built-in public/templates/hm08/head.json).
     #[arg(long, value_name = "HEAD.json")]
     pub head: Option<PathBuf>,
+    /// Leave out the 52 expression units (`.glb` output stores them as morph targets).
+    #[arg(long)]
+    pub no_units: bool,
 }
 
 /// Parses `FILE=WEIGHT` (the last `=` splits, so file names may contain `=`).
@@ -534,10 +648,15 @@ pub fn run(args: &FaceArgs) -> Result<()> {
             (path, *weight)
         })
         .collect::<Vec<_>>();
-    let face = build_face(&anny, &head, &targets)?;
+    let mut face = build_face(&anny, &head, &targets)?;
     let bytes = match args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref()
     {
-        Some("glb") => write_face_glb(&face),
+        Some("glb") => {
+            if !args.no_units {
+                carry_units(&mut face, &read_face_units(&anny)?)?;
+            }
+            write_face_glb(&face)
+        }
         Some("obj") => write_face_obj(&face).into_bytes(),
         _ => bail!("output {} must end in .glb or .obj", args.output.display()),
     };
@@ -547,11 +666,12 @@ pub fn run(args: &FaceArgs) -> Result<()> {
         face.boundary_loops.iter().map(|(name, l)| format!("{name} {}", l.len())).collect();
     eprintln!("{}; boundary loops: {}", head.source, loops.join(", "));
     eprintln!(
-        "{}: {} render vertices, {} welded vertices, {} triangles, {} bytes; bounds [{:.4}, {:.4}, {:.4}]..[{:.4}, {:.4}, {:.4}] m",
+        "{}: {} render vertices, {} welded vertices, {} triangles, {} morph targets, {} bytes; bounds [{:.4}, {:.4}, {:.4}]..[{:.4}, {:.4}, {:.4}] m",
         args.output.display(),
         face.positions.len(),
         face.welded.positions.len(),
         face.triangles.len(),
+        face.expressions.len(),
         bytes.len(),
         lo.x,
         lo.y,

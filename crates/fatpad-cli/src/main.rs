@@ -17,7 +17,9 @@ use fatpad_core::{DVec3, Topology, TriMesh};
 use fatpad_gltf::ImportedMesh;
 
 mod bake;
+mod expression;
 mod face;
+mod fit;
 mod template;
 
 
@@ -51,7 +53,7 @@ enum Command {
         #[arg(long = "source", required = true)]
         sources: Vec<u32>,
         /// Stop propagating at this distance; farther vertices print `inf`.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         max_distance: Option<f64>,
     },
     /// Green coordinates of points with respect to a closed triangle cage.
@@ -119,6 +121,10 @@ enum Command {
     },
     /// Builds the default face (MakeHuman HM08 head, anny 0.6.2) with optional MakeHuman targets.
     Face(face::FaceArgs),
+    /// Writes a rig's face with a weighted mix of its reference expressions (morph targets).
+    Expression(expression::ExpressionArgs),
+    /// Fits handle offsets to a target face of the same topology (Fat Pad or plain GC).
+    Fit(fit::FitArgs),
 }
 
 fn main() -> ExitCode {
@@ -126,7 +132,21 @@ fn main() -> ExitCode {
     std::panic::set_hook(Box::new(|info| {
         eprintln!("fatpad: internal error: {info}");
     }));
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            // --help and --version: clap's own output, exit 0.
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            // Usage errors get the same one-line form as every other bad input.
+            let text = e.render().to_string();
+            let first = text.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ");
+            eprintln!("fatpad: error: {first} (see `fatpad --help`)");
+            return ExitCode::from(2);
+        }
+    };
     let stdout = std::io::stdout();
     let mut out = BufWriter::new(stdout.lock());
     let result = run(cli.command, &mut out).and_then(|()| out.flush().map_err(anyhow::Error::from));
@@ -157,6 +177,8 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Hausdorff { a, b, json } => hausdorff(&a, &b, json, out),
         Command::Inspect { mesh, json } => inspect(&mesh, json, out),
         Command::Face(args) => face::run(&args),
+        Command::Expression(args) => expression::run(&args),
+        Command::Fit(args) => fit::run(&args, out),
         Command::Pose { rig, pose, output, mode } => pose_command(&rig, &pose, &output, mode),
         Command::Convert { input, output, weld } => convert(&input, &output, weld),
         Command::Bake { face, template, output } => bake_command(&face, template.as_deref(), &output, out),
@@ -321,7 +343,10 @@ fn bake_command(face_path: &Path, template: Option<&Path>, output: &Path, out: &
     };
     let face = bake::load_face(face_path)?;
     let rig = bake::bake_face(&face, &template, &fatpad_core::rig::BakeParams::default())?;
-    let rigged = fatpad_gltf::rig::RiggedFace::from_imported(&face.mesh, Some(face.base_vertex.clone()));
+    let rigged = fatpad_gltf::rig::RiggedFace {
+        targets: face.targets.clone(),
+        ..fatpad_gltf::rig::RiggedFace::from_imported(&face.mesh, Some(face.base_vertex.clone()))
+    };
     let bytes = fatpad_gltf::rig::write_rig_glb(&rigged, &rig)?;
     std::fs::write(output, &bytes).with_context(|| format!("cannot write {}", output.display()))?;
     let pairs: usize = rig.coordinates.iter().map(|c| c.vertices.len()).sum();

@@ -207,5 +207,7 @@ fn every_subcommand_has_help() {
         assert!(stdout(&o).contains("Usage"), "{sub}: {}", stdout(&o));
     }
     let o = fatpad(&["no-such-command"]);
-    assert_eq!(o.status.code(), Some(2));
+    assert_bad_input(&o);
+    let o = fatpad(&["geodesic", "mesh.obj", "--sauce", "1"]);
+    assert_bad_input(&o);
 }

@@ -217,7 +217,7 @@ pub fn attenuation_on(
                         continue; // the other side of h
                     }
                     let di = field.on_edge(a, b, t)?;
-                    if !(di > dv) {
+                    if di.is_nan() || di <= dv {
                         continue; // v must lie between h and i
                     }
                     let gap = (pi - pv).length();
