@@ -1,0 +1,403 @@
+//! The lit mesh pass: one indexed triangle mesh, depth tested, optionally multisampled.
+
+use std::fmt;
+
+use wgpu::util::DeviceExt;
+
+use crate::camera::CameraUniform;
+use crate::normals::SmoothNormals;
+
+/// Depth format of the mesh pass: `Depth24Plus` is renderable and multisampleable on both
+/// WebGPU and WebGL2.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24Plus;
+
+/// `@location(0) position` of `mesh.wgsl`, one tightly packed buffer.
+const POSITION_ATTRIBUTE: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float32x3];
+/// `@location(1) normal` of `mesh.wgsl`, a second buffer so positions can be rewritten alone.
+const NORMAL_ATTRIBUTE: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![1 => Float32x3];
+
+/// Why a mesh or a position update was refused. The GPU state is unchanged when this is returned.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RenderError {
+    /// The mesh has no vertices or no triangles.
+    EmptyMesh,
+    /// A triangle references vertex `index` but there are only `vertex_count`.
+    IndexOutOfRange {
+        /// The offending index.
+        index: u32,
+        /// Number of vertices of the mesh.
+        vertex_count: usize,
+    },
+    /// A position is NaN or infinite.
+    NonFinitePosition {
+        /// The vertex whose position is not finite.
+        vertex: usize,
+    },
+    /// `update_positions` got a slice whose length is not `3 × vertex_count`.
+    PositionCountMismatch {
+        /// Floats expected.
+        expected: usize,
+        /// Floats given.
+        actual: usize,
+    },
+    /// No mesh was set before `update_positions`.
+    NoMesh,
+    /// The mesh is larger than a buffer of this device may be.
+    TooLarge {
+        /// Bytes needed for the largest buffer.
+        bytes: u64,
+        /// The device's `max_buffer_size`.
+        limit: u64,
+    },
+}
+
+impl fmt::Display for RenderError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::EmptyMesh => write!(f, "the mesh has no triangles"),
+            Self::IndexOutOfRange { index, vertex_count } => {
+                write!(f, "a triangle uses vertex {index} but the mesh has {vertex_count} vertices")
+            }
+            Self::NonFinitePosition { vertex } => write!(f, "vertex {vertex} has a non-finite position"),
+            Self::PositionCountMismatch { expected, actual } => {
+                write!(f, "expected {expected} position floats, got {actual}")
+            }
+            Self::NoMesh => write!(f, "no mesh has been set"),
+            Self::TooLarge { bytes, limit } => {
+                write!(f, "the mesh needs a {bytes}-byte buffer, the device allows {limit}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+/// Vertex and index buffers of the current mesh, with the topology for normal recomputation.
+struct GpuMesh {
+    positions: wgpu::Buffer,
+    normals: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+    normal_solver: SmoothNormals,
+}
+
+/// Size-dependent render targets: depth, and the multisampled colour target when MSAA is on.
+struct Targets {
+    size: (u32, u32),
+    depth: wgpu::TextureView,
+    msaa: Option<wgpu::TextureView>,
+}
+
+/// Draws one lit triangle mesh (the face) into a colour target.
+///
+/// Create it once per device with the surface's view format; call [`MeshRenderer::resize`]
+/// whenever the surface is (re)configured, [`MeshRenderer::set_mesh`] to upload a mesh,
+/// [`MeshRenderer::update_positions`] every time the mesh deforms, and
+/// [`MeshRenderer::render`] each frame.
+pub struct MeshRenderer {
+    pipeline: wgpu::RenderPipeline,
+    camera_buffer: wgpu::Buffer,
+    camera_bind_group: wgpu::BindGroup,
+    color_format: wgpu::TextureFormat,
+    sample_count: u32,
+    clear_color: wgpu::Color,
+    mesh: Option<GpuMesh>,
+    targets: Option<Targets>,
+}
+
+impl MeshRenderer {
+    /// Builds the pipeline for colour targets of `color_format` with `sample_count` MSAA
+    /// samples (1 or 4; see [`crate::pick_sample_count`]). Any 8-bit format works: for a
+    /// non-sRGB one the shader applies the sRGB encoding itself.
+    pub fn new(device: &wgpu::Device, color_format: wgpu::TextureFormat, sample_count: u32) -> Self {
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("mesh.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(crate::MESH_WGSL.into()),
+        });
+        let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("camera"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<CameraUniform>() as u64),
+                },
+                count: None,
+            }],
+        });
+        let camera_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("camera"),
+            size: std::mem::size_of::<CameraUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let camera_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("camera"),
+            layout: &camera_layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: camera_buffer.as_entire_binding() }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("mesh"),
+            bind_group_layouts: &[Some(&camera_layout)],
+            immediate_size: 0,
+        });
+        let vec3_layout = |attributes| wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<[f32; 3]>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes,
+        };
+        let buffers = [Some(vec3_layout(&POSITION_ATTRIBUTE)), Some(vec3_layout(&NORMAL_ATTRIBUTE))];
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("mesh"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &buffers,
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                front_face: wgpu::FrontFace::Ccw,
+                // Faces are open surfaces (eyes, mouth, neck): both sides are drawn and the
+                // shader lights the back side.
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: wgpu::MultisampleState { count: sample_count, ..Default::default() },
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_main"),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &[("ENCODE_SRGB", if color_format.is_srgb() { 0.0 } else { 1.0 })],
+                    ..Default::default()
+                },
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: color_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        Self {
+            pipeline,
+            camera_buffer,
+            camera_bind_group,
+            color_format,
+            sample_count,
+            // A dark blue-grey backdrop (linear), distinct from skin and from black.
+            clear_color: wgpu::Color { r: 0.018, g: 0.022, b: 0.030, a: 1.0 },
+            mesh: None,
+            targets: None,
+        }
+    }
+
+    /// MSAA samples per pixel this renderer draws with.
+    pub fn sample_count(&self) -> u32 {
+        self.sample_count
+    }
+
+    /// Number of triangles of the current mesh (0 when none).
+    pub fn triangle_count(&self) -> u32 {
+        self.mesh.as_ref().map_or(0, |m| m.index_count / 3)
+    }
+
+    /// Number of vertices of the current mesh (0 when none).
+    pub fn vertex_count(&self) -> usize {
+        self.mesh.as_ref().map_or(0, |m| m.normal_solver.vertex_count())
+    }
+
+    /// Sets the background colour (linear RGB, like the shader's output).
+    pub fn set_clear_color(&mut self, color: wgpu::Color) {
+        self.clear_color = color;
+    }
+
+    /// Uploads a mesh, replacing the current one. Normals are computed here from the positions
+    /// (smooth, welded across seams); the rest positions fix the weld map for later updates.
+    pub fn set_mesh(
+        &mut self,
+        device: &wgpu::Device,
+        positions: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+    ) -> Result<(), RenderError> {
+        if positions.is_empty() || triangles.is_empty() {
+            return Err(RenderError::EmptyMesh);
+        }
+        if let Some(vertex) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(RenderError::NonFinitePosition { vertex });
+        }
+        if let Some(&index) = triangles.iter().flatten().find(|&&i| i as usize >= positions.len()) {
+            return Err(RenderError::IndexOutOfRange { index, vertex_count: positions.len() });
+        }
+        let limit = device.limits().max_buffer_size;
+        let bytes = (std::mem::size_of_val(positions) as u64).max(std::mem::size_of_val(triangles) as u64);
+        if bytes > limit {
+            return Err(RenderError::TooLarge { bytes, limit });
+        }
+        let normal_solver = SmoothNormals::new(positions, triangles);
+        let normals = normal_solver.compute(positions);
+        let vertex_buffer = |label, data: &[[f32; 3]]| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytemuck::cast_slice(data),
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            })
+        };
+        self.mesh = Some(GpuMesh {
+            positions: vertex_buffer("positions", positions),
+            normals: vertex_buffer("normals", &normals),
+            indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("indices"),
+                contents: bytemuck::cast_slice(triangles),
+                usage: wgpu::BufferUsages::INDEX,
+            }),
+            index_count: (triangles.len() * 3) as u32,
+            normal_solver,
+        });
+        Ok(())
+    }
+
+    /// Replaces the vertex positions of the current mesh (flat `x, y, z` floats, same vertex
+    /// order as [`MeshRenderer::set_mesh`]) and recomputes the normals. This is the per-frame
+    /// path of deformation: no allocation on the GPU, two buffer writes.
+    pub fn update_positions(&mut self, queue: &wgpu::Queue, positions: &[f32]) -> Result<(), RenderError> {
+        let mesh = self.mesh.as_ref().ok_or(RenderError::NoMesh)?;
+        let expected = mesh.normal_solver.vertex_count() * 3;
+        if positions.len() != expected {
+            return Err(RenderError::PositionCountMismatch { expected, actual: positions.len() });
+        }
+        if let Some(i) = positions.iter().position(|c| !c.is_finite()) {
+            return Err(RenderError::NonFinitePosition { vertex: i / 3 });
+        }
+        let points: &[[f32; 3]] = bytemuck::cast_slice(positions);
+        let normals = mesh.normal_solver.compute(points);
+        queue.write_buffer(&mesh.positions, 0, bytemuck::cast_slice(points));
+        queue.write_buffer(&mesh.normals, 0, bytemuck::cast_slice(&normals));
+        Ok(())
+    }
+
+    /// Writes the camera uniform for the next [`MeshRenderer::render`].
+    pub fn set_camera(&self, queue: &wgpu::Queue, camera: &CameraUniform) {
+        queue.write_buffer(&self.camera_buffer, 0, bytemuck::bytes_of(camera));
+    }
+
+    /// (Re)creates the depth and MSAA targets for a `width × height` colour target. Cheap when
+    /// the size is unchanged.
+    pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) {
+        let size = (width.max(1), height.max(1));
+        if self.targets.as_ref().is_some_and(|t| t.size == size) {
+            return;
+        }
+        let texture = |label, format| {
+            device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: wgpu::Extent3d { width: size.0, height: size.1, depth_or_array_layers: 1 },
+                    mip_level_count: 1,
+                    sample_count: self.sample_count,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default())
+        };
+        let depth = texture("depth", DEPTH_FORMAT);
+        let msaa = (self.sample_count > 1).then(|| texture("msaa colour", self.color_format));
+        self.targets = Some(Targets { size, depth, msaa });
+    }
+
+    /// Records the mesh pass into `encoder`, clearing and drawing into `target` (a view of
+    /// the colour format given to [`MeshRenderer::new`], sized as given to
+    /// [`MeshRenderer::resize`]). Without a mesh it only clears.
+    pub fn render(&self, encoder: &mut wgpu::CommandEncoder, target: &wgpu::TextureView) {
+        let Some(targets) = &self.targets else {
+            return;
+        };
+        let (view, resolve_target) = match &targets.msaa {
+            Some(msaa) => (msaa, Some(target)),
+            None => (target, None),
+        };
+        // The clear colour is linear; a non-sRGB target stores what it is given, so encode here
+        // as the shader does for the mesh.
+        let clear = if self.color_format.is_srgb() {
+            self.clear_color
+        } else {
+            let c = self.clear_color;
+            wgpu::Color { r: linear_to_srgb(c.r), g: linear_to_srgb(c.g), b: linear_to_srgb(c.b), a: c.a }
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("mesh"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(clear),
+                    // The multisampled buffer is resolved; keeping it would only cost bandwidth.
+                    store: if resolve_target.is_some() {
+                        wgpu::StoreOp::Discard
+                    } else {
+                        wgpu::StoreOp::Store
+                    },
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &targets.depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        let Some(mesh) = &self.mesh else {
+            return;
+        };
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.camera_bind_group, &[]);
+        pass.set_vertex_buffer(0, mesh.positions.slice(..));
+        pass.set_vertex_buffer(1, mesh.normals.slice(..));
+        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+    }
+}
+
+/// The sRGB transfer function (IEC 61966-2-1), as `linear_to_srgb` in `mesh.wgsl`.
+fn linear_to_srgb(c: f64) -> f64 {
+    let c = c.clamp(0.0, 1.0);
+    if c <= 0.0031308 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_encoding_matches_reference_points() {
+        // Reference values of the sRGB curve: 0.5 linear is 0.7354 encoded, 0.0031308 the knee.
+        assert!((linear_to_srgb(0.5) - 0.735_356_9).abs() < 1e-6);
+        assert!((linear_to_srgb(0.0031308) - 0.040_45).abs() < 1e-5);
+        assert_eq!(linear_to_srgb(-1.0), 0.0);
+        // 1.055 − 0.055 is 1 up to rounding.
+        assert!((linear_to_srgb(2.0) - 1.0).abs() < 1e-12);
+    }
+}
