@@ -832,6 +832,42 @@ g body\nf 1/1 2/2 3/3 4/4\nf 2/5 6/2 5/3 3/6\n";
     }
 
     #[test]
+    fn units_become_sparse_morph_targets_on_every_render_copy() {
+        let obj = parse_obj(TWO_QUADS).expect("valid obj");
+        let mut face = assemble_face(&obj, &two_quad_template(), &[]).expect("face");
+        // Base vertex 2 has two render copies (a UV seam); 6 is cut away.
+        let smile = parse_target("2 0 1 0\n6 9 9 9\n").expect("valid target");
+        let none = parse_target("6 1 0 0\n").expect("valid target");
+        carry_units(&mut face, &[("a".into(), smile), ("b".into(), none)]).expect("carry");
+        let (_, a) = &face.expressions[0];
+        assert_eq!(a[2], DVec3::new(0.0, 0.1, 0.0), "decimetres to metres");
+        assert_eq!(a[7], a[2], "the seam copy moves too");
+        assert_eq!(a.iter().filter(|d| **d != DVec3::ZERO).count(), 2);
+        let glb = write_face_glb(&face);
+        let json_len = u32_at(&glb, 12) as usize;
+        let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).expect("JSON chunk");
+        let mesh = &doc["meshes"][0];
+        assert_eq!(mesh["extras"]["targetNames"], json!(["a", "b"]));
+        assert_eq!(mesh["weights"], json!([0.0, 0.0]));
+        assert_eq!(mesh["extras"]["fatpad"]["baseVertexAccessor"], 4);
+        let targets = mesh["primitives"][0]["targets"].as_array().expect("targets");
+        let acc = |t: &serde_json::Value| &doc["accessors"][t["POSITION"].as_u64().expect("index") as usize];
+        let a = acc(&targets[0]);
+        assert_eq!(a["sparse"]["count"], 2);
+        assert_eq!(a["sparse"]["indices"]["componentType"], UNSIGNED_SHORT);
+        assert!(a.get("bufferView").is_none());
+        assert_eq!(a["max"][1].as_f64(), Some(f64::from(0.1f32)));
+        assert_eq!(a["min"], json!([0.0, 0.0, 0.0]), "the implicit zeros count");
+        assert!(acc(&targets[1]).get("sparse").is_none(), "a unit that moves nothing is all zeros");
+        // Without units the file is as before: no targets.
+        face.expressions.clear();
+        let glb = write_face_glb(&face);
+        let json_len = u32_at(&glb, 12) as usize;
+        let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).expect("JSON chunk");
+        assert!(doc["meshes"][0]["primitives"][0].get("targets").is_none());
+    }
+
+    #[test]
     fn obj_output_lists_welded_vertices_in_order() {
         let obj = parse_obj(TWO_QUADS).expect("valid obj");
         let face = assemble_face(&obj, &two_quad_template(), &[]).expect("face");

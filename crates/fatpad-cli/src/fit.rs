@@ -98,6 +98,7 @@ pub fn run(args: &FitArgs, out: &mut impl std::io::Write) -> Result<()> {
             "rest_rms_hausdorff": fit.rest_hausdorff.rms,
             "rest_max_hausdorff": fit.rest_hausdorff.max,
             "rest_vertex_rms": fit.rest_vertex_rms,
+            "unreachable_vertex_rms": fit.unreachable_vertex_rms,
             "active_handles": fit.active.iter().map(|&h| rig.handles[h].name.as_str()).collect::<Vec<_>>(),
             "iterations": fit.iterations,
             "seconds": seconds,
@@ -112,7 +113,11 @@ pub fn run(args: &FitArgs, out: &mut impl std::io::Write) -> Result<()> {
             "hausdorff      rms {} max {} m (rest face: rms {} max {})",
             fit.hausdorff.rms, fit.hausdorff.max, fit.rest_hausdorff.rms, fit.rest_hausdorff.max
         )?;
-        writeln!(out, "vertex rms     {} m (rest face: {})", fit.vertex_rms, fit.rest_vertex_rms)?;
+        writeln!(
+            out,
+            "vertex rms     {} m (rest face: {}; out of the fitted handles' reach: {})",
+            fit.vertex_rms, fit.rest_vertex_rms, fit.unreachable_vertex_rms
+        )?;
         writeln!(out, "handles        {} fitted, {} moved", fit.active.len(), fit.pose.offsets.len())?;
         writeln!(out, "iterations     {}", fit.iterations)?;
         writeln!(out, "seconds        {seconds} (setup {setup_seconds})")?;

@@ -191,7 +191,7 @@ fn load(path: &Path) -> Result<ImportedMesh> {
 
 fn geodesic(path: &Path, sources: &[u32], max_distance: Option<f64>, out: &mut impl Write) -> Result<()> {
     if let Some(d) = max_distance {
-        if !(d >= 0.0) {
+        if d.is_nan() || d < 0.0 {
             bail!("--max-distance must be a non-negative number, got {d}");
         }
     }

@@ -10,6 +10,7 @@
 
 pub mod attenuation;
 pub mod cage;
+pub mod fit;
 pub mod geodesic;
 pub mod green;
 pub mod hausdorff;
