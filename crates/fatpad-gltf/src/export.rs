@@ -288,9 +288,33 @@ pub(crate) fn document_with<E: From<ExportError>>(
         let deltas = to_f32("morph target", &flatten(deltas), 3)?;
         let mut fields = bounds(&deltas);
         fields["name"] = json!(name);
-        let data: Vec<u8> = deltas.iter().flat_map(|x| x.to_le_bytes()).collect();
-        targets
-            .push(json!({"POSITION": buffers.accessor(&data, FLOAT, n, "VEC3", Some(ARRAY_BUFFER), fields)}));
+        // An expression moves a small part of the face: store the moved vertices
+        // only (a sparse accessor: u32 indices + f32 offsets) when that is smaller.
+        let moved: Vec<usize> = (0..n).filter(|&v| deltas[3 * v..3 * v + 3].iter().any(|&x| x != 0.0)).collect();
+        if moved.len() * 16 < n * 12 {
+            let indices: Vec<u8> = moved.iter().flat_map(|&v| (v as u32).to_le_bytes()).collect();
+            let values: Vec<u8> =
+                moved.iter().flat_map(|&v| deltas[3 * v..3 * v + 3].iter().flat_map(|x| x.to_le_bytes())).collect();
+            let mut accessor = json!({"componentType": FLOAT, "count": n, "type": "VEC3"});
+            if !moved.is_empty() {
+                let (vi, vv) = (buffers.view(&indices, None), buffers.view(&values, None));
+                accessor["sparse"] = json!({
+                    "count": moved.len(),
+                    "indices": {"bufferView": vi, "componentType": UNSIGNED_INT},
+                    "values": {"bufferView": vv},
+                });
+            }
+            if let (Some(a), Value::Object(extra)) = (accessor.as_object_mut(), fields) {
+                a.extend(extra);
+            }
+            buffers.accessors.push(accessor);
+            targets.push(json!({"POSITION": buffers.accessors.len() - 1}));
+        } else {
+            let data: Vec<u8> = deltas.iter().flat_map(|x| x.to_le_bytes()).collect();
+            targets.push(
+                json!({"POSITION": buffers.accessor(&data, FLOAT, n, "VEC3", Some(ARRAY_BUFFER), fields)}),
+            );
+        }
     }
 
     let mut primitive = json!({"attributes": attributes, "indices": indices, "mode": 4});
