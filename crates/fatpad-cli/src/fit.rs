@@ -33,6 +33,9 @@ pub struct FitArgs {
     /// Also write the fitted face (.obj or .glb, the rig face's file vertex order).
     #[arg(short, long, value_name = "FIT.(obj|glb)")]
     pub output: Option<PathBuf>,
+    /// Tikhonov weight on the offsets (larger keeps cage moves small; see `FitParams`).
+    #[arg(long, default_value_t = FitParams::default().tikhonov)]
+    pub tikhonov: f64,
 }
 
 /// The target's vertices in the rig's welded order.
@@ -72,7 +75,11 @@ pub fn run(args: &FitArgs, out: &mut impl std::io::Write) -> Result<()> {
     let setup_seconds = setup.elapsed().as_secs_f64();
     let deformer = gc.as_ref().map_or(Deformer::FatPad, Deformer::Gc);
     let started = Instant::now();
-    let fit = fit_pose(&rig, &target, deformer, &FitParams::default())?;
+    if !(args.tikhonov.is_finite() && args.tikhonov >= 0.0) {
+        anyhow::bail!("--tikhonov must be a non-negative number, got {}", args.tikhonov);
+    }
+    let params = FitParams { tikhonov: args.tikhonov, ..FitParams::default() };
+    let fit = fit_pose(&rig, &target, deformer, &params)?;
     let seconds = started.elapsed().as_secs_f64();
     let mode = match args.mode {
         PoseMode::Fatpad => "fatpad",
