@@ -48,6 +48,10 @@ pub const FLAT_ANGLE_TOL: f64 = 1e-6;
 const NONE: u32 = u32::MAX;
 /// Generation number that marks a vertex event on the queue.
 const VERTEX_EVENT: u32 = u32::MAX;
+/// Generation number of a window event superseded since it was queued.
+const DEAD_EVENT: u32 = u32::MAX - 1;
+/// Generation number of a live window event.
+const WINDOW_EVENT: u32 = 0;
 
 /// Why a geodesic computation cannot be done.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -155,6 +159,8 @@ pub struct GeodesicSolver {
     pseudo: Vec<bool>,
     emit_offsets: Vec<u32>,
     emissions: Vec<Emission>,
+    /// Key width of one bucket of the propagation queue.
+    bucket_width: f64,
 }
 
 impl GeodesicSolver {
@@ -293,7 +299,9 @@ impl GeodesicSolver {
                 fill[v] += 1;
             }
         }
-        Ok(Self { table: Arc::new(table), faces, pseudo, emit_offsets, emissions })
+        let mean_len = table.edges.iter().map(|e| e.len).sum::<f64>() / table.edges.len().max(1) as f64;
+        let bucket_width = mean_len / 64.0;
+        Ok(Self { table: Arc::new(table), faces, pseudo, emit_offsets, emissions, bucket_width })
     }
 
     /// Number of vertices of the mesh.
@@ -343,10 +351,10 @@ pub struct GeodesicField {
     table: Arc<EdgeTable>,
     distances: Vec<f64>,
     bound: f64,
-    /// CSR per edge: windows of edge `e` are `windows[offsets[e]..offsets[e + 1]]`.
-    offsets: Vec<u32>,
-    windows: Vec<Source>,
-    ranges: Vec<[f64; 2]>,
+    /// The sorted window list of every edge, as the propagation left it (moved,
+    /// not copied: copying ~40 windows per vertex into one array cost ~5 % of a solve).
+    lists: Vec<Vec<Slot>>,
+    window_count: usize,
 }
 
 impl GeodesicField {
@@ -362,7 +370,7 @@ impl GeodesicField {
 
     /// Number of windows kept on the edges (a measure of the work done).
     pub fn window_count(&self) -> usize {
-        self.windows.len()
+        self.window_count
     }
 
     /// Exact distance at the point `(1 − t)·p_a + t·p_b` of the mesh edge `a`–`b`:
@@ -384,10 +392,9 @@ impl GeodesicField {
         let [d0, d1] = edge.v.map(|v| self.distances[v as usize]);
         let mut best = (d0 + x).min(d1 + (edge.len - x));
         let slack = LEN_EPS * edge.len;
-        let range = self.offsets[e as usize] as usize..self.offsets[e as usize + 1] as usize;
-        for (w, r) in self.windows[range.clone()].iter().zip(&self.ranges[range]) {
-            if r[0] - slack <= x && x <= r[1] + slack {
-                best = best.min(w.at(x));
+        for w in &self.lists[e as usize] {
+            if w.b0 - slack <= x && x <= w.b1 + slack {
+                best = best.min(w.src.at(x));
             }
         }
         Ok(if best <= self.bound { best } else { f64::INFINITY })
@@ -457,8 +464,9 @@ struct Window {
     into: u32,
 }
 
-/// A queue entry: window `id` as it was at generation `gen`, or a vertex event
-/// (`gen == VERTEX_EVENT`, `id` the vertex).
+/// A queue entry: window `id` (`gen == WINDOW_EVENT`; [`DEAD_EVENT`] once the
+/// window changed or died after queueing), or a vertex event (`gen ==
+/// VERTEX_EVENT`, `id` the vertex).
 #[derive(Clone, Copy, Debug)]
 struct Event {
     key: f64,
@@ -491,57 +499,153 @@ struct Slot {
     into: u32,
 }
 
-/// A monotone priority queue on the bit patterns of non-negative `f64` keys (a
-/// radix heap): push and pop in amortised O(1) instead of O(log n). Keys below
-/// the last popped one (round-off: a child window a few ulps nearer than its
-/// parent) are raised to it, which changes nothing but the order of near-ties.
+/// Number of buckets of the [`BucketQueue`] ring.
+const RING: usize = 1024;
+
+/// A monotone priority queue for the front of the propagation: a ring of
+/// [`RING`] buckets of fixed width (a fraction of the mean edge length) over the
+/// keys ahead of the last popped one, unordered until the queue reaches them;
+/// the current bucket is then sorted and drained in key order, and keys pushed
+/// into it are inserted in place, so events leave in exact key order. Keys below
+/// the current bucket (round-off: a child window a few ulps nearer than its
+/// parent) are raised into it, which changes nothing but the order of near-ties;
+/// keys beyond the ring wait in an overflow list.
+///
+/// Each entry is moved about twice (into its bucket, then sorted), where a radix
+/// heap on the key bits moved it ~7 times. Entries are 16-byte `(key bits,
+/// slot)` pairs; the events stay in `slots`, written once at push and read once
+/// at pop, and freed slots are reused last-in first-out so that the slots in use
+/// stay few (about the queue size) and warm in cache.
 #[derive(Debug)]
-struct RadixHeap {
-    buckets: Vec<Vec<Event>>,
-    /// Bit `i` set when bucket `i` may be non-empty.
-    full: u128,
-    last: f64,
+struct BucketQueue {
+    /// 1 / bucket width.
+    scale: f64,
+    /// Absolute index of the current bucket.
+    cur: u64,
+    /// The current bucket, sorted by decreasing key: pop from the end.
+    front: Vec<(u64, u32)>,
+    ring: Vec<Vec<(u64, u32)>>,
+    /// Entries in `ring`.
+    in_ring: usize,
+    overflow: Vec<(u64, u64, u32)>,
+    /// Smallest absolute bucket index in `overflow`.
+    overflow_min: u64,
+    slots: Vec<Event>,
+    free: Vec<u32>,
 }
 
-impl RadixHeap {
-    fn new() -> Self {
-        Self { buckets: (0..65).map(|_| Vec::new()).collect(), full: 0, last: 0.0 }
-    }
-
-    #[inline]
-    fn bucket(bits: u64, last: u64) -> usize {
-        64 - (bits ^ last).leading_zeros() as usize
-    }
-
-    #[inline]
-    fn push(&mut self, mut ev: Event) {
-        if !(ev.key >= self.last) {
-            ev.key = self.last;
+impl BucketQueue {
+    fn new(width: f64) -> Self {
+        let width = if width > 0.0 && width.is_finite() { width } else { 1.0 };
+        Self {
+            scale: 1.0 / width,
+            cur: 0,
+            front: Vec::with_capacity(64),
+            ring: (0..RING).map(|_| Vec::new()).collect(),
+            in_ring: 0,
+            overflow: Vec::new(),
+            overflow_min: u64::MAX,
+            slots: Vec::with_capacity(1024),
+            free: Vec::with_capacity(1024),
         }
-        let b = Self::bucket(ev.key.to_bits(), self.last.to_bits());
-        self.buckets[b].push(ev);
-        self.full |= 1 << b;
     }
 
+    /// Absolute bucket index of a key (bits of a non-negative `f64`).
+    #[inline]
+    fn index(&self, key: f64) -> u64 {
+        // Saturating float-to-int conversion; NaN gives 0.
+        (key * self.scale) as u64
+    }
+
+    #[inline]
+    fn push(&mut self, ev: Event) -> u32 {
+        let key = if ev.key >= 0.0 { ev.key } else { 0.0 };
+        let slot = match self.free.pop() {
+            Some(slot) => {
+                self.slots[slot as usize] = ev;
+                slot
+            }
+            None => {
+                self.slots.push(ev);
+                (self.slots.len() - 1) as u32
+            }
+        };
+        let bits = key.to_bits();
+        let idx = self.index(key);
+        if idx <= self.cur {
+            // Into the sorted current bucket (a raised key goes last: popped next).
+            let at = self.front.partition_point(|e| e.0 > bits);
+            self.front.insert(at, (bits, slot));
+        } else if idx < self.cur + RING as u64 {
+            self.ring[(idx % RING as u64) as usize].push((bits, slot));
+            self.in_ring += 1;
+        } else {
+            self.overflow.push((idx, bits, slot));
+            self.overflow_min = self.overflow_min.min(idx);
+        }
+        slot
+    }
+
+    /// The event in `slot`, which must not have been popped.
+    #[inline]
+    fn event_mut(&mut self, slot: u32) -> &mut Event {
+        &mut self.slots[slot as usize]
+    }
+
+    #[inline]
     fn pop(&mut self) -> Option<Event> {
-        if self.buckets[0].is_empty() {
-            self.full &= !1;
-            if self.full == 0 {
-                return None;
-            }
-            let i = self.full.trailing_zeros() as usize;
-            self.full &= !(1 << i);
-            let mut moved = std::mem::take(&mut self.buckets[i]);
-            let last = moved.iter().map(|e| e.key.to_bits()).min().unwrap_or(0);
-            self.last = f64::from_bits(last);
-            for ev in moved.drain(..) {
-                let b = Self::bucket(ev.key.to_bits(), last);
-                self.buckets[b].push(ev);
-                self.full |= 1 << b;
-            }
-            self.buckets[i] = moved;
+        if self.front.is_empty() && !self.advance() {
+            return None;
         }
-        self.buckets[0].pop()
+        let (_, slot) = self.front.pop()?;
+        self.free.push(slot);
+        Some(self.slots[slot as usize])
+    }
+
+    /// Moves to the next non-empty bucket and sorts it into `front`; false when
+    /// the queue is empty.
+    fn advance(&mut self) -> bool {
+        loop {
+            if self.in_ring == 0 {
+                if self.overflow.is_empty() {
+                    return false;
+                }
+                // Jump to the overflow's first bucket.
+                self.cur = self.overflow_min - 1;
+            }
+            self.cur += 1;
+            if self.overflow_min < self.cur + RING as u64 {
+                self.pull_overflow();
+            }
+            let b = (self.cur % RING as u64) as usize;
+            if !self.ring[b].is_empty() {
+                std::mem::swap(&mut self.front, &mut self.ring[b]);
+                self.in_ring -= self.front.len();
+                self.front.sort_unstable_by_key(|e| std::cmp::Reverse(e.0));
+                return true;
+            }
+        }
+    }
+
+    /// Moves the overflow entries that now fall within the ring into it.
+    #[cold]
+    fn pull_overflow(&mut self) {
+        let end = self.cur + RING as u64;
+        let mut min = u64::MAX;
+        let mut i = 0;
+        while i < self.overflow.len() {
+            let (idx, bits, slot) = self.overflow[i];
+            if idx < end {
+                let idx = idx.max(self.cur);
+                self.ring[(idx % RING as u64) as usize].push((bits, slot));
+                self.in_ring += 1;
+                self.overflow.swap_remove(i);
+            } else {
+                min = min.min(idx);
+                i += 1;
+            }
+        }
+        self.overflow_min = min;
     }
 }
 
@@ -573,15 +677,31 @@ struct Propagation<'a> {
     dist: Vec<f64>,
     /// σ with which each vertex last emitted pseudo-source windows.
     emitted: Vec<f64>,
-    /// Per window id: generation << 1 | queued. Bumped whenever the window changes
-    /// or dies, so stale queue entries are skipped.
-    tags: Vec<u32>,
+    /// Per window id: the queue slot of its live queue entry, [`NONE`] when it is
+    /// not queued. A window that changes or dies marks that entry dead, so
+    /// popping needs no look-up here (a cache miss per event, ~3 % of a solve).
+    qslot: Vec<u32>,
     free: Vec<u32>,
     lists: Vec<Vec<Slot>>,
-    heap: RadixHeap,
+    heap: BucketQueue,
     segs: Vec<Segment>,
     repl: Vec<Slot>,
     dead: Vec<u32>,
+}
+
+/// Replaces `list[lo..hi]` by `repl` (what `Vec::splice` does, without its
+/// iterator machinery: the run is short and usually keeps its length).
+#[inline]
+fn replace_run(list: &mut Vec<Slot>, lo: usize, hi: usize, repl: &[Slot]) {
+    let (k, m, len) = (repl.len(), hi - lo, list.len());
+    if k > m {
+        list.resize(len + (k - m), repl[0]);
+        list.copy_within(hi..len, hi + (k - m));
+    } else if k < m {
+        list.copy_within(hi..len, lo + k);
+        list.truncate(len - (m - k));
+    }
+    list[lo..lo + k].copy_from_slice(repl);
 }
 
 /// Where the path through the vertex at x = 0 and then along the edge, `d0 + x`,
@@ -591,6 +711,12 @@ struct Propagation<'a> {
 /// (Surazhsky et al. 2005, §4): it never removes a window that carries a shortest path.
 fn trim_start(d0: f64, b0: f64, b1: f64, s: &Source) -> Option<f64> {
     if !d0.is_finite() {
+        return Some(b0);
+    }
+    // Common case first, without square roots: the path through the vertex is
+    // no shorter at b0, hence nowhere (`d0 + x − σ − r(x)` does not decrease).
+    let (k, dx) = (d0 + b0 - s.sigma, b0 - s.sx);
+    if k >= 0.0 && k * k >= dx * dx + s.sy * s.sy {
         return Some(b0);
     }
     let r1 = s.at(b1) - s.sigma;
@@ -735,10 +861,10 @@ impl<'a> Propagation<'a> {
             bound,
             dist: vec![f64::INFINITY; n],
             emitted: vec![f64::INFINITY; n],
-            tags: Vec::with_capacity(4 * ne),
+            qslot: Vec::with_capacity(4 * ne),
             free: Vec::new(),
             lists: vec![Vec::new(); ne],
-            heap: RadixHeap::new(),
+            heap: BucketQueue::new(solver.bucket_width),
             segs: Vec::with_capacity(16),
             repl: Vec::with_capacity(16),
             dead: Vec::with_capacity(8),
@@ -757,12 +883,8 @@ impl<'a> Propagation<'a> {
                 }
                 self.emitted[v] = d;
                 self.emit(ev.id, d);
-            } else {
-                let tag = &mut self.tags[ev.id as usize];
-                if *tag != (ev.gen << 1) | 1 {
-                    continue;
-                }
-                *tag &= !1;
+            } else if ev.gen == WINDOW_EVENT {
+                self.qslot[ev.id as usize] = NONE;
                 self.propagate(&ev.win);
             }
         }
@@ -798,26 +920,29 @@ impl<'a> Propagation<'a> {
         }
     }
 
-    fn alloc(&mut self, queued: bool) -> u32 {
+    /// A window id, not queued.
+    fn alloc(&mut self) -> u32 {
         if let Some(id) = self.free.pop() {
-            let tag = &mut self.tags[id as usize];
-            *tag = (tag.wrapping_add(2) & !1) | queued as u32;
             id
         } else {
-            self.tags.push(queued as u32);
-            (self.tags.len() - 1) as u32
+            self.qslot.push(NONE);
+            (self.qslot.len() - 1) as u32
         }
     }
 
-    /// Marks window `id` changed: stale queue entries of it will be skipped.
-    fn bump(&mut self, id: u32) {
-        let tag = &mut self.tags[id as usize];
-        *tag = tag.wrapping_add(2);
+    /// Marks the queue entry of window `id`, if any, dead: it will be skipped.
+    fn unqueue(&mut self, id: u32) {
+        let slot = std::mem::replace(&mut self.qslot[id as usize], NONE);
+        if slot != NONE {
+            self.heap.event_mut(slot).gen = DEAD_EVENT;
+        }
     }
 
+    /// Queues window `id` (not queued) by its smallest distance.
     fn enqueue(&mut self, id: u32, win: Window) {
         let key = win.src.min_over(win.b0, win.b1);
-        self.heap.push(Event { key, id, gen: self.tags[id as usize] >> 1, win });
+        let slot = self.heap.push(Event { key, id, gen: WINDOW_EVENT, win });
+        self.qslot[id as usize] = slot;
     }
 
     /// Inserts a window on its edge: updates the end vertices it reaches, prunes it
@@ -926,11 +1051,10 @@ impl<'a> Propagation<'a> {
             let mut repl = std::mem::take(&mut self.repl);
             repl.clear();
             self.relink(&c, &segs, &mut repl);
-            list.splice(lo..hi, repl.drain(..));
+            replace_run(&mut list, lo, hi, &repl);
             self.repl = repl;
             for &d in &dead {
-                let tag = &mut self.tags[d as usize];
-                *tag = tag.wrapping_add(2) & !1;
+                self.unqueue(d);
                 self.free.push(d);
             }
         }
@@ -958,24 +1082,31 @@ impl<'a> Propagation<'a> {
             i = j;
             let win = Window { src, b0: a, b1: b, edge: c.edge, into };
             let id = if owner == NONE {
-                let id = self.alloc(propagates);
+                let id = self.alloc();
                 if propagates {
                     self.enqueue(id, win);
                 }
                 id
             } else if owner == last_existing {
                 // Second piece of a window split by the new one.
-                let queued = self.tags[owner as usize] & 1 == 1;
-                let id = self.alloc(queued);
+                let queued = self.qslot[owner as usize] != NONE;
+                let id = self.alloc();
                 if queued {
                     self.enqueue(id, win);
                 }
                 id
             } else {
                 last_existing = owner;
-                if old != [a, b] {
-                    self.bump(owner);
-                    if self.tags[owner as usize] & 1 == 1 {
+                let slot = self.qslot[owner as usize];
+                if old != [a, b] && slot != NONE {
+                    // A queued window that shrank: if its smallest distance is
+                    // unchanged, its queue entry is still in the right place and
+                    // only needs the new range (~40 % of the cases); else requeue.
+                    let ev = self.heap.event_mut(slot);
+                    if ev.key.to_bits() == win.src.min_over(a, b).to_bits() {
+                        ev.win = win;
+                    } else {
+                        ev.gen = DEAD_EVENT;
                         self.enqueue(owner, win);
                     }
                 }
@@ -1090,21 +1221,10 @@ impl<'a> Propagation<'a> {
 
     fn into_field(self) -> GeodesicField {
         let table = Arc::clone(&self.solver.table);
-        let ne = table.edges.len();
-        let mut offsets = Vec::with_capacity(ne + 1);
-        let mut windows = Vec::new();
-        let mut ranges = Vec::new();
-        offsets.push(0u32);
-        for list in &self.lists {
-            for w in list {
-                windows.push(w.src);
-                ranges.push([w.b0, w.b1]);
-            }
-            offsets.push(windows.len() as u32);
-        }
+        let window_count = self.lists.iter().map(Vec::len).sum();
         let bound = self.bound;
         let distances = self.dist.iter().map(|&d| if d <= bound { d } else { f64::INFINITY }).collect();
-        GeodesicField { table, distances, bound, offsets, windows, ranges }
+        GeodesicField { table, distances, bound, lists: self.lists, window_count }
     }
 }
 
