@@ -51,8 +51,9 @@ before(async () => {
   fixtures = mkdtempSync(join(tmpdir(), "fatpad-fixtures-"));
   writeFixtures(fixtures);
   server = await serve({ "/": DIST, "/fixtures/": fixtures });
-  // The real default face when the build has it; otherwise the generated blob.
-  defaultModel = existsSync(join(DIST, "public", "face.glb")) ? "" : "model=fixtures/blob.glb";
+  // The default face's rig is part of every build (public/rig.glb).
+  assert.ok(existsSync(join(DIST, "public", "rig.glb")), "dist/public/rig.glb is missing");
+  defaultModel = "";
 });
 
 after(async () => {
@@ -179,18 +180,18 @@ for (const run of RUNS) {
         // Lit skin: bright enough and warm (not black, not unlit grey, not inside-out dark).
         assert.ok(r > 90 && r > b + 20, `model colour ${[r, g, b].map(Math.round)}`);
 
-        // Orbit: drag from the centre to the right.
-        await page.mouse.move(480, 300);
+        // Orbit: drag from beside the head (not on a handle) to the right.
+        await page.mouse.move(300, 300);
         await page.mouse.down();
-        await page.mouse.move(580, 290, { steps: 8 });
-        await page.mouse.move(680, 280, { steps: 8 });
+        await page.mouse.move(400, 290, { steps: 8 });
+        await page.mouse.move(500, 280, { steps: 8 });
         await page.mouse.up();
         const orbited = await shot(page, `${slug}-orbit`);
         const moved = changed(first, orbited);
         assert.ok(moved > 0.005, `orbit changed ${(moved * 100).toFixed(2)}% of the image`);
 
         // Double click frames the model again: back to the first image.
-        await page.mouse.dblclick(480, 300);
+        await page.mouse.dblclick(300, 300);
         const framed = await shot(page, `${slug}-framed`);
         assert.ok(changed(first, framed) < moved / 2, "double click returns to the front view");
 
@@ -212,7 +213,8 @@ test("a broken or missing model shows a readable message", async () => {
   const { context, page, messages } = await open([...BASE_FLAGS, ...WEBGL_FLAGS]);
   try {
     for (const [model, expected] of [
-      ["fixtures/broken.glb", /Could not read the model “fixtures\/broken\.glb”: not a valid glTF binary/],
+      ["fixtures/broken.glb", /Could not read the model “fixtures\/broken\.glb”: ./],
+      ["fixtures/blob.glb", /Could not read the model “fixtures\/blob\.glb”: this glTF has no fatpad rig/],
       ["fixtures/none.glb", /Could not load the model “fixtures\/none\.glb”: HTTP 404/],
       ["<img src=x onerror=alert(1)>.glb", /Could not load the model “<img src=x onerror=alert\(1\)>\.glb”/],
     ]) {

@@ -113,3 +113,16 @@ fn faces_made_with_identity_targets_bake_with_the_same_template() {
         bake_and_check(&face, &dir);
     }
 }
+
+#[test]
+fn the_committed_default_rig_is_the_bake_of_the_committed_face() {
+    // public/rig.glb is what the editor opens; it must not drift from the code that
+    // bakes it (regenerate with scripts/rig/regenerate.sh).
+    let dir = scratch("committed");
+    let rig = dir.join("rig.glb");
+    let face = repo().join("public/face.glb");
+    ok(&fatpad(&["bake", &face.display().to_string(), "-o", &rig.display().to_string()]));
+    let fresh = std::fs::read(&rig).expect("baked rig");
+    let committed = std::fs::read(repo().join("public/rig.glb")).expect("public/rig.glb");
+    assert!(fresh == committed, "public/rig.glb is stale: run scripts/rig/regenerate.sh");
+}

@@ -15,6 +15,8 @@ pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24Plus;
 const POSITION_ATTRIBUTE: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float32x3];
 /// `@location(1) normal` of `mesh.wgsl`, a second buffer so positions can be rewritten alone.
 const NORMAL_ATTRIBUTE: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![1 => Float32x3];
+/// `@location(2) tint` of `mesh.wgsl`: 0 plain skin, 1 the highlight colour (a held pad).
+const TINT_ATTRIBUTE: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![2 => Float32];
 
 /// Why a mesh or a position update was refused. The GPU state is unchanged when this is returned.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -32,6 +34,13 @@ pub enum RenderError {
     NonFinitePosition {
         /// The vertex whose position is not finite.
         vertex: usize,
+    },
+    /// `set_tint` got a slice whose length is not `vertex_count`.
+    TintCountMismatch {
+        /// Floats expected.
+        expected: usize,
+        /// Floats given.
+        actual: usize,
     },
     /// `update_positions` got a slice whose length is not `3 × vertex_count`.
     PositionCountMismatch {
@@ -62,6 +71,9 @@ impl fmt::Display for RenderError {
             Self::PositionCountMismatch { expected, actual } => {
                 write!(f, "expected {expected} position floats, got {actual}")
             }
+            Self::TintCountMismatch { expected, actual } => {
+                write!(f, "expected {expected} tint values, got {actual}")
+            }
             Self::NoMesh => write!(f, "no mesh has been set"),
             Self::TooLarge { bytes, limit } => {
                 write!(f, "the mesh needs a {bytes}-byte buffer, the device allows {limit}")
@@ -76,6 +88,7 @@ impl std::error::Error for RenderError {}
 struct GpuMesh {
     positions: wgpu::Buffer,
     normals: wgpu::Buffer,
+    tint: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
     normal_solver: SmoothNormals,
@@ -148,7 +161,15 @@ impl MeshRenderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes,
         };
-        let buffers = [Some(vec3_layout(&POSITION_ATTRIBUTE)), Some(vec3_layout(&NORMAL_ATTRIBUTE))];
+        let buffers = [
+            Some(vec3_layout(&POSITION_ATTRIBUTE)),
+            Some(vec3_layout(&NORMAL_ATTRIBUTE)),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<f32>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &TINT_ATTRIBUTE,
+            }),
+        ];
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mesh"),
             layout: Some(&layout),
@@ -257,6 +278,11 @@ impl MeshRenderer {
         self.mesh = Some(GpuMesh {
             positions: vertex_buffer("positions", positions),
             normals: vertex_buffer("normals", &normals),
+            tint: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("tint"),
+                contents: bytemuck::cast_slice(&vec![0f32; positions.len()]),
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            }),
             indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("indices"),
                 contents: bytemuck::cast_slice(triangles),
@@ -284,6 +310,18 @@ impl MeshRenderer {
         let normals = mesh.normal_solver.compute(points);
         queue.write_buffer(&mesh.positions, 0, bytemuck::cast_slice(points));
         queue.write_buffer(&mesh.normals, 0, bytemuck::cast_slice(&normals));
+        Ok(())
+    }
+
+    /// Sets how much each vertex is tinted with the highlight colour (0 plain skin, 1 fully
+    /// tinted; same vertex order as [`MeshRenderer::set_mesh`]). The editor tints a held pad.
+    pub fn set_tint(&mut self, queue: &wgpu::Queue, tint: &[f32]) -> Result<(), RenderError> {
+        let mesh = self.mesh.as_ref().ok_or(RenderError::NoMesh)?;
+        let expected = mesh.normal_solver.vertex_count();
+        if tint.len() != expected {
+            return Err(RenderError::TintCountMismatch { expected, actual: tint.len() });
+        }
+        queue.write_buffer(&mesh.tint, 0, bytemuck::cast_slice(tint));
         Ok(())
     }
 
@@ -372,6 +410,7 @@ impl MeshRenderer {
         pass.set_bind_group(0, &self.camera_bind_group, &[]);
         pass.set_vertex_buffer(0, mesh.positions.slice(..));
         pass.set_vertex_buffer(1, mesh.normals.slice(..));
+        pass.set_vertex_buffer(2, mesh.tint.slice(..));
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..mesh.index_count, 0, 0..1);
     }

@@ -8,8 +8,10 @@
 //! Errors become `JsValue` exactly once, where a `WebHandle` method returns to JavaScript.
 #![deny(clippy::unwrap_used)]
 
+pub mod face;
 pub mod input;
 pub mod model;
+pub mod view;
 
 #[cfg(target_arch = "wasm32")]
 mod web;

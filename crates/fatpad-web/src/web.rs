@@ -1,21 +1,27 @@
-//! wasm-only: wgpu on a canvas (WebGPU first, WebGL2 fallback), events, the `WebHandle` API.
+//! wasm-only: wgpu on a canvas (WebGPU first, WebGL2 fallback), events, handle markers,
+//! autosave, the `WebHandle` API.
 
 use std::cell::RefCell;
 use std::rc::Rc;
 use std::sync::Arc;
 
 use fatpad_render::{Bounds, MeshRenderer, OrbitCamera};
+use glam::{Mat4, Vec3};
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 use wasm_bindgen_futures::JsFuture;
 use web_sys::{HtmlCanvasElement, HtmlElement, PointerEvent, WheelEvent};
 
+use crate::face::OpenFace;
 use crate::input::{CameraAction, Gestures};
-use crate::model::{load_glb, MeshData};
+use crate::view::{pick_handle, Viewport, HANDLE_HIT_RADIUS_PX};
 
 /// The model loaded when the page has no `?model=` parameter, relative to the page (Trunk
-/// copies the repository's `public/` to `dist/public/`).
-const DEFAULT_MODEL: &str = "public/face.glb";
+/// copies the repository's `public/` to `dist/public/`): the default face's baked rig.
+const DEFAULT_MODEL: &str = "public/rig.glb";
+
+/// localStorage key prefix of the autosaved pose; the model's URL or file name follows.
+const AUTOSAVE_PREFIX: &str = "fatpad.pose:";
 
 thread_local! {
     /// The page element that shows errors; set by `WebHandle::start`, read by the panic hook.
@@ -26,6 +32,58 @@ thread_local! {
 
 fn has_panicked() -> bool {
     PANIC_MESSAGE.with(|p| p.try_borrow().map(|p| p.is_some()).unwrap_or(true))
+}
+
+/// Hides the page's error line (a later success supersedes an earlier failure).
+fn hide_error() {
+    ERROR_LINE.with(|line| {
+        if let Ok(line) = line.try_borrow() {
+            if let Some(line) = line.as_ref() {
+                line.set_hidden(true);
+            }
+        }
+    });
+}
+
+fn now_ms() -> f64 {
+    web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now())
+}
+
+fn storage() -> Option<web_sys::Storage> {
+    web_sys::window()?.local_storage().ok()?
+}
+
+/// Last value and running mean of a per-event duration, ms.
+#[derive(Clone, Copy, Debug, Default)]
+struct Timing {
+    last: f64,
+    sum: f64,
+    count: u32,
+}
+
+impl Timing {
+    fn add(&mut self, ms: f64) {
+        self.last = ms;
+        self.sum += ms;
+        self.count += 1;
+    }
+
+    fn mean(&self) -> f64 {
+        if self.count == 0 {
+            0.0
+        } else {
+            self.sum / f64::from(self.count)
+        }
+    }
+}
+
+/// A pointer holding a handle: the handle and the skin point at the press, through which the
+/// drag plane (facing the camera) goes.
+#[derive(Clone, Copy, Debug)]
+struct Held {
+    pointer: i32,
+    handle: usize,
+    anchor: Vec3,
 }
 
 /// Shows `message` in the page's error line (as text, never as markup) and unhides it.
@@ -180,6 +238,22 @@ struct App {
     gestures: Gestures,
     frames: u32,
     first_frame_ms: Option<f64>,
+    /// The open face and its document, once a rig is loaded.
+    face: Option<OpenFace>,
+    /// Where the pose of the open face is autosaved (localStorage key).
+    autosave_key: String,
+    /// Pointers holding handles.
+    held: Vec<Held>,
+    /// The `#handles` overlay and one marker element per handle of the open face.
+    overlay: Option<HtmlElement>,
+    markers: Vec<HtmlElement>,
+    /// Deformation (pose → GPU buffers) per change, and CPU time per frame.
+    deform_ms: Timing,
+    frame_ms: Timing,
+    /// When the face was opened (the session clock of the study figures), ms.
+    opened_ms: f64,
+    /// Reading the last rig file opened (bytes → document), ms.
+    read_ms: f64,
 }
 
 impl App {
@@ -214,6 +288,18 @@ impl App {
             gestures: Gestures::default(),
             frames: 0,
             first_frame_ms: None,
+            face: None,
+            autosave_key: String::new(),
+            held: Vec::new(),
+            overlay: web_sys::window()
+                .and_then(|w| w.document())
+                .and_then(|d| d.get_element_by_id("handles"))
+                .and_then(|e| e.dyn_into().ok()),
+            markers: Vec::new(),
+            deform_ms: Timing::default(),
+            frame_ms: Timing::default(),
+            opened_ms: 0.0,
+            read_ms: 0.0,
         })
     }
 
@@ -225,15 +311,199 @@ impl App {
         self.config.width as f32 / self.config.height.max(1) as f32
     }
 
-    fn set_mesh(&mut self, mesh: &MeshData) -> Result<(), String> {
-        self.renderer
-            .set_mesh(&self.gpu.device, &mesh.positions, &mesh.triangles)
-            .map_err(|e| e.to_string())?;
-        self.bounds = Bounds::from_positions(&mesh.positions);
+    /// Shows `face` instead of the open one (if any), framed, with its autosaved pose. The
+    /// caller has read the file already: a file that cannot be read never gets here, so the
+    /// face on screen stays as it was.
+    fn open_face(&mut self, mut face: OpenFace, key: &str) -> Result<(), String> {
+        let points = face.points();
+        self.renderer.set_mesh(&self.gpu.device, &points, &face.triangles).map_err(|e| e.to_string())?;
+        self.bounds = Bounds::from_positions(&points);
+        self.frame_home();
+        self.autosave_key = format!("{AUTOSAVE_PREFIX}{key}");
+        // An autosave that no longer fits the rig (another version of the file) is ignored.
+        if let Some(text) = storage().and_then(|s| s.get_item(&self.autosave_key).ok().flatten()) {
+            if let Ok(pose) = fatpad_editor::pose_from_json(&text, face.doc.rig()) {
+                let _ = face.doc.restore_pose(pose);
+            }
+        }
+        self.held.clear();
+        self.gestures = Gestures::default();
+        self.create_markers(&face);
+        self.face = Some(face);
+        self.opened_ms = now_ms();
+        self.pose_changed();
+        Ok(())
+    }
+
+    /// The front view of the open face (on opening it and on a double tap).
+    fn frame_home(&mut self) {
         if let Some(bounds) = &self.bounds {
             self.camera = OrbitCamera::framing(bounds, self.aspect());
+            // The bounding sphere of a head includes its depth: a little closer, the face fills
+            // the view and its handles spread out.
+            self.camera.zoom(0.8, 0.0, f32::MAX);
         }
-        Ok(())
+    }
+
+    fn create_markers(&mut self, face: &OpenFace) {
+        for marker in self.markers.drain(..) {
+            marker.remove();
+        }
+        let Some(overlay) = &self.overlay else { return };
+        let Some(document) = overlay.owner_document() else { return };
+        for handle in &face.doc.rig().handles {
+            let Ok(marker) = document.create_element("div") else { continue };
+            marker.set_class_name("handle");
+            // Names come from the file: attributes and text only, never markup.
+            let _ = marker.set_attribute("data-name", &handle.name);
+            if let (Ok(marker), Ok(())) =
+                (marker.clone().dyn_into::<HtmlElement>(), overlay.append_child(&marker).map(drop))
+            {
+                self.markers.push(marker);
+            }
+        }
+    }
+
+    /// Redeforms the mesh from the document's pose, uploads it and autosaves the pose.
+    fn pose_changed(&mut self) {
+        let Some(face) = &mut self.face else { return };
+        let t0 = now_ms();
+        face.refresh();
+        let uploaded = self.renderer.update_positions(&self.gpu.queue, face.positions());
+        self.deform_ms.add(now_ms() - t0);
+        if let Err(e) = uploaded {
+            show_error(&format!("Could not draw the pose: {e}"));
+        }
+        if let Some(storage) = storage() {
+            let _ = storage.set_item(&self.autosave_key, &face.doc.pose_json());
+        }
+    }
+
+    /// Tints the pads of the held handles.
+    fn held_changed(&mut self) {
+        if let Some(face) = &self.face {
+            let _ = self.renderer.set_tint(&self.gpu.queue, &face.tint());
+        }
+    }
+
+    /// The camera as the editor sees it, in the canvas' CSS pixels.
+    fn viewport(&self) -> Viewport {
+        let uniform = self.camera.uniform(self.aspect());
+        Viewport {
+            view_proj: Mat4::from_cols_array_2d(&uniform.view_proj),
+            eye: self.camera.eye(),
+            width: (self.gpu.canvas.client_width() as f32).max(1.0),
+            height: (self.gpu.canvas.client_height() as f32).max(1.0),
+        }
+    }
+
+    /// Every handle's marker position on the canvas (CSS px), `None` when it is hidden
+    /// (the skin there faces away from the camera).
+    fn marker_positions(&self) -> Vec<Option<(f32, f32)>> {
+        let Some(face) = &self.face else { return Vec::new() };
+        let viewport = self.viewport();
+        (0..face.doc.rig().handles.len())
+            .map(|h| {
+                let visible = face.handle_faces(h, viewport.eye) || face.doc.is_dragging(h);
+                visible.then(|| viewport.project(face.handle_point(h))).flatten()
+            })
+            .collect()
+    }
+
+    fn update_markers(&self) {
+        let Some(face) = &self.face else { return };
+        for (h, (marker, at)) in self.markers.iter().zip(self.marker_positions()).enumerate() {
+            let classes = marker.class_list();
+            let _ = classes.toggle_with_force("away", at.is_none());
+            let _ = classes.toggle_with_force("held", face.doc.is_dragging(h));
+            if let Some((x, y)) = at {
+                let _ = marker.style().set_property("transform", &format!("translate({x:.2}px, {y:.2}px)"));
+            }
+        }
+    }
+
+    /// Canvas CSS coordinates of a pointer event.
+    fn canvas_point(&self, e: &PointerEvent) -> (f32, f32) {
+        let rect = self.gpu.canvas.get_bounding_client_rect();
+        ((f64::from(e.client_x()) - rect.left()) as f32, (f64::from(e.client_y()) - rect.top()) as f32)
+    }
+
+    /// A primary press on a handle takes hold of it; returns whether it did.
+    fn grab(&mut self, e: &PointerEvent) -> bool {
+        if e.button() != 0 || e.shift_key() || self.face.is_none() {
+            return false;
+        }
+        let (x, y) = self.canvas_point(e);
+        let taken: Vec<usize> = self.held.iter().map(|h| h.handle).collect();
+        let markers: Vec<_> = self
+            .marker_positions()
+            .into_iter()
+            .enumerate()
+            .map(|(h, m)| m.filter(|_| !taken.contains(&h)))
+            .collect();
+        let Some(handle) = pick_handle(&markers, x, y, HANDLE_HIT_RADIUS_PX) else { return false };
+        let Some(face) = &mut self.face else { return false };
+        if face.doc.begin_drag(handle).is_err() {
+            return false;
+        }
+        let anchor = face.handle_point(handle);
+        self.held.retain(|h| h.pointer != e.pointer_id());
+        self.held.push(Held { pointer: e.pointer_id(), handle, anchor });
+        self.held_changed();
+        true
+    }
+
+    /// A mouse or pen hovering over a handle shows a grab cursor.
+    fn hover(&self, e: &PointerEvent) {
+        if e.pointer_type() == "touch" {
+            return;
+        }
+        let (x, y) = self.canvas_point(e);
+        let over = pick_handle(&self.marker_positions(), x, y, HANDLE_HIT_RADIUS_PX).is_some();
+        let cursor = if !self.held.is_empty() {
+            "grabbing"
+        } else if over {
+            "grab"
+        } else {
+            ""
+        };
+        let _ = self.gpu.canvas.style().set_property("cursor", cursor);
+    }
+
+    /// Moves the handle held by this pointer, if any; returns whether one is held.
+    fn drag(&mut self, e: &PointerEvent) -> bool {
+        let Some(held) = self.held.iter().find(|h| h.pointer == e.pointer_id()).copied() else {
+            return false;
+        };
+        let (x, y) = self.canvas_point(e);
+        let Some(target) = self.viewport().drag_target(x, y, held.anchor) else { return true };
+        let Some(face) = &mut self.face else { return true };
+        if face.doc.drag_to(held.handle, target.as_dvec3()).is_ok() {
+            self.pose_changed();
+        }
+        true
+    }
+
+    /// Lets go of the handle held by this pointer, if any; returns whether one was held.
+    fn release(&mut self, pointer: i32) -> bool {
+        let Some(i) = self.held.iter().position(|h| h.pointer == pointer) else { return false };
+        let held = self.held.remove(i);
+        if let Some(face) = &mut self.face {
+            face.doc.end_drag(held.handle);
+        }
+        self.held_changed();
+        self.pose_changed();
+        true
+    }
+
+    /// Runs an edit of the document (undo, redo, reset, import); returns what it returned.
+    fn edit<R>(&mut self, f: impl FnOnce(&mut fatpad_editor::Document) -> R) -> Option<R> {
+        let face = self.face.as_mut()?;
+        let out = f(&mut face.doc);
+        self.held.clear();
+        self.held_changed();
+        self.pose_changed();
+        Some(out)
     }
 
     /// Follows the canvas' size in device pixels; returns whether it changed.
@@ -263,11 +533,7 @@ impl App {
             }
             CameraAction::Pan { dx, dy } => self.camera.pan(dx, dy, css_height),
             CameraAction::Zoom { factor } => self.camera.zoom(factor, radius * 0.3, radius * 40.0),
-            CameraAction::Frame => {
-                if let Some(bounds) = &self.bounds {
-                    self.camera.frame(bounds, self.aspect());
-                }
-            }
+            CameraAction::Frame => self.frame_home(),
         }
     }
 
@@ -291,9 +557,12 @@ impl App {
         self.renderer.set_camera(&self.gpu.queue, &self.camera.uniform(self.aspect()));
         let mut encoder =
             self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        let t0 = now_ms();
         self.renderer.render(&mut encoder, &view);
         self.gpu.queue.submit([encoder.finish()]);
         self.gpu.queue.present(frame);
+        self.frame_ms.add(now_ms() - t0);
+        self.update_markers();
         if suboptimal {
             self.gpu.surface.configure(&self.gpu.device, &self.config);
         }
@@ -427,6 +696,9 @@ impl Shared {
             // Capture so a drag that leaves the canvas keeps orbiting and its `pointerup` arrives.
             let _ = canvas_down.set_pointer_capture(e.pointer_id());
             shared.with_app(|app| {
+                if app.grab(&e) {
+                    return true;
+                }
                 app.gestures.down(
                     e.pointer_id(),
                     e.client_x() as f32,
@@ -441,6 +713,12 @@ impl Shared {
         self.listen(target, "pointermove", true, |shared, e| {
             let Ok(e) = e.dyn_into::<PointerEvent>() else { return };
             shared.with_app(|app| {
+                if app.drag(&e) {
+                    return true;
+                }
+                if app.gestures.active() == 0 {
+                    app.hover(&e);
+                }
                 let actions = app.gestures.moved(e.pointer_id(), e.client_x() as f32, e.client_y() as f32);
                 let changed = !actions.is_empty();
                 for action in actions {
@@ -453,6 +731,9 @@ impl Shared {
             self.listen(target, event, true, move |shared, e| {
                 let Ok(e) = e.dyn_into::<PointerEvent>() else { return };
                 shared.with_app(|app| {
+                    if app.release(e.pointer_id()) {
+                        return true;
+                    }
                     let action = app.gestures.up(
                         e.pointer_id(),
                         e.client_x() as f32,
@@ -534,6 +815,15 @@ impl Shared {
             status.set_text_content(Some(text));
         }
     }
+}
+
+/// Shows an error in the page and turns it into the `JsValue` JavaScript gets (the one place
+/// where errors cross to JS).
+fn finish(result: Result<(), String>) -> Result<(), JsValue> {
+    result.map_err(|message| {
+        show_error(&message);
+        js_sys::Error::new(&message).into()
+    })
 }
 
 /// Fetches `url` and returns its bytes, with an error message naming the URL.
@@ -640,6 +930,20 @@ impl WebHandle {
                 set("samples", app.renderer.sample_count().into());
                 set("width", app.config.width.into());
                 set("height", app.config.height.into());
+                set("readMs", app.read_ms.into());
+                set("deformMs", app.deform_ms.last.into());
+                set("deformMsMean", app.deform_ms.mean().into());
+                set("deforms", app.deform_ms.count.into());
+                set("frameMs", app.frame_ms.last.into());
+                set("frameMsMean", app.frame_ms.mean().into());
+                if let Some(face) = &app.face {
+                    let session = face.doc.stats((now_ms() - app.opened_ms) / 1000.0);
+                    set("seconds", session.seconds.into());
+                    set("manipulations", session.manipulations.into());
+                    set("undos", session.undos.into());
+                    set("redos", session.redos.into());
+                    set("handles", (face.doc.rig().handles.len() as u32).into());
+                }
             }
         }
         set("devicePixelRatio", web_sys::window().map_or(1.0, |w| w.device_pixel_ratio()).into());
@@ -654,6 +958,137 @@ impl WebHandle {
     /// The first panic message, if any.
     pub fn panic_message(&self) -> Option<String> {
         PANIC_MESSAGE.with(|p| p.try_borrow().ok().and_then(|p| p.clone()))
+    }
+
+    /// Opens the rigged `.glb` at `url` instead of the open face. Resolves once it is drawn;
+    /// rejects with the message the page shows (the open face then stays as it was).
+    pub fn load_model(&self, url: String) -> js_sys::Promise {
+        let shared = Rc::clone(&self.shared);
+        wasm_bindgen_futures::future_to_promise(async move {
+            let result = match fetch_bytes(&url).await {
+                Ok(bytes) => open_bytes(&shared, &bytes, &url, &url),
+                Err(e) => Err(e),
+            };
+            finish(result).map(|()| JsValue::UNDEFINED)
+        })
+    }
+
+    /// Opens a rigged `.glb` from bytes (a file picked or dropped by the user, named `name`).
+    pub fn open_file(&self, bytes: &[u8], name: &str) -> Result<(), JsValue> {
+        finish(open_bytes(&self.shared, bytes, name, &format!("file:{name}")))
+    }
+
+    /// The current pose as a pose file, `{"handles": {NAME: [dx, dy, dz]}}`.
+    pub fn pose_json(&self) -> Result<String, JsValue> {
+        self.with_face(|app| app.face.as_ref().map(|f| f.doc.pose_json()))
+    }
+
+    /// Replaces the pose by a pose file, as one undoable step. A bad file is refused with
+    /// a message (shown in the page) and the pose is unchanged.
+    pub fn set_pose_json(&self, text: &str) -> Result<(), JsValue> {
+        let result = self.with_face(|app| app.edit(|doc| doc.load_pose_json(text).map(drop)))?;
+        finish(result.map_err(|e| format!("Could not use the pose: {e}")))
+    }
+
+    /// Steps back one edit; returns whether there was one.
+    pub fn undo(&self) -> Result<bool, JsValue> {
+        self.with_face(|app| app.edit(|doc| doc.undo()))
+    }
+
+    /// Steps forward one undone edit; returns whether there was one.
+    pub fn redo(&self) -> Result<bool, JsValue> {
+        self.with_face(|app| app.edit(|doc| doc.redo()))
+    }
+
+    /// Back to the rest pose (undoable); returns whether anything changed.
+    pub fn reset(&self) -> Result<bool, JsValue> {
+        self.with_face(|app| app.edit(|doc| doc.reset()))
+    }
+
+    /// Whether there is an edit to undo and one to redo: `[canUndo, canRedo]`.
+    pub fn can_undo_redo(&self) -> Result<js_sys::Array, JsValue> {
+        self.with_face(|app| {
+            let history = app.face.as_ref()?.doc.history();
+            Some(js_sys::Array::of2(&(history.undo_len() > 0).into(), &(history.redo_len() > 0).into()))
+        })
+    }
+
+    /// Turns symmetry (a drag moves the twin handle mirrored in x) on or off.
+    pub fn set_symmetry(&self, on: bool) -> Result<(), JsValue> {
+        self.with_face(|app| app.face.as_mut().map(|f| f.doc.set_symmetry(on)))
+    }
+
+    /// Whether symmetry is on.
+    pub fn symmetry(&self) -> Result<bool, JsValue> {
+        self.with_face(|app| app.face.as_ref().map(|f| f.doc.symmetry()))
+    }
+
+    /// Every handle: `{ name, twin, x, y, visible, held }`, `x, y` its skin point in CSS px
+    /// of the page (client coordinates), `twin` the twin's name or `null`.
+    pub fn handles(&self) -> Result<js_sys::Array, JsValue> {
+        self.with_face(|app| {
+            let face = app.face.as_ref()?;
+            let rect = app.gpu.canvas.get_bounding_client_rect();
+            let viewport = app.viewport();
+            let shown = app.marker_positions();
+            let rig = face.doc.rig();
+            let out = js_sys::Array::new();
+            for (h, handle) in rig.handles.iter().enumerate() {
+                let object = js_sys::Object::new();
+                let set = |key: &str, value: JsValue| {
+                    let _ = js_sys::Reflect::set(&object, &JsValue::from_str(key), &value);
+                };
+                let (x, y) = viewport.project(face.handle_point(h)).unwrap_or((f32::NAN, f32::NAN));
+                set("name", handle.name.as_str().into());
+                let twin = handle.twin.and_then(|t| rig.handles.get(t as usize));
+                set("twin", twin.map_or(JsValue::NULL, |t| t.name.as_str().into()));
+                set("x", (rect.left() + f64::from(x)).into());
+                set("y", (rect.top() + f64::from(y)).into());
+                set("visible", shown.get(h).is_some_and(Option::is_some).into());
+                set("held", face.doc.is_dragging(h).into());
+                out.push(&object);
+            }
+            Some(out)
+        })
+    }
+
+    /// The posed render-vertex positions, flat `x, y, z` (for tests).
+    pub fn positions(&self) -> Result<js_sys::Float32Array, JsValue> {
+        self.with_face(|app| app.face.as_ref().map(|f| js_sys::Float32Array::from(f.positions())))
+    }
+
+    /// The rest render-vertex positions, flat `x, y, z`.
+    pub fn rest_positions(&self) -> Result<js_sys::Float32Array, JsValue> {
+        self.with_face(|app| app.face.as_ref().map(|f| js_sys::Float32Array::from(f.rest_positions())))
+    }
+
+    /// Render vertices of the pad of the handle named `name`.
+    pub fn pad_vertices(&self, name: &str) -> Result<js_sys::Uint32Array, JsValue> {
+        let vertices = self.with_face(|app| {
+            let face = app.face.as_ref()?;
+            let h = face.doc.rig().handle_index(name)?;
+            Some(js_sys::Uint32Array::from(face.pad_vertices(h)))
+        });
+        vertices.map_err(|_| JsValue::from(js_sys::Error::new(&format!("no handle named “{name}”"))))
+    }
+
+    /// Panics on purpose, for the tests of what a panic leaves behind (a message in the page,
+    /// the autosaved pose). Not part of the page's API.
+    pub fn panic_for_tests(&self) {
+        panic!("panic_for_tests was called");
+    }
+
+    /// Runs `f` on the app; `None` from it (no face open) and a busy app are errors.
+    fn with_face<R>(&self, f: impl FnOnce(&mut App) -> Option<R>) -> Result<R, JsValue> {
+        if has_panicked() {
+            return Err(js_sys::Error::new("fatpad has stopped after an internal error").into());
+        }
+        let out = {
+            let mut app = self.shared.app.try_borrow_mut().map_err(|_| js_sys::Error::new("busy"))?;
+            app.as_mut().and_then(f)
+        };
+        self.shared.request_redraw();
+        out.ok_or_else(|| js_sys::Error::new("no face is open").into())
     }
 
     /// Removes every listener and releases the GPU.
@@ -692,18 +1127,7 @@ async fn run(shared: &Rc<Shared>, canvas: HtmlCanvasElement) -> Result<String, S
 
     let result: Result<(), String> = async {
         let bytes = model.await?;
-        let mesh = load_glb(&bytes).map_err(|e| format!("Could not read the model “{model_url}”: {e}"))?;
-        let mut app = shared.app.try_borrow_mut().map_err(|_| "busy")?;
-        let app = app.as_mut().ok_or("the viewer was destroyed")?;
-        app.set_mesh(&mesh).map_err(|e| format!("Could not show the model “{model_url}”: {e}"))?;
-        // Draw now rather than on the next animation frame, so `ready` means "on screen";
-        // a reconfigured surface gets a couple of retries.
-        for _ in 0..3 {
-            if !app.render() {
-                break;
-            }
-        }
-        Ok(())
+        open_bytes(shared, &bytes, &model_url, &model_url)
     }
     .await;
     match result {
@@ -718,6 +1142,33 @@ async fn run(shared: &Rc<Shared>, canvas: HtmlCanvasElement) -> Result<String, S
             Err(message)
         }
     }
+}
+
+/// Reads a rigged `.glb` and shows it, replacing the open face; on failure the open face stays
+/// as it was and the message (naming `label`) is returned. `key` names the autosave slot.
+fn open_bytes(shared: &Rc<Shared>, bytes: &[u8], label: &str, key: &str) -> Result<(), String> {
+    let t0 = now_ms();
+    let face = OpenFace::from_glb(bytes).map_err(|e| {
+        let hint = match e {
+            fatpad_gltf::rig::RigFileError::NoRig => " — bake it first: fatpad bake FACE.glb -o RIG.glb",
+            _ => "",
+        };
+        format!("Could not read the model “{label}”: {e}{hint}")
+    })?;
+    let mut app = shared.app.try_borrow_mut().map_err(|_| "busy")?;
+    let app = app.as_mut().ok_or("the viewer was destroyed")?;
+    let read_ms = now_ms() - t0;
+    app.open_face(face, key).map_err(|e| format!("Could not show the model “{label}”: {e}"))?;
+    app.read_ms = read_ms;
+    hide_error();
+    // Draw now rather than on the next animation frame, so `ready` means "on screen";
+    // a reconfigured surface gets a couple of retries.
+    for _ in 0..3 {
+        if !app.render() {
+            break;
+        }
+    }
+    Ok(())
 }
 
 /// Starts `fetch_bytes` immediately and returns a future of its result.

@@ -18,12 +18,14 @@ struct Camera {
 struct VertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
+    @location(2) tint: f32,
 };
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) world_pos: vec3<f32>,
     @location(1) normal: vec3<f32>,
+    @location(2) tint: f32,
 };
 
 @vertex
@@ -32,11 +34,14 @@ fn vs_main(in: VertexIn) -> VertexOut {
     out.clip = camera.view_proj * vec4<f32>(in.position, 1.0);
     out.world_pos = in.position;
     out.normal = in.normal;
+    out.tint = in.tint;
     return out;
 }
 
 // Linear albedo of a light skin tone (sRGB about #e0ac94).
 const SKIN: vec3<f32> = vec3<f32>(0.745, 0.415, 0.300);
+// Linear albedo of the highlight (a held fat pad), a light blue as in the paper's figures.
+const HIGHLIGHT: vec3<f32> = vec3<f32>(0.33, 0.58, 0.92);
 const KEY: vec3<f32> = vec3<f32>(0.95, 0.92, 0.87);
 const FILL: vec3<f32> = vec3<f32>(0.20, 0.23, 0.29);
 const SKY: vec3<f32> = vec3<f32>(0.15, 0.16, 0.19);
@@ -63,7 +68,8 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     let fill = max(dot(n, camera.fill_dir.xyz), 0.0);
     let ambient = mix(GROUND, SKY, n.y * 0.5 + 0.5);
     let rim = pow(1.0 - clamp(dot(n, v), 0.0, 1.0), 3.0);
-    let color = SKIN * (KEY * key + FILL * fill + ambient) + RIM * rim * 0.35;
+    let albedo = mix(SKIN, HIGHLIGHT, clamp(in.tint, 0.0, 1.0) * 0.7);
+    let color = albedo * (KEY * key + FILL * fill + ambient) + RIM * rim * 0.35;
     if (ENCODE_SRGB) {
         return vec4<f32>(linear_to_srgb(color), 1.0);
     }
