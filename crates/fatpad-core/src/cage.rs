@@ -15,30 +15,44 @@
 //!    view plane, so it cannot fold, and its outline is the 2D convex hull. spade's
 //!    refinement is not used: its Steiner points would be cage vertices that are no
 //!    handle; [`CageReport::min_front_angle_deg`] reports the slivers instead.
+//!    A few **helper vertices** join the sheet (movable, but driven by no handle, so
+//!    they never move in a pose): if the handles are mirror-symmetric, one on the
+//!    midline wherever Delaunay had to break a tie between two mirror diagonals, and
+//!    one splitting each outline edge across the midline, so that a symmetric face
+//!    gets a symmetric cage; and, after a first build, one [`CageParams::helper_margin`]
+//!    outside each outline handle that was pushed off the skin by more than
+//!    [`CageParams::helper_threshold`]: that handle then no longer carries the rim
+//!    strip over the rest of the face (on the default face the mouth corners had been
+//!    pushed 4–8 cm in front of the lower lip, leaving them φ_h ≈ 0.02).
 //! 3. **Rim** (paper condition (1)). Every outline vertex is duplicated, pushed
 //!    outward in the view plane along the outline's miter direction (by
 //!    [`CageParams::rim_margin`] beyond the skin's extent in that direction, if the
 //!    skin is given) and back in depth, and fixed. Outline and rim are joined by a
-//!    strip of two triangles per outline edge.
+//!    strip of two triangles per outline edge (each quad's diagonal chosen by the side
+//!    of the mirror plane it lies on, so that mirror edges get mirror diagonals).
 //! 4. **Back** (paper condition (3)). Two fixed vertices behind the head
 //!    ([`CageParams::back_depth`] behind its deepest point), a quarter of the head's
 //!    height above and below its centre (of the outline's, without a skin), joined by
 //!    an edge, close the rim: rim vertices at or above the outline's centroid fan to
 //!    the upper back vertex, those below to the lower one, and on each side (left,
 //!    right) the rim edge where the arcs meet gets one fan triangle plus one triangle
-//!    on the back edge. The back is a disc of `m + 2` triangles for `m` rim vertices.
+//!    on the back edge, from its lower rim vertex on both sides. The back is a disc
+//!    of `m + 2` triangles for `m` rim vertices.
 //! 5. **Clearing the skin.** If the skin is given, offending vertices are pushed
 //!    further, in rounds, until no cage triangle crosses the skin and no skin vertex
 //!    (nor handle) is in front of the sheet: sheet vertices along +Z only (so the sheet
-//!    stays a height field and x, y stay as offset), rim vertices of a crossing strip
+//!    stays a height field and x, y stay as offset) — each skin point in front of a
+//!    sheet triangle lifts its three vertices by the weighted least-norm share of what
+//!    it lacks (by barycentric weight, handles 25× stiffer than helpers), so the
+//!    vertices near it rise, not the whole triangle — rim vertices of a crossing strip
 //!    triangle forward, rim vertices of a crossing back triangle outward and its back
 //!    vertex further back. A cage that crosses no part of a closed head encloses all
 //!    of it; the lower cage's top rim therefore rises in front of the nose.
 //!
 //! Vertex order of a [`BuiltCage`]: the handles first, in input order (cage vertex
-//! `i` is handle `i`), then the rim vertices in outline order (counter-clockwise
-//! seen from the front), then the upper and the lower back vertex. Triangles are
-//! counter-clockwise seen from outside (outward normals).
+//! `i` is handle `i`), then the helpers, then the rim vertices in outline order
+//! (counter-clockwise seen from the front), then the upper and the lower back vertex.
+//! Triangles are counter-clockwise seen from outside (outward normals).
 
 use glam::{DVec2, DVec3};
 use spade::{DelaunayTriangulation, Point2, Triangulation};
@@ -126,6 +140,14 @@ pub struct CageParams {
     pub min_spacing: f64,
     /// Bound on the rounds of pushing vertices off the skin. Default 100.
     pub max_push_iterations: usize,
+    /// How far outside the handles' front-view outline the ring of helper vertices
+    /// lies (see the module documentation); 0 for none, which puts the outline
+    /// handles on the rim strip. Default 3 cm (on the default face 1 cm left the mouth
+    /// corners φ_h 0.12 and the jaw handles 0.04; 3 cm gives 0.18 and 0.08).
+    pub helper_margin: f64,
+    /// An outline handle gets an outer helper if, without one, it is pushed off the
+    /// skin by more than this beyond its offset. Default 5 mm.
+    pub helper_threshold: f64,
 }
 
 impl Default for CageParams {
@@ -138,13 +160,15 @@ impl Default for CageParams {
             clearance: 0.002,
             min_spacing: 1e-4,
             max_push_iterations: 100,
+            helper_margin: 0.03,
+            helper_threshold: 0.005,
         }
     }
 }
 
 /// A closed, outward-oriented triangle cage with its fixed flags.
 ///
-/// Vertex order: handles (vertex `i` is handle `i`), rim vertices in outline order,
+/// Vertex order: handles (vertex `i` is handle `i`), helpers, rim vertices in outline order,
 /// then the upper and the lower back vertex.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BuiltCage {
@@ -155,7 +179,8 @@ pub struct BuiltCage {
     /// Triangles, counter-clockwise seen from outside. The front sheet comes first,
     /// then the rim strip, then the back.
     pub triangles: Vec<[u32; 3]>,
-    /// Per vertex: `true` for the rim and back vertices, which never move.
+    /// Per vertex: `true` for the rim and back vertices, which never move. Helpers are
+    /// not fixed (they belong to the front sheet) but no handle moves them either.
     pub fixed: Vec<bool>,
     /// The cage vertex of each input handle, in input order (currently `0..n`).
     pub handle_vertex: Vec<u32>,
@@ -297,10 +322,51 @@ pub fn build_cage(
     if let Some(skin) = skin {
         skin.validate()?;
     }
+    // First without outer helpers; then with one outside each outline handle that the
+    // first pass pushed off the skin by more than `helper_threshold` (it carried the
+    // rim strip over some other part of the face).
+    let none = vec![false; handles.len()];
+    let first = build_with_helpers(handles, region, params, skin, &none);
+    if params.helper_margin <= 0.0 {
+        return first;
+    }
+    let outer: Vec<bool> = match &first {
+        Ok(cage) => handles
+            .iter()
+            .enumerate()
+            .map(|(i, h)| {
+                let rest = h.position + handle_offset(h, region, params);
+                cage.vertices[cage.handle_vertex[i] as usize].z - rest.z > params.helper_threshold
+            })
+            .collect(),
+        Err(CageError::SkinCrossings { .. }) => vec![true; handles.len()],
+        Err(_) => return first,
+    };
+    if !outer.contains(&true) {
+        return first;
+    }
+    match build_with_helpers(handles, region, params, skin, &outer) {
+        Ok(cage) => Ok(cage),
+        Err(e) => first.map_err(|_| e),
+    }
+}
+
+/// [`build_cage`] with an outer helper outside each outline handle `i` with `outer[i]`.
+fn build_with_helpers(
+    handles: &[CageHandle],
+    region: CageRegion,
+    params: &CageParams,
+    skin: Option<&TriMesh>,
+    outer: &[bool],
+) -> Result<BuiltCage, CageError> {
     let n = handles.len();
     let mut front: Vec<DVec3> =
         handles.iter().map(|h| h.position + handle_offset(h, region, params)).collect();
     check_duplicates(handles, &front, params.min_spacing)?;
+    let handle_count = n;
+    add_helpers(&mut front, params.helper_margin, outer)?;
+    // From here on the front sheet is the handles followed by the helpers.
+    let n = front.len();
 
     let front_triangles = triangulate_front_view(&front)?;
     let outline = outline_loop(&front_triangles, n)
@@ -344,7 +410,14 @@ pub fn build_cage(
     ];
 
     let upper: Vec<bool> = outline.iter().map(|&i| front[i].y >= centroid.y).collect();
-    let triangles = close_cage(&front_triangles, &outline, &upper, n)?;
+    let axis = mirror_axis(&front[..handle_count]);
+    let right: Vec<bool> = (0..outline.len())
+        .map(|k| {
+            let mid = 0.5 * (front[outline[k]].x + front[outline[(k + 1) % outline.len()]].x);
+            axis.is_none_or(|x0| mid < x0)
+        })
+        .collect();
+    let triangles = close_cage(&front_triangles, &outline, &upper, &right, n)?;
 
     let assemble = |front: &[DVec3], rim: &[DVec3], back: &[DVec3; 2]| {
         let mut vertices = front.to_vec();
@@ -357,12 +430,13 @@ pub fn build_cage(
             vertices,
             triangles: triangles.clone(),
             fixed,
-            handle_vertex: (0..n as u32).collect(),
+            handle_vertex: (0..handle_count as u32).collect(),
         }
     };
 
     // Push offending vertices until the skin (and the handles) are clear. A sheet
-    // triangle with something in front rises by exactly what it lacks; one that only
+    // triangle with something in front rises by what it lacks there, shared by its
+    // vertices as `sheet_raises` says; one that only
     // cuts skin triangles rises by half the offset. A strip triangle turns outward
     // about its outline edge (its rim vertices go forward); a back triangle
     // widens (rim out, back vertex further back).
@@ -380,13 +454,10 @@ pub fn build_cage(
         let mut back_push = [false; 2];
         let mut offending = 0usize;
         let in_front = sheet_violations(&cage, &handle_points, skin, params.clearance);
-        for (t, need) in in_front.iter().enumerate() {
-            if *need > 0.0 {
-                offending += 1;
-                for &v in &cage.triangles[t] {
-                    raise[v as usize] = raise[v as usize].max(need + 1e-9);
-                }
-            }
+        offending += in_front.iter().filter(|need| **need > 0.0).count();
+        let raises = sheet_raises(&cage, &handle_points, skin, params.clearance, handle_count);
+        for (v, r) in raises.into_iter().enumerate().take(n) {
+            raise[v] = raise[v].max(r);
         }
         if let (Some(skin), Some(boxes)) = (skin, &skin_boxes) {
             for (t, tri) in cage.triangles.iter().enumerate() {
@@ -636,8 +707,13 @@ fn validate_params(p: &CageParams) -> Result<(), CageError> {
             return Err(CageError::InvalidParameter { name, value });
         }
     }
-    let non_negative =
-        [("rim_depth", p.rim_depth), ("clearance", p.clearance), ("min_spacing", p.min_spacing)];
+    let non_negative = [
+        ("rim_depth", p.rim_depth),
+        ("clearance", p.clearance),
+        ("min_spacing", p.min_spacing),
+        ("helper_margin", p.helper_margin),
+        ("helper_threshold", p.helper_threshold),
+    ];
     for (name, value) in non_negative {
         if !(value >= 0.0 && value.is_finite()) {
             return Err(CageError::InvalidParameter { name, value });
@@ -687,6 +763,114 @@ fn check_duplicates(handles: &[CageHandle], front: &[DVec3], min_spacing: f64) -
         }
     }
     Ok(())
+}
+
+/// Appends the helper vertices of the front sheet to `front` (the offset handles):
+///
+/// - an **outer ring**, one helper `margin` outside each outline vertex of the
+///   handles' triangulation along its miter (none if `margin` is 0), so that every
+///   handle is an inner vertex of the sheet and the rim strip hangs from helpers;
+///   a handle on the outline would otherwise carry the strip, and be pushed as far
+///   forward as the strip must go to clear the rest of the face (the mouth corners
+///   and jaw handles of the upper cage went 4–8 cm in front of the lower lip);
+/// - **midline helpers**, if the handles are mirror-symmetric about a plane x = x₀:
+///   the front view of a symmetric set is full of isosceles trapezoids (two mirror
+///   pairs are always cocircular), where Delaunay picks one of two mirror diagonals
+///   by tie-breaking. A helper at the point where such a diagonal crosses the
+///   midline (its mirror crosses there too) splits the tie symmetrically; an outline
+///   edge across the midline is split at its middle (its rim-strip quad would have
+///   the same problem).
+///
+/// Helpers are movable sheet vertices (not fixed: the skin check treats them as
+/// sheet) that no handle drives; they are pushed off the skin like handles.
+fn add_helpers(front: &mut Vec<DVec3>, margin: f64, outer: &[bool]) -> Result<(), CageError> {
+    let handles = front.len();
+    if margin > 0.0 && outer.contains(&true) {
+        let triangles = triangulate_front_view(front)?;
+        let outline = outline_loop(&triangles, handles)
+            .ok_or(CageError::NotClosed { open_edges: 0, non_manifold_edges: 1 })?;
+        let miters = outline_miters(front, &outline);
+        for (&i, m) in outline.iter().zip(miters) {
+            if !outer[i] {
+                continue;
+            }
+            let p = front[i];
+            front.push(DVec3::new(p.x + m.x * margin, p.y + m.y * margin, p.z));
+        }
+    }
+    let Some(x0) = mirror_axis(&front[..handles]) else { return Ok(()) };
+    let scale = front.iter().map(|p| p.truncate().length()).fold(1.0f64, f64::max);
+    let tol = 1e-9 * scale;
+    let side = |p: DVec3| {
+        if (p.x - x0).abs() <= tol {
+            0
+        } else if p.x > x0 {
+            1
+        } else {
+            -1
+        }
+    };
+    // An outline edge across the midline joins a mirror pair: its rim-strip quad has
+    // no symmetric diagonal, so the edge is split at its middle.
+    let triangles = triangulate_front_view(front)?;
+    let outline = outline_loop(&triangles, front.len())
+        .ok_or(CageError::NotClosed { open_edges: 0, non_manifold_edges: 1 })?;
+    for k in 0..outline.len() {
+        let (a, b) = (front[outline[k]], front[outline[(k + 1) % outline.len()]]);
+        if side(a) * side(b) < 0 {
+            // Slightly outside the edge (a hundredth of its length), so that the
+            // outline stays strictly convex.
+            let d = (b - a).truncate();
+            let out = DVec2::new(d.y, -d.x) * 0.01;
+            let mid = a.lerp(b, 0.5);
+            front.push(DVec3::new(x0, mid.y + out.y, mid.z));
+        }
+    }
+    for _ in 0..8 {
+        let triangles = triangulate_front_view(front)?;
+        let mut cuts: Vec<DVec3> = Vec::new();
+        for t in &triangles {
+            for k in 0..3 {
+                let (a, b) = (front[t[k] as usize], front[t[(k + 1) % 3] as usize]);
+                if side(a) * side(b) >= 0 {
+                    continue; // does not cross the midline
+                }
+                let mirrored = DVec2::new(2.0 * x0 - a.x, a.y);
+                if mirrored.distance(b.truncate()) <= 1e3 * tol {
+                    continue; // a mirror pair's own edge: symmetric
+                }
+                let s = (x0 - a.x) / (b.x - a.x);
+                let cut = a.lerp(b, s);
+                if !cuts.iter().any(|c| (c.y - cut.y).abs() <= 1e3 * tol) {
+                    cuts.push(DVec3::new(x0, cut.y, cut.z));
+                }
+            }
+        }
+        if cuts.is_empty() {
+            break;
+        }
+        front.extend(cuts);
+    }
+    Ok(())
+}
+
+/// The plane x = x₀ about which the points are mirror-symmetric (to 10⁻⁶ of their
+/// extent), if any: every point has a mirror image among them.
+fn mirror_axis(points: &[DVec3]) -> Option<f64> {
+    let (lo, hi) =
+        points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
+    let extent =
+        points.iter().map(|p| p.truncate()).fold(0.0f64, |e, q| e.max((q - points[0].truncate()).length()));
+    if !(hi > lo && extent > 0.0) {
+        return None;
+    }
+    let x0 = 0.5 * (lo + hi);
+    let tol = 1e-6 * extent;
+    let symmetric = points.iter().all(|p| {
+        let m = DVec3::new(2.0 * x0 - p.x, p.y, p.z);
+        points.iter().any(|q| q.distance(m) <= tol)
+    });
+    symmetric.then_some(x0)
 }
 
 /// Delaunay triangulation of the front vertices' (x, y), counter-clockwise seen from +Z.
@@ -778,12 +962,14 @@ fn support(skin: &TriMesh, h: DVec3, m: DVec2) -> f64 {
 ///
 /// Vertices: front `0..n`, rim `n..n+m` (rim `k` duplicates outline vertex `k`),
 /// back `n+m` (upper) and `n+m+1` (lower). `upper[k]`: outline vertex `k` lies at or
-/// above the outline centroid. The outline is convex, so the upper vertices form
+/// above the outline centroid; `right[k]`: which diagonal the strip quad of outline
+/// edge `k` takes. The outline is convex, so the upper vertices form
 /// one contiguous arc and the lower ones the other.
 fn close_cage(
     front_triangles: &[[u32; 3]],
     outline: &[usize],
     upper: &[bool],
+    right: &[bool],
     n: usize,
 ) -> Result<Vec<[u32; 3]>, CageError> {
     let m = outline.len();
@@ -792,9 +978,17 @@ fn close_cage(
     let (b_up, b_down) = ((n + m) as u32, (n + m + 1) as u32);
     let mut triangles = front_triangles.to_vec();
     // Strip: the sheet traverses outline edge h_k → h_{k+1}; the strip takes it back.
-    for k in 0..m {
-        triangles.push([h(k + 1), h(k), r(k)]);
-        triangles.push([h(k + 1), r(k), r(k + 1)]);
+    // Each quad's diagonal is chosen by side, `right[k]` (edge k's middle right of
+    // the mirror plane, or always without one), so that mirror edges get mirror
+    // diagonals.
+    for (k, &right) in right.iter().enumerate() {
+        if right {
+            triangles.push([h(k + 1), h(k), r(k)]);
+            triangles.push([h(k + 1), r(k), r(k + 1)]);
+        } else {
+            triangles.push([h(k + 1), h(k), r(k + 1)]);
+            triangles.push([h(k), r(k), r(k + 1)]);
+        }
     }
     // Transitions: `left` is the last upper vertex before the lower arc (counter-
     // clockwise goes right → top → left → bottom), `right` the last lower one.
@@ -811,8 +1005,10 @@ fn close_cage(
             triangles.push([a, b, b_up]);
             triangles.push([a, b_up, b_down]);
         } else if k == right {
-            triangles.push([a, b, b_down]);
-            triangles.push([a, b_down, b_up]);
+            // The mirror image of the left bridge: there the lower rim vertex joins
+            // both back vertices, so here too (symmetric handles, symmetric cage).
+            triangles.push([a, b, b_up]);
+            triangles.push([b, b_down, b_up]);
         } else if is_upper {
             triangles.push([a, b, b_up]);
         } else {
@@ -951,6 +1147,69 @@ fn sheet_violations(cage: &BuiltCage, extra: &[DVec3], skin: Option<&TriMesh>, c
         })
         .collect()
 }
+
+/// Per cage vertex, how far it must rise (along +Z) so that every point of `extra`
+/// and of the skin in front of a front-sheet triangle ends at least `clearance`
+/// behind it. Each such point's lack `need` is shared by the triangle's vertices in
+/// proportion to its barycentric weights `w` (the least-norm lift, `need · w_i / Σ w²`,
+/// which raises the sheet there by exactly `need`), and each vertex takes the largest
+/// share asked of it: the vertices near an offending point rise, those far across
+/// the triangle hardly move (a handle must not be pushed centimetres off its skin
+/// because a long sheet triangle passes in front of some other part of the face).
+/// Handles (vertices below `handles`) are [`HANDLE_STIFFNESS`] times stiffer than
+/// helpers (a weighted least-norm lift): where a helper is at hand, it rises instead.
+fn sheet_raises(
+    cage: &BuiltCage,
+    extra: &[DVec3],
+    skin: Option<&TriMesh>,
+    clearance: f64,
+    handles: usize,
+) -> Vec<f64> {
+    let skin_points = skin.map_or(&[][..], |s| &s.positions[..]);
+    let mut raise = vec![0.0f64; cage.vertices.len()];
+    for t in &cage.triangles {
+        if t.iter().any(|&i| cage.fixed.get(i as usize).is_none_or(|f| *f)) {
+            continue;
+        }
+        let [a, b, c] = t.map(|i| cage.vertices[i as usize]);
+        let (lo, hi) = (
+            a.truncate().min(b.truncate()).min(c.truncate()),
+            a.truncate().max(b.truncate()).max(c.truncate()),
+        );
+        let area = (b - a).truncate().perp_dot((c - a).truncate());
+        if area.abs() < f64::MIN_POSITIVE {
+            continue;
+        }
+        for q in extra.iter().chain(skin_points) {
+            let xy = q.truncate();
+            if xy.cmplt(lo).any() || xy.cmpgt(hi).any() {
+                continue;
+            }
+            let wa = (b - q).truncate().perp_dot((c - q).truncate()) / area;
+            let wb = (c - q).truncate().perp_dot((a - q).truncate()) / area;
+            let wc = 1.0 - wa - wb;
+            if wa < 0.0 || wb < 0.0 || wc < 0.0 {
+                continue;
+            }
+            let need = q.z + clearance - (wa * a.z + wb * b.z + wc * c.z);
+            if need <= 0.0 {
+                continue;
+            }
+            let give = |v: u32| if (v as usize) < handles { 1.0 / HANDLE_STIFFNESS } else { 1.0 };
+            let w = [wa, wb, wc];
+            let norm: f64 = (0..3).map(|k| w[k] * w[k] * give(t[k])).sum();
+            for k in 0..3 {
+                let r = &mut raise[t[k] as usize];
+                *r = r.max(need * w[k] * give(t[k]) / norm + 1e-9);
+            }
+        }
+    }
+    raise
+}
+
+/// How much stiffer a handle is than a helper when the sheet is lifted off the skin
+/// ([`sheet_raises`]).
+const HANDLE_STIFFNESS: f64 = 25.0;
 
 type Aabb = (DVec3, DVec3);
 
@@ -1211,10 +1470,13 @@ mod tests {
         assert!(cage.signed_volume() > 0.0);
         // The cage mesh passes the crate's own validation without a warning.
         assert_eq!(cage.to_mesh().validate(), Ok(vec![]));
-        // Handles first, movable; everything after them fixed (rim and back).
+        // Handles first, movable; then the helpers (movable sheet vertices that no
+        // handle drives); everything after them fixed (rim and back).
         assert_eq!(cage.handle_vertex, (0..handles.len() as u32).collect::<Vec<_>>());
         assert!(cage.fixed[..handles.len()].iter().all(|f| !f));
-        assert!(cage.fixed[handles.len()..].iter().all(|f| *f));
+        let sheet = cage.fixed.iter().position(|f| *f).expect("a rim");
+        assert!(sheet >= handles.len());
+        assert!(cage.fixed[sheet..].iter().all(|f| *f));
         report
     }
 
@@ -1239,12 +1501,14 @@ mod tests {
             let back = &cage.vertices[cage.vertices.len() - 2..];
             assert!(back.iter().all(|b| b.z < -0.10 - params.back_depth + 1e-12));
             // Rim vertices lie outside the outline in the view plane and behind it.
-            let rim_count = cage.vertices.len() - hs.len() - 2;
+            // The front sheet is the handles and helpers, the movable vertices.
+            let sheet = cage.fixed.iter().position(|f| *f).expect("a rim");
+            let rim_count = cage.vertices.len() - sheet - 2;
             assert!(rim_count >= 3);
             // The outline is convex and each rim vertex lies on an outward miter at
             // least rim_margin out, so it is that far from every front vertex.
-            for r in &cage.vertices[hs.len()..hs.len() + rim_count] {
-                for f in &cage.vertices[..hs.len()] {
+            for r in &cage.vertices[sheet..sheet + rim_count] {
+                for f in &cage.vertices[..sheet] {
                     assert!(r.truncate().distance(f.truncate()) >= params.rim_margin - 1e-12);
                 }
             }
@@ -1354,6 +1618,62 @@ mod tests {
     }
 
     #[test]
+    fn mirror_symmetric_handles_give_a_mirror_symmetric_cage() {
+        // The upper handle layout on a symmetric surface: two mirror pairs are always
+        // cocircular in the front view, so plain Delaunay tie-breaking picks one of
+        // two mirror diagonals (the default face's L/R skin factors differed by 2.5×).
+        // Also the smallest case: an isosceles trapezoid, whose two diagonals are
+        // mirror images of each other.
+        let trapezoid: &[(&str, f64, f64, Kind)] = &[
+            ("a", -0.03, 0.0, Kind::Plain),
+            ("b", 0.03, 0.0, Kind::Plain),
+            ("c", -0.015, 0.03, Kind::Plain),
+            ("d", 0.015, 0.03, Kind::Plain),
+        ];
+        for specs in [UPPER, trapezoid] {
+            assert_mirror_symmetric(specs);
+        }
+    }
+
+    fn assert_mirror_symmetric(specs: &[(&str, f64, f64, Kind)]) {
+        let surface = |x: f64, y: f64| DVec3::new(x, y, 0.1 - 3.0 * x * x - y * y);
+        let hs: Vec<CageHandle> = specs
+            .iter()
+            .map(|&(name, x, y, _)| {
+                let normal = DVec3::new(6.0 * x, 2.0 * y, 1.0);
+                CageHandle::new(name, surface(x, y), normal, OffsetRule::Normal)
+            })
+            .collect();
+        let cage = build_cage(&hs, CageRegion::Upper, &CageParams::default(), None).expect("cage");
+        assert_sound(&cage, &hs, None);
+        let mirror = |p: DVec3| DVec3::new(-p.x, p.y, p.z);
+        let twin: Vec<usize> = cage
+            .vertices
+            .iter()
+            .map(|&p| {
+                let m = mirror(p);
+                cage.vertices.iter().position(|q| q.distance(m) < 1e-12).expect("a mirror vertex")
+            })
+            .collect();
+        let mut triangles: Vec<[u32; 3]> = cage.triangles.iter().map(|t| canonical(*t)).collect();
+        triangles.sort_unstable();
+        for t in &cage.triangles {
+            // Mirroring reverses orientation.
+            let m = canonical([t[0], t[2], t[1]].map(|v| twin[v as usize] as u32));
+            assert!(triangles.binary_search(&m).is_ok(), "{t:?} has no mirror triangle");
+        }
+        for (i, &j) in twin.iter().enumerate().take(hs.len()) {
+            assert_eq!(cage.fixed[i], cage.fixed[j]);
+        }
+    }
+
+    /// A triangle's rotation that starts at its smallest index.
+    fn canonical(t: [u32; 3]) -> [u32; 3] {
+        let k = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
+        [t[k], t[(k + 1) % 3], t[(k + 2) % 3]]
+    }
+
+    #[test]
     fn three_handles_make_a_cage() {
         let hs = [DVec3::new(-0.03, 0.0, 0.0), DVec3::new(0.03, 0.0, 0.0), DVec3::new(0.0, 0.04, 0.0)]
             .iter()
@@ -1362,7 +1682,17 @@ mod tests {
             .collect::<Vec<_>>();
         let cage = build_cage(&hs, CageRegion::Upper, &CageParams::default(), None).expect("cage");
         assert_sound(&cage, &hs, None);
-        // 3 front + 3 rim + 2 back; 1 front + 6 strip + 3 + 2 back triangles.
+        // The two lower handles are mirror images about x = 0: their outline edge
+        // crosses the mirror plane and gets a midline helper. 4 front + 4 rim + 2
+        // back; 2 front + 8 strip + 4 + 2 back triangles.
+        assert_eq!((cage.vertices.len(), cage.triangles.len()), (10, 16));
+        assert!(cage.vertices[3].x.abs() < 1e-15 && !cage.fixed[3]);
+        // Without the mirror image there is nothing to split: 3 front + 3 rim + 2
+        // back; 1 front + 6 strip + 3 + 2 back triangles.
+        let mut skew = hs.clone();
+        skew[1].position.x = 0.031;
+        let cage = build_cage(&skew, CageRegion::Upper, &CageParams::default(), None).expect("cage");
+        assert_sound(&cage, &skew, None);
         assert_eq!((cage.vertices.len(), cage.triangles.len()), (8, 12));
     }
 
