@@ -26,7 +26,8 @@ fn main() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let face = root.join("public/face.glb");
     let bytes = std::fs::read(&face).expect("public/face.glb");
-    let imported = fatpad_gltf::read_gltf(&bytes, &fatpad_gltf::no_external, Default::default()).expect("face");
+    let imported =
+        fatpad_gltf::read_gltf(&bytes, &fatpad_gltf::no_external, Default::default()).expect("face");
     let mesh = &imported.welded.mesh;
     println!("face: {} welded vertices, {} triangles", mesh.positions.len(), mesh.triangles.len());
 

@@ -22,7 +22,6 @@ mod face;
 mod fit;
 mod template;
 
-
 #[derive(Parser)]
 #[command(name = "fatpad", version, about = "Fat Pad cages for facial posing: geometry tools")]
 struct Cli {
@@ -161,8 +160,9 @@ fn main() -> ExitCode {
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
-    e.chain()
-        .any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 /// The error and its causes on one line: "context: cause: cause".
@@ -266,9 +266,7 @@ fn hausdorff(a_path: &Path, b_path: &Path, json: bool, out: &mut impl Write) -> 
     let b = load(b_path)?;
     let r = fatpad_core::hausdorff::hausdorff(&a.welded.mesh, &b.welded.mesh)?;
     if json {
-        let one = |w: &fatpad_core::hausdorff::OneWayDistance| {
-            serde_json::json!({"rms": w.rms, "max": w.max, "mean": w.mean, "max_vertex": w.max_vertex})
-        };
+        let one = |w: &fatpad_core::hausdorff::OneWayDistance| serde_json::json!({"rms": w.rms, "max": w.max, "mean": w.mean, "max_vertex": w.max_vertex});
         let v = serde_json::json!({
             "a": a_path.display().to_string(),
             "b": b_path.display().to_string(),
@@ -336,7 +334,12 @@ fn inspect(path: &Path, json: bool, out: &mut impl Write) -> Result<()> {
     Ok(())
 }
 
-fn bake_command(face_path: &Path, template: Option<&Path>, output: &Path, out: &mut impl Write) -> Result<()> {
+fn bake_command(
+    face_path: &Path,
+    template: Option<&Path>,
+    output: &Path,
+    out: &mut impl Write,
+) -> Result<()> {
     let template = match template {
         Some(p) => template::Template::load(p)?,
         None => template::Template::hm08()?,
@@ -389,8 +392,8 @@ fn parse_pose(text: &str) -> Result<fatpad_core::rig::Pose> {
 
 fn pose_command(rig_path: &Path, pose_path: &Path, output: &Path, mode: PoseMode) -> Result<()> {
     let bytes = std::fs::read(rig_path).with_context(|| format!("cannot read {}", rig_path.display()))?;
-    let (face, rig) =
-        fatpad_gltf::rig::read_rig_glb(&bytes).with_context(|| format!("cannot read the rig of {}", rig_path.display()))?;
+    let (face, rig) = fatpad_gltf::rig::read_rig_glb(&bytes)
+        .with_context(|| format!("cannot read the rig of {}", rig_path.display()))?;
     let pose = read_pose(pose_path)?;
     let welded = match mode {
         PoseMode::Fatpad => rig.deform(&pose)?,
@@ -418,8 +421,8 @@ fn write_mesh(
     let bytes = match ext.as_str() {
         "obj" => fatpad_gltf::write_obj(positions, triangles).into_bytes(),
         "glb" => {
-            let normals =
-                normals.unwrap_or_else(|| TriMesh::new(positions.to_vec(), triangles.to_vec()).vertex_normals());
+            let normals = normals
+                .unwrap_or_else(|| TriMesh::new(positions.to_vec(), triangles.to_vec()).vertex_normals());
             fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh {
                 positions: positions.to_vec(),
                 triangles: triangles.to_vec(),
@@ -447,15 +450,20 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
         return Ok(None);
     }
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let (_, rig) =
-        fatpad_gltf::rig::read_rig_glb(&bytes).with_context(|| format!("cannot read the rig of {}", path.display()))?;
+    let (_, rig) = fatpad_gltf::rig::read_rig_glb(&bytes)
+        .with_context(|| format!("cannot read the rig of {}", path.display()))?;
     let skin = TriMesh::new(rig.rest.clone(), rig.triangles.clone());
     let mut cages = Vec::new();
     let mut lines = vec![format!("rig         {} pads, {} handles", rig.pads.len(), rig.handles.len())];
     for (ci, rc) in rig.cages.iter().enumerate() {
-        let members: Vec<&fatpad_core::rig::Handle> = rig.handles.iter().filter(|h| h.cage == ci as u32).collect();
+        let members: Vec<&fatpad_core::rig::Handle> =
+            rig.handles.iter().filter(|h| h.cage == ci as u32).collect();
         let built = fatpad_core::cage::BuiltCage {
-            region: if ci == 0 { fatpad_core::cage::CageRegion::Upper } else { fatpad_core::cage::CageRegion::Lower },
+            region: if ci == 0 {
+                fatpad_core::cage::CageRegion::Upper
+            } else {
+                fatpad_core::cage::CageRegion::Lower
+            },
             vertices: rc.cage.vertices().to_vec(),
             triangles: rc.cage.triangles().to_vec(),
             fixed: rc.fixed.clone(),
@@ -503,7 +511,8 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
         }));
     }
     // DESIGN.md: flag handles whose skin point follows little of the cage move.
-    let weak: Vec<&str> = rig.handles.iter().filter(|h| h.skin_factor < 0.05).map(|h| h.name.as_str()).collect();
+    let weak: Vec<&str> =
+        rig.handles.iter().filter(|h| h.skin_factor < 0.05).map(|h| h.name.as_str()).collect();
     if !weak.is_empty() {
         lines.push(format!("weak        φ_h < 0.05 (hard to drag directly): {}", weak.join(", ")));
     }
@@ -525,7 +534,11 @@ fn convert(input: &Path, output: &Path, weld: bool) -> Result<()> {
     let positions = m.render_positions();
     // OBJ keeps `vt` as written (v up); glTF wants v down.
     let flip = matches!(m.format, fatpad_gltf::MeshFormat::Obj);
-    let uvs = m.render.uvs.clone().map(|uv| uv.into_iter().map(|[u, v]| if flip { [u, 1.0 - v] } else { [u, v] }).collect());
+    let uvs = m
+        .render
+        .uvs
+        .clone()
+        .map(|uv| uv.into_iter().map(|[u, v]| if flip { [u, 1.0 - v] } else { [u, v] }).collect());
     let normals = m.render.normals.clone();
     write_mesh(output, &positions, &m.render.triangles, normals, uvs)
 }

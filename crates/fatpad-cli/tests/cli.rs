@@ -110,14 +110,17 @@ fn green_matches_the_cube_test_vector() {
     let points = write(&dir, "points.txt", "# one point\n0.3 0.2 0.7\n\n0.5 0.5 0.5\n");
     let o = fatpad(&["green", &cage, &points]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let rows: Vec<Vec<f64>> = stdout(&o)
-        .lines()
-        .map(|l| l.split(' ').map(|x| x.parse().expect("number")).collect())
-        .collect();
+    let rows: Vec<Vec<f64>> =
+        stdout(&o).lines().map(|l| l.split(' ').map(|x| x.parse().expect("number")).collect()).collect();
     assert_eq!(rows.len(), 2);
     assert_eq!(rows[0].len(), 8 + 12, "φ of 8 vertices then ψ of 12 faces");
     // DESIGN.md's vector; 1e-12 leaves room for a different but exact summation order.
-    let expect = [(0, 0.20686562876883288), (4, 0.2894817554903007), (8, 0.04726614145540621), (13, 0.11750961746572536)];
+    let expect = [
+        (0, 0.20686562876883288),
+        (4, 0.2894817554903007),
+        (8, 0.04726614145540621),
+        (13, 0.11750961746572536),
+    ];
     for (k, v) in expect {
         assert!((rows[0][k] - v).abs() < 1e-12, "column {k}: {} vs {v}", rows[0][k]);
     }

@@ -35,7 +35,8 @@ fn bake_and_check(face: &Path, dir: &Path) -> serde_json::Value {
     let rig = dir.join("rig.glb");
     ok(&fatpad(&["bake", &face.display().to_string(), "-o", &rig.display().to_string()]));
     let report: serde_json::Value =
-        serde_json::from_str(ok(&fatpad(&["inspect", &rig.display().to_string(), "--json"])).trim()).expect("JSON");
+        serde_json::from_str(ok(&fatpad(&["inspect", &rig.display().to_string(), "--json"])).trim())
+            .expect("JSON");
     let r = &report["rig"];
     assert_eq!(r["pads"], 30, "{r}");
     assert_eq!(r["handles"], 55, "{r}");
@@ -66,7 +67,8 @@ fn the_default_face_bakes_and_poses() {
         let rest_out = dir.join(format!("{mode}-rest.obj")).display().to_string();
         ok(&fatpad(&["pose", &rig, "--pose", &rest.display().to_string(), "-o", &rest_out, "--mode", mode]));
         let h: serde_json::Value =
-            serde_json::from_str(ok(&fatpad(&["hausdorff", &out, &rest_out, "--json"])).trim()).expect("JSON");
+            serde_json::from_str(ok(&fatpad(&["hausdorff", &out, &rest_out, "--json"])).trim())
+                .expect("JSON");
         let max = h["max"].as_f64().expect("max");
         assert!(max > 1e-4 && max < 0.02, "{mode}: the pose moves the face by {max} m");
     }
@@ -83,11 +85,25 @@ fn pose_errors_are_one_line() {
     ok(&fatpad(&["bake", &face.display().to_string(), "-o", &rig.display().to_string()]));
     let bad = dir.join("bad.json");
     std::fs::write(&bad, r#"{"handles": {"noSuchHandle": [0, 0, 0]}}"#).expect("pose");
-    let o = fatpad(&["pose", &rig.display().to_string(), "--pose", &bad.display().to_string(), "-o", "/tmp/x.obj"]);
+    let o = fatpad(&[
+        "pose",
+        &rig.display().to_string(),
+        "--pose",
+        &bad.display().to_string(),
+        "-o",
+        "/tmp/x.obj",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("noSuchHandle"));
     // A plain glTF without a rig.
-    let o = fatpad(&["pose", &face.display().to_string(), "--pose", &bad.display().to_string(), "-o", "/tmp/x.obj"]);
+    let o = fatpad(&[
+        "pose",
+        &face.display().to_string(),
+        "--pose",
+        &bad.display().to_string(),
+        "-o",
+        "/tmp/x.obj",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("rig"), "{}", String::from_utf8_lossy(&o.stderr));
 }
@@ -96,9 +112,18 @@ fn pose_errors_are_one_line() {
 #[ignore = "needs the anny package: scripts/face/fetch-anny.sh (scripts/test runs it)"]
 fn faces_made_with_identity_targets_bake_with_the_same_template() {
     for (name, targets) in [
-        ("african-old-wide-nose", ["macrodetails/african-male-old.target.gz=1", "nose/nose-flaring-incr.target.gz=1"]),
-        ("asian-young-chin", ["macrodetails/asian-female-young.target.gz=1", "chin/chin-prognathism-incr.target.gz=1"]),
-        ("caucasian-child-round", ["macrodetails/caucasian-male-child.target.gz=1", "head/head-fat-incr.target.gz=1"]),
+        (
+            "african-old-wide-nose",
+            ["macrodetails/african-male-old.target.gz=1", "nose/nose-flaring-incr.target.gz=1"],
+        ),
+        (
+            "asian-young-chin",
+            ["macrodetails/asian-female-young.target.gz=1", "chin/chin-prognathism-incr.target.gz=1"],
+        ),
+        (
+            "caucasian-child-round",
+            ["macrodetails/caucasian-male-child.target.gz=1", "head/head-fat-incr.target.gz=1"],
+        ),
     ] {
         let dir = scratch(name);
         let face = dir.join("face.glb");

@@ -103,9 +103,8 @@ impl PadSurface {
         let n = face.positions.len();
         let mut in_pad = vec![false; n];
         for &v in pad_vertices {
-            let slot = in_pad
-                .get_mut(v as usize)
-                .ok_or(MeshError::NoSuchVertex { vertex: v, vertex_count: n })?;
+            let slot =
+                in_pad.get_mut(v as usize).ok_or(MeshError::NoSuchVertex { vertex: v, vertex_count: n })?;
             *slot = true;
         }
         let mut to_local = HashMap::new();
@@ -386,8 +385,9 @@ mod tests {
             })
             .collect();
         let h = (2 * n + 10) as u32; // below the notch, (0.5, 0.1)
-        let map = attenuation(&mesh, &PadRegion { vertices: pad.clone(), movable: HashMap::new() }, h, DVec3::Z)
-            .expect("weights");
+        let map =
+            attenuation(&mesh, &PadRegion { vertices: pad.clone(), movable: HashMap::new() }, h, DVec3::Z)
+                .expect("weights");
         let idx = |k: usize| pad.iter().position(|&v| v == k as u32).expect("in pad");
         // Vertex (0.5, 0.25) lies between h and the notch bottom at y = 0.3: d(h,i) = 0.2.
         let v = 5 * n + 10;
@@ -405,7 +405,10 @@ mod tests {
         let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
         let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
         let surface = PadSurface::new(&mesh, &pad).expect("surface");
-        let top: Vec<u32> = (0..n).map(|i| ((n - 1) * n + i) as u32).filter(|&k| (4..=16).contains(&(k as usize % n))).collect();
+        let top: Vec<u32> = (0..n)
+            .map(|i| ((n - 1) * n + i) as u32)
+            .filter(|&k| (4..=16).contains(&(k as usize % n)))
+            .collect();
         let movable = movable_ramp(&surface, &top, 3);
         assert_eq!(movable[&top[0]], 1.0);
         let left_of = ((n - 1) * n + 3) as u32;
@@ -434,8 +437,14 @@ mod tests {
         let map = attenuation(&mesh, &region, 5, DVec3::Z).expect("weights");
         assert!(map.weights.iter().all(|w| w.is_finite() && (0.0..=1.0).contains(w)));
         assert_eq!(map.weights[5], 1.0);
-        assert!(matches!(attenuation(&mesh, &region, 999, DVec3::Z), Err(AttenuationError::HandleNotInPad { .. })));
-        assert!(matches!(attenuation(&mesh, &region, 60, DVec3::ZERO), Err(AttenuationError::BadNormal { .. })));
+        assert!(matches!(
+            attenuation(&mesh, &region, 999, DVec3::Z),
+            Err(AttenuationError::HandleNotInPad { .. })
+        ));
+        assert!(matches!(
+            attenuation(&mesh, &region, 60, DVec3::ZERO),
+            Err(AttenuationError::BadNormal { .. })
+        ));
         let tiny = PadRegion { vertices: vec![0, 1], movable: HashMap::new() };
         assert!(matches!(attenuation(&mesh, &tiny, 0, DVec3::Z), Err(AttenuationError::EmptyPad { .. })));
     }

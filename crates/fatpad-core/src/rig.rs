@@ -21,7 +21,9 @@ use std::collections::{BTreeMap, HashMap};
 use glam::{DMat3, DVec3};
 
 use crate::attenuation::{attenuation_on, movable_ramp, AttenuationError, PadRegion, PadSurface};
-use crate::cage::{build_cage, smoothed_normals, BuiltCage, CageError, CageHandle, CageParams, CageRegion, OffsetRule};
+use crate::cage::{
+    build_cage, smoothed_normals, BuiltCage, CageError, CageHandle, CageParams, CageRegion, OffsetRule,
+};
 use crate::green::{Cage, CoordinateTable, DeformedCage, GreenError};
 use crate::mesh::{MeshError, Topology, TriMesh};
 
@@ -248,13 +250,18 @@ pub fn bake(
                 skin_factor: 0.0,
             });
         }
-        pads.push(Pad { name: p.name.clone(), cage: cage_index(p.cage), vertices: p.vertices.clone(), movable: vec![] });
+        pads.push(Pad {
+            name: p.name.clone(),
+            cage: cage_index(p.cage),
+            vertices: p.vertices.clone(),
+            movable: vec![],
+        });
     }
     for (spec_h, h) in spec.iter().flat_map(|p| p.handles.iter()).zip(0..) {
         if let Some(twin) = &spec_h.twin {
-            let &t = by_name
-                .get(twin)
-                .ok_or_else(|| RigError::Spec(format!("handle `{}` names unknown twin `{twin}`", spec_h.name)))?;
+            let &t = by_name.get(twin).ok_or_else(|| {
+                RigError::Spec(format!("handle `{}` names unknown twin `{twin}`", spec_h.name))
+            })?;
             handles[h].twin = Some(t);
         }
     }
@@ -300,7 +307,8 @@ pub fn bake(
         let (surface, region) = &surfaces[&h.pad];
         let map = attenuation_on(surface, region, h.vertex, normals[h.vertex as usize])
             .map_err(|source| RigError::Attenuation { pad: p.name.clone(), source })?;
-        let kept: Vec<(u32, f64)> = map.vertices.iter().copied().zip(map.weights).filter(|&(_, w)| w > 0.0).collect();
+        let kept: Vec<(u32, f64)> =
+            map.vertices.iter().copied().zip(map.weights).filter(|&(_, w)| w > 0.0).collect();
         weights.push(kept.into_iter().unzip());
     }
     progress(BakeStage::Weights, handles.len(), handles.len());
@@ -314,8 +322,9 @@ pub fn bake(
         points.sort_unstable();
         points.dedup();
         let row: HashMap<u32, usize> = points.iter().enumerate().map(|(r, &v)| (v, r)).collect();
-        let table =
-            rc.cage.coordinates_many(&points.iter().map(|&v| face.positions[v as usize]).collect::<Vec<_>>())?;
+        let table = rc
+            .cage
+            .coordinates_many(&points.iter().map(|&v| face.positions[v as usize]).collect::<Vec<_>>())?;
         let around = faces_around(rc.cage.triangles(), rc.cage.vertex_count());
         for &h in &members {
             let k = handles[h].cage_vertex as usize;
@@ -340,7 +349,14 @@ pub fn bake(
     }
     progress(BakeStage::Coordinates, cages.len(), cages.len());
 
-    Ok(Rig { rest: face.positions.clone(), triangles: face.triangles.clone(), pads, handles, cages, coordinates })
+    Ok(Rig {
+        rest: face.positions.clone(),
+        triangles: face.triangles.clone(),
+        pads,
+        handles,
+        cages,
+        coordinates,
+    })
 }
 
 fn cage_index(region: CageRegion) -> u32 {
@@ -644,7 +660,10 @@ mod tests {
         let rig = rig();
         assert_eq!(rig.deform(&Pose::default()).expect("pose"), rig.rest);
         assert_eq!(rig.deform(&pose(&[("u.L.a", DVec3::ZERO)])).expect("pose"), rig.rest);
-        assert_eq!(rig.handles[rig.handle_index("u.L.a").expect("handle")].twin, rig.handle_index("u.R.a").map(|i| i as u32));
+        assert_eq!(
+            rig.handles[rig.handle_index("u.L.a").expect("handle")].twin,
+            rig.handle_index("u.R.a").map(|i| i as u32)
+        );
     }
 
     #[test]
@@ -652,7 +671,8 @@ mod tests {
         let rig = rig();
         let h = rig.handle_index("u.L.a").expect("handle");
         let out = rig.deform(&pose(&[("u.L.a", DVec3::new(0.0, 0.01, 0.0))])).expect("pose");
-        let pad: std::collections::HashSet<u32> = rig.pads[rig.handles[h].pad as usize].vertices.iter().copied().collect();
+        let pad: std::collections::HashSet<u32> =
+            rig.pads[rig.handles[h].pad as usize].vertices.iter().copied().collect();
         let mut moved = 0;
         for (v, (a, b)) in out.iter().zip(&rig.rest).enumerate() {
             if pad.contains(&(v as u32)) {
@@ -759,6 +779,9 @@ mod tests {
         ));
         let (face, mut pads) = dome();
         pads[1].handles[0].name = "u.L.a".into();
-        assert!(matches!(bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}), Err(RigError::Spec(_))));
+        assert!(matches!(
+            bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}),
+            Err(RigError::Spec(_))
+        ));
     }
 }

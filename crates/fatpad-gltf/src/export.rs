@@ -290,11 +290,14 @@ pub(crate) fn document_with<E: From<ExportError>>(
         fields["name"] = json!(name);
         // An expression moves a small part of the face: store the moved vertices
         // only (a sparse accessor: u32 indices + f32 offsets) when that is smaller.
-        let moved: Vec<usize> = (0..n).filter(|&v| deltas[3 * v..3 * v + 3].iter().any(|&x| x != 0.0)).collect();
+        let moved: Vec<usize> =
+            (0..n).filter(|&v| deltas[3 * v..3 * v + 3].iter().any(|&x| x != 0.0)).collect();
         if moved.len() * 16 < n * 12 {
             let indices: Vec<u8> = moved.iter().flat_map(|&v| (v as u32).to_le_bytes()).collect();
-            let values: Vec<u8> =
-                moved.iter().flat_map(|&v| deltas[3 * v..3 * v + 3].iter().flat_map(|x| x.to_le_bytes())).collect();
+            let values: Vec<u8> = moved
+                .iter()
+                .flat_map(|&v| deltas[3 * v..3 * v + 3].iter().flat_map(|x| x.to_le_bytes()))
+                .collect();
             let mut accessor = json!({"componentType": FLOAT, "count": n, "type": "VEC3"});
             if !moved.is_empty() {
                 let (vi, vv) = (buffers.view(&indices, None), buffers.view(&values, None));
