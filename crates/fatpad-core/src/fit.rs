@@ -471,59 +471,11 @@ fn handle_term(rig: &Rig, h: usize, delta: DVec3) -> Vec<DVec3> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cage::CageRegion;
-    use crate::rig::{bake, BakeParams, HandleSpec, PadSpec};
-    use crate::shapes;
+    use crate::rig::{bake, BakeParams};
 
-    /// A face-like dome (a 31×31 grid over 16 cm bent toward +Z) with four
-    /// overlapping pads, two per cage (as in rig.rs's tests, smaller).
+    /// The rig's dome fixture at 31×31.
     fn rig() -> Rig {
-        let n = 31;
-        let mut face = shapes::grid(n, n, 0.16, 0.0, 0);
-        for p in &mut face.positions {
-            p.x -= 0.08;
-            p.y -= 0.08;
-            p.z = 0.1 * (1.0 - (p.x * p.x + p.y * p.y) / 0.04).max(0.0).sqrt();
-        }
-        let at = |i: usize, j: usize| (j * n + i) as u32;
-        let region = |i0: usize, i1: usize, j0: usize, j1: usize| -> Vec<u32> {
-            (j0..=j1).flat_map(|j| (i0..=i1).map(move |i| at(i, j))).collect()
-        };
-        let handle = |name: &str, i, j, twin: &str| HandleSpec {
-            name: name.into(),
-            vertex: at(i, j),
-            twin: Some(twin.into()),
-        };
-        let pads = vec![
-            PadSpec {
-                name: "upper.L".into(),
-                cage: CageRegion::Upper,
-                vertices: region(3, 16, 16, 27),
-                movable_border: vec![],
-                handles: vec![handle("u.L.a", 9, 21, "u.R.a"), handle("u.L.b", 12, 18, "u.R.b")],
-            },
-            PadSpec {
-                name: "upper.R".into(),
-                cage: CageRegion::Upper,
-                vertices: region(14, 27, 16, 27),
-                movable_border: vec![],
-                handles: vec![handle("u.R.a", 21, 21, "u.L.a"), handle("u.R.b", 18, 18, "u.L.b")],
-            },
-            PadSpec {
-                name: "lower.L".into(),
-                cage: CageRegion::Lower,
-                vertices: region(3, 16, 3, 14),
-                movable_border: (3..=16).map(|i| at(i, 14)).collect(),
-                handles: vec![handle("l.L.a", 9, 9, "l.R.a"), handle("l.L.b", 12, 12, "l.R.b")],
-            },
-            PadSpec {
-                name: "lower.R".into(),
-                cage: CageRegion::Lower,
-                vertices: region(14, 27, 3, 14),
-                movable_border: (14..=27).map(|i| at(i, 14)).collect(),
-                handles: vec![handle("l.R.a", 21, 9, "l.L.a"), handle("l.R.b", 18, 12, "l.L.b")],
-            },
-        ];
+        let (face, pads) = crate::rig::dome_fixture(31);
         bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("the dome bakes")
     }
 

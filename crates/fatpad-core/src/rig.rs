@@ -589,65 +589,70 @@ pub fn face_openings(face: &TriMesh) -> Vec<Vec<u32>> {
     Topology::new(face).boundary_loops(face)
 }
 
+/// A face-like test fixture: an `n × n` grid over 16 cm bent into a dome toward +Z,
+/// with four overlapping pads (upper/lower × left/right, two handles each, mirror
+/// twins; the lower pads' top rows are movable borders). Used by the tests of the
+/// rig, the fit and the rig file; `n = 41` is the reference size.
+pub fn dome_fixture(n: usize) -> (TriMesh, Vec<PadSpec>) {
+    let mut face = crate::shapes::grid(n, n, 0.16, 0.0, 0);
+    for p in &mut face.positions {
+        p.x -= 0.08;
+        p.y -= 0.08;
+        p.z = 0.1 * (1.0 - (p.x * p.x + p.y * p.y) / 0.04).max(0.0).sqrt();
+    }
+    // Grid indices are given for n = 41 and scaled to other sizes.
+    let s = |k: usize| (k as f64 * (n - 1) as f64 / 40.0).round() as usize;
+    let at = |i: usize, j: usize| (s(j) * n + s(i)) as u32;
+    let region = |i0: usize, i1: usize, j0: usize, j1: usize| -> Vec<u32> {
+        (s(j0)..=s(j1)).flat_map(|j| (s(i0)..=s(i1)).map(move |i| (j * n + i) as u32)).collect()
+    };
+    let row = |i0: usize, i1: usize, j: usize| -> Vec<u32> {
+        (s(i0)..=s(i1)).map(|i| (s(j) * n + i) as u32).collect()
+    };
+    let handle = |name: &str, i, j, twin: &str| HandleSpec {
+        name: name.into(),
+        vertex: at(i, j),
+        twin: Some(twin.into()),
+    };
+    let pads = vec![
+        PadSpec {
+            name: "upper.L".into(),
+            cage: CageRegion::Upper,
+            vertices: region(4, 21, 21, 36),
+            movable_border: vec![],
+            handles: vec![handle("u.L.a", 12, 28, "u.R.a"), handle("u.L.b", 16, 24, "u.R.b")],
+        },
+        PadSpec {
+            name: "upper.R".into(),
+            cage: CageRegion::Upper,
+            vertices: region(19, 36, 21, 36),
+            movable_border: vec![],
+            handles: vec![handle("u.R.a", 28, 28, "u.L.a"), handle("u.R.b", 24, 24, "u.L.b")],
+        },
+        PadSpec {
+            name: "lower.L".into(),
+            cage: CageRegion::Lower,
+            vertices: region(4, 21, 4, 19),
+            movable_border: row(4, 21, 19),
+            handles: vec![handle("l.L.a", 12, 12, "l.R.a"), handle("l.L.b", 16, 16, "l.R.b")],
+        },
+        PadSpec {
+            name: "lower.R".into(),
+            cage: CageRegion::Lower,
+            vertices: region(19, 36, 4, 19),
+            movable_border: row(19, 36, 19),
+            handles: vec![handle("l.R.a", 28, 12, "l.L.a"), handle("l.R.b", 24, 16, "l.L.b")],
+        },
+    ];
+    (face, pads)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::shapes;
-
-    /// A face-like dome (a 41×41 grid over 16 cm bent toward +Z) with four pads:
-    /// upper left/right and lower left/right, overlapping by a column at the midline.
-    fn dome() -> (TriMesh, Vec<PadSpec>) {
-        let n = 41;
-        let mut face = shapes::grid(n, n, 0.16, 0.0, 0);
-        for p in &mut face.positions {
-            p.x -= 0.08;
-            p.y -= 0.08;
-            p.z = 0.1 * (1.0 - (p.x * p.x + p.y * p.y) / 0.04).max(0.0).sqrt();
-        }
-        let at = |i: usize, j: usize| (j * n + i) as u32;
-        let region = |i0: usize, i1: usize, j0: usize, j1: usize| -> Vec<u32> {
-            (j0..=j1).flat_map(|j| (i0..=i1).map(move |i| at(i, j))).collect()
-        };
-        let handle = |name: &str, i, j, twin: &str| HandleSpec {
-            name: name.into(),
-            vertex: at(i, j),
-            twin: Some(twin.into()),
-        };
-        let pads = vec![
-            PadSpec {
-                name: "upper.L".into(),
-                cage: CageRegion::Upper,
-                vertices: region(4, 21, 21, 36),
-                movable_border: vec![],
-                handles: vec![handle("u.L.a", 12, 28, "u.R.a"), handle("u.L.b", 16, 24, "u.R.b")],
-            },
-            PadSpec {
-                name: "upper.R".into(),
-                cage: CageRegion::Upper,
-                vertices: region(19, 36, 21, 36),
-                movable_border: vec![],
-                handles: vec![handle("u.R.a", 28, 28, "u.L.a"), handle("u.R.b", 24, 24, "u.L.b")],
-            },
-            PadSpec {
-                name: "lower.L".into(),
-                cage: CageRegion::Lower,
-                vertices: region(4, 21, 4, 19),
-                movable_border: (4..=21).map(|i| at(i, 19)).collect(),
-                handles: vec![handle("l.L.a", 12, 12, "l.R.a"), handle("l.L.b", 16, 16, "l.R.b")],
-            },
-            PadSpec {
-                name: "lower.R".into(),
-                cage: CageRegion::Lower,
-                vertices: region(19, 36, 4, 19),
-                movable_border: (19..=36).map(|i| at(i, 19)).collect(),
-                handles: vec![handle("l.R.a", 28, 12, "l.L.a"), handle("l.R.b", 24, 16, "l.L.b")],
-            },
-        ];
-        (face, pads)
-    }
 
     fn rig() -> Rig {
-        let (face, pads) = dome();
+        let (face, pads) = dome_fixture(41);
         bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("the dome bakes")
     }
 
@@ -777,7 +782,7 @@ mod tests {
             rig.deform(&pose(&[("u.L.a", DVec3::new(f64::NAN, 0.0, 0.0))])),
             Err(RigError::NonFiniteOffset(_))
         ));
-        let (face, mut pads) = dome();
+        let (face, mut pads) = dome_fixture(41);
         pads[1].handles[0].name = "u.L.a".into();
         assert!(matches!(
             bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}),

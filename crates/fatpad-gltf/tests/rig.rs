@@ -11,10 +11,9 @@ use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::OnceLock;
 
-use fatpad_core::cage::CageRegion;
-use fatpad_core::rig::{bake, BakeParams, HandleSpec, PadSpec, Pose, Rig};
+use fatpad_core::rig::{bake, BakeParams, PadSpec, Pose, Rig};
 use fatpad_core::rng::SplitMix64;
-use fatpad_core::{shapes, DVec3, TriMesh};
+use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::{
     assemble_glb, no_external, read_gltf, read_rig_glb, write_glb, write_rig_glb, write_rig_gltf_embedded,
     GlbMesh, GltfAsset, MeshSelector, RigFileError, RiggedFace, RIG_SCHEMA,
@@ -25,55 +24,9 @@ const N: usize = 41;
 /// Grid column whose vertices carry two UVs (a seam): render vertices ≠ welded.
 const SEAM: usize = 20;
 
-/// A face-like dome (a 41×41 grid over 16 cm bent toward +Z) with four pads, upper
-/// and lower, left and right, two handles each (the core's rig test fixture).
+/// The core's rig test fixture (a 41×41 dome with four pads).
 fn dome() -> (TriMesh, Vec<PadSpec>) {
-    let mut face = shapes::grid(N, N, 0.16, 0.0, 0);
-    for p in &mut face.positions {
-        p.x -= 0.08;
-        p.y -= 0.08;
-        p.z = 0.1 * (1.0 - (p.x * p.x + p.y * p.y) / 0.04).max(0.0).sqrt();
-    }
-    let at = |i: usize, j: usize| (j * N + i) as u32;
-    let region = |i0: usize, i1: usize, j0: usize, j1: usize| -> Vec<u32> {
-        (j0..=j1).flat_map(|j| (i0..=i1).map(move |i| at(i, j))).collect()
-    };
-    let handle = |name: &str, i, j, twin: &str| HandleSpec {
-        name: name.into(),
-        vertex: at(i, j),
-        twin: Some(twin.into()),
-    };
-    let pads = vec![
-        PadSpec {
-            name: "upper.L".into(),
-            cage: CageRegion::Upper,
-            vertices: region(4, 21, 21, 36),
-            movable_border: vec![],
-            handles: vec![handle("u.L.a", 12, 28, "u.R.a"), handle("u.L.b", 16, 24, "u.R.b")],
-        },
-        PadSpec {
-            name: "upper.R".into(),
-            cage: CageRegion::Upper,
-            vertices: region(19, 36, 21, 36),
-            movable_border: vec![],
-            handles: vec![handle("u.R.a", 28, 28, "u.L.a"), handle("u.R.b", 24, 24, "u.L.b")],
-        },
-        PadSpec {
-            name: "lower.L".into(),
-            cage: CageRegion::Lower,
-            vertices: region(4, 21, 4, 19),
-            movable_border: (4..=21).map(|i| at(i, 19)).collect(),
-            handles: vec![handle("l.L.a", 12, 12, "l.R.a"), handle("l.L.b", 16, 16, "l.R.b")],
-        },
-        PadSpec {
-            name: "lower.R".into(),
-            cage: CageRegion::Lower,
-            vertices: region(19, 36, 4, 19),
-            movable_border: (19..=36).map(|i| at(i, 19)).collect(),
-            handles: vec![handle("l.R.a", 28, 12, "l.L.a"), handle("l.R.b", 24, 16, "l.L.b")],
-        },
-    ];
-    (face, pads)
+    fatpad_core::rig::dome_fixture(N)
 }
 
 /// The dome as a renderer draws it: column `SEAM` is split (its vertices appear
