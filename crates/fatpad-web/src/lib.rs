@@ -10,7 +10,6 @@
 
 pub mod face;
 pub mod input;
-pub mod model;
 pub mod view;
 
 #[cfg(target_arch = "wasm32")]
