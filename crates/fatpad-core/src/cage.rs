@@ -1107,6 +1107,37 @@ fn winding_number(vertices: &[DVec3], triangles: &[[u32; 3]], p: DVec3) -> f64 {
     total / (4.0 * std::f64::consts::PI)
 }
 
+/// Whether `t` is a front-sheet triangle (all three vertices movable).
+fn is_sheet_triangle(cage: &BuiltCage, t: &[u32; 3]) -> bool {
+    t.iter().all(|&i| cage.fixed.get(i as usize).is_some_and(|f| !*f))
+}
+
+/// The points among `points` inside the view-plane footprint of the triangle
+/// `[a, b, c]`, each with its barycentric weights and its lack: how far the sheet
+/// must rise there (along +Z) for the point to lie `clearance` behind it (≤ 0: none).
+fn points_under_sheet<'a>(
+    [a, b, c]: [DVec3; 3],
+    points: impl Iterator<Item = &'a DVec3> + 'a,
+    clearance: f64,
+) -> impl Iterator<Item = ([f64; 3], f64)> + 'a {
+    let (lo, hi) =
+        (a.truncate().min(b.truncate()).min(c.truncate()), a.truncate().max(b.truncate()).max(c.truncate()));
+    let area = (b - a).truncate().perp_dot((c - a).truncate());
+    points.filter(move |_| area.abs() >= f64::MIN_POSITIVE).filter_map(move |q| {
+        let xy = q.truncate();
+        if xy.cmplt(lo).any() || xy.cmpgt(hi).any() {
+            return None;
+        }
+        let wa = (b - *q).truncate().perp_dot((c - *q).truncate()) / area;
+        let wb = (c - *q).truncate().perp_dot((a - *q).truncate()) / area;
+        let wc = 1.0 - wa - wb;
+        if wa < 0.0 || wb < 0.0 || wc < 0.0 {
+            return None;
+        }
+        Some(([wa, wb, wc], q.z + clearance - (wa * a.z + wb * b.z + wc * c.z)))
+    })
+}
+
 /// For each cage triangle of the front sheet (all three vertices movable), how far
 /// the sheet must rise so that every point of `extra` and of the skin inside its
 /// view-plane footprint lies at least `clearance` behind it; 0 where nothing is in
@@ -1116,34 +1147,12 @@ fn sheet_violations(cage: &BuiltCage, extra: &[DVec3], skin: Option<&TriMesh>, c
     cage.triangles
         .iter()
         .map(|t| {
-            if t.iter().any(|&i| cage.fixed.get(i as usize).is_none_or(|f| *f)) {
+            if !is_sheet_triangle(cage, t) {
                 return 0.0;
             }
-            let [a, b, c] = t.map(|i| cage.vertices[i as usize]);
-            let (lo, hi) = (
-                a.truncate().min(b.truncate()).min(c.truncate()),
-                a.truncate().max(b.truncate()).max(c.truncate()),
-            );
-            let area = (b - a).truncate().perp_dot((c - a).truncate());
-            if area.abs() < f64::MIN_POSITIVE {
-                return 0.0;
-            }
-            let mut need = 0.0f64;
-            for q in extra.iter().chain(skin_points) {
-                let xy = q.truncate();
-                if xy.cmplt(lo).any() || xy.cmpgt(hi).any() {
-                    continue;
-                }
-                let wa = (b - q).truncate().perp_dot((c - q).truncate()) / area;
-                let wb = (c - q).truncate().perp_dot((a - q).truncate()) / area;
-                let wc = 1.0 - wa - wb;
-                if wa < 0.0 || wb < 0.0 || wc < 0.0 {
-                    continue;
-                }
-                let sheet_z = wa * a.z + wb * b.z + wc * c.z;
-                need = need.max(q.z + clearance - sheet_z);
-            }
-            need
+            let corners = t.map(|i| cage.vertices[i as usize]);
+            points_under_sheet(corners, extra.iter().chain(skin_points), clearance)
+                .fold(0.0f64, |need, (_, lack)| need.max(lack))
         })
         .collect()
 }
@@ -1167,36 +1176,13 @@ fn sheet_raises(
 ) -> Vec<f64> {
     let skin_points = skin.map_or(&[][..], |s| &s.positions[..]);
     let mut raise = vec![0.0f64; cage.vertices.len()];
-    for t in &cage.triangles {
-        if t.iter().any(|&i| cage.fixed.get(i as usize).is_none_or(|f| *f)) {
-            continue;
-        }
-        let [a, b, c] = t.map(|i| cage.vertices[i as usize]);
-        let (lo, hi) = (
-            a.truncate().min(b.truncate()).min(c.truncate()),
-            a.truncate().max(b.truncate()).max(c.truncate()),
-        );
-        let area = (b - a).truncate().perp_dot((c - a).truncate());
-        if area.abs() < f64::MIN_POSITIVE {
-            continue;
-        }
-        for q in extra.iter().chain(skin_points) {
-            let xy = q.truncate();
-            if xy.cmplt(lo).any() || xy.cmpgt(hi).any() {
-                continue;
-            }
-            let wa = (b - q).truncate().perp_dot((c - q).truncate()) / area;
-            let wb = (c - q).truncate().perp_dot((a - q).truncate()) / area;
-            let wc = 1.0 - wa - wb;
-            if wa < 0.0 || wb < 0.0 || wc < 0.0 {
-                continue;
-            }
-            let need = q.z + clearance - (wa * a.z + wb * b.z + wc * c.z);
+    let give = |v: u32| if (v as usize) < handles { 1.0 / HANDLE_STIFFNESS } else { 1.0 };
+    for t in cage.triangles.iter().filter(|t| is_sheet_triangle(cage, t)) {
+        let corners = t.map(|i| cage.vertices[i as usize]);
+        for (w, need) in points_under_sheet(corners, extra.iter().chain(skin_points), clearance) {
             if need <= 0.0 {
                 continue;
             }
-            let give = |v: u32| if (v as usize) < handles { 1.0 / HANDLE_STIFFNESS } else { 1.0 };
-            let w = [wa, wb, wc];
             let norm: f64 = (0..3).map(|k| w[k] * w[k] * give(t[k])).sum();
             for k in 0..3 {
                 let r = &mut raise[t[k] as usize];
