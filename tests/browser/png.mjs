@@ -62,3 +62,17 @@ export function pixel(img, x, y) {
   const i = (y * img.width + x) * 4;
   return [img.data[i], img.data[i + 1], img.data[i + 2]];
 }
+
+/** Share of pixels in the central box (half width, half height) that differ from `bg`, or by
+ * default from the top-left corner's colour (the background). */
+export function coverage(img, bg = pixel(img, 2, 2)) {
+  let differ = 0, total = 0;
+  for (let y = Math.floor(img.height / 4); y < (img.height * 3) / 4; y += 2) {
+    for (let x = Math.floor(img.width / 4); x < (img.width * 3) / 4; x += 2) {
+      const p = pixel(img, x, y);
+      total++;
+      if (Math.abs(p[0] - bg[0]) + Math.abs(p[1] - bg[1]) + Math.abs(p[2] - bg[2]) > 30) differ++;
+    }
+  }
+  return differ / total;
+}

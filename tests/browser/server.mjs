@@ -15,13 +15,14 @@ const MIME = {
   ".png": "image/png",
   ".svg": "image/svg+xml",
   ".md": "text/markdown; charset=utf-8",
+  ".map": "application/json",
 };
 
 /**
- * Serves `mounts` (URL prefix → directory, e.g. { "/": "dist", "/fixtures/": "/tmp/x" }).
- * Resolves with { url, close }.
+ * Serves `mounts` (URL prefix → directory, e.g. { "/": "dist", "/fixtures/": "/tmp/x" }),
+ * adding `headers` to every response. Resolves with { url, close }.
  */
-export function serve(mounts) {
+export function serve(mounts, { headers = {} } = {}) {
   const entries = Object.entries(mounts).sort((a, b) => b[0].length - a[0].length);
   const server = createServer(async (req, res) => {
     try {
@@ -37,6 +38,7 @@ export function serve(mounts) {
         "content-type": MIME[extname(file)] ?? "application/octet-stream",
         "content-length": body.length,
         "cache-control": "no-store",
+        ...headers,
       });
       res.end(req.method === "HEAD" ? undefined : body);
     } catch (e) {

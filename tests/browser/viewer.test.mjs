@@ -9,7 +9,7 @@ import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 
 import { writeFixtures } from "./fixtures.mjs";
-import { decodePng, pixel } from "./png.mjs";
+import { coverage, decodePng, pixel } from "./png.mjs";
 import { serve } from "./server.mjs";
 
 const ROOT = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
@@ -87,19 +87,6 @@ async function shot(page, name) {
   const png = await page.screenshot();
   writeFileSync(join(OUT, `${name}.png`), png);
   return decodePng(png);
-}
-
-/** Share of pixels in the central box (half width, half height) that differ from `bg`. */
-function coverage(img, bg) {
-  let differ = 0, total = 0;
-  for (let y = Math.floor(img.height / 4); y < (img.height * 3) / 4; y += 2) {
-    for (let x = Math.floor(img.width / 4); x < (img.width * 3) / 4; x += 2) {
-      const p = pixel(img, x, y);
-      total++;
-      if (Math.abs(p[0] - bg[0]) + Math.abs(p[1] - bg[1]) + Math.abs(p[2] - bg[2]) > 30) differ++;
-    }
-  }
-  return differ / total;
 }
 
 /** Mean RGB of the pixels that differ from `bg` (the drawn model). */
