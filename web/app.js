@@ -8,6 +8,8 @@
 // preloaded response is the one used. Every message goes into the page as text
 // (textContent), never as markup; file contents only ever reach the wasm as bytes or strings.
 
+import { ComputeClient } from "./compute.js";
+
 const script = document.querySelector("script[data-fatpad-js]");
 const status = document.getElementById("status");
 const error = document.getElementById("error");
@@ -55,7 +57,11 @@ window.fatpad = {
   /** Resolves with the backend name when the model is on screen; rejects with the message shown. */
   ready,
   /** Opens the rigged .glb at `url`; resolves when drawn, rejects with the message shown. */
-  loadModel: (url) => ready.then(() => window.fatpad.handle.load_model(String(url))),
+  loadModel: (url) =>
+    ready.then(async () => {
+      await window.fatpad.handle.load_model(String(url));
+      modelOpened();
+    }),
   /** The pose, `{ handles: { NAME: [dx, dy, dz] } }` (metres; `fatpad pose --pose`). */
   getPose: () => JSON.parse(call((h) => h.pose_json())),
   /** Replaces the pose (one undo step); throws, and shows why, on a bad pose. */
@@ -83,6 +89,39 @@ window.fatpad = {
   },
   /** Backend, frames, sizes, deform/frame ms (last and mean), manipulations, undos, seconds. */
   stats: () => window.fatpad.handle?.stats() ?? {},
+  /** Colours the skin: "skin", "pads" (pad map), "heat" (displacement heat map) or
+   * "distance" (to the reference). */
+  setView: (name) => {
+    const view = String(name);
+    call((h) => h.set_view(view));
+    $("view").value = view;
+    $("legend").hidden = view !== "heat" && view !== "distance";
+    $("legend-max").textContent = view === "distance" ? "4 mm" : "8 mm";
+  },
+  /** Shows or hides the cage wireframe. */
+  setCage: (on) => {
+    call((h) => h.set_cage_visible(Boolean(on)));
+    $("cage").setAttribute("aria-pressed", String(Boolean(on)));
+  },
+  /** "fatpad" or "gc"; "gc" first computes the dense coordinates in the worker (progress in
+   * the page). Resolves once the face is drawn with that deformation. */
+  setMode: (mode) => setMode(String(mode)),
+  mode: () => call((h) => h.mode()),
+  /** The posed face as .glb or .obj bytes ("glb" | "obj"). */
+  exportMesh: (format) => call((h) => h.export_mesh(String(format))),
+  /** [{ id, label, group }]: the reference expressions on offer. */
+  references: () => call((h) => h.references()),
+  /** Chooses a reference by id ("" for none); resolves with [rms, max] metres, or null. */
+  setReference: (id) => chooseReference(String(id)),
+  /** Uses a mesh file (bytes, name) of the face's topology as the reference; like setReference. */
+  setReferenceFile: (bytes, name) => chooseReferenceFile(bytes, String(name)),
+  /** The last measured [rms, max] symmetric Hausdorff distance to the reference, metres. */
+  referenceDistance: () => reference.distance,
+  /** Resolves once the distance of the current pose to the reference is measured. */
+  measureReference: () => measureNow(),
+  /** Fits the pose to the reference in the worker and applies it as one undo step; resolves
+   * with the new [rms, max]. */
+  autoPose: () => autoPose(),
   /** Whether the Rust side panicked (the page then shows the message). */
   hasPanicked: () => window.fatpad.handle?.has_panicked() ?? false,
   handle: undefined,
@@ -130,6 +169,250 @@ ready.then(refreshButtons, refreshButtons);
 // After the wasm's own listeners on the canvas (a drag ends in pointerup) and any setPose.
 for (const event of ["pointerup", "pointercancel", "touchend"]) document.addEventListener(event, refreshButtons);
 
+// ---- the worker: plain-GC coordinates, reference distance, auto-pose ----
+
+let compute = null;
+/** The model the worker holds (stats().model), or -1. */
+let computeModel = -1;
+
+/** The worker, holding the open model (started, or restarted for another model, on demand). */
+async function worker() {
+  await ready;
+  const model = window.fatpad.stats().model;
+  if (compute && computeModel === model) return compute;
+  compute?.terminate();
+  compute = new ComputeClient(new URL("worker.js", document.baseURI).href);
+  computeModel = model;
+  await compute.init(
+    new URL(script.dataset.fatpadJs, document.baseURI).href,
+    new URL(script.dataset.fatpadWasm, document.baseURI).href,
+    call((h) => h.model_bytes()),
+  );
+  return compute;
+}
+
+/** Runs `job` with a progress line in the status bar; errors are shown and rethrown. */
+async function withProgress(label, job) {
+  const line = $("progress-line");
+  const show = (fraction) => {
+    line.textContent = `${label} ${Math.round(Math.max(0, Math.min(1, fraction)) * 100)} %`;
+  };
+  show(0);
+  line.hidden = false;
+  try {
+    return await job(show);
+  } catch (e) {
+    fail(`${label.replace(/…$/, "")} failed: ${e?.message ?? e}`);
+    throw e;
+  } finally {
+    line.hidden = true;
+  }
+}
+
+let gcPending = null;
+async function ensureGc() {
+  if (call((h) => h.has_gc())) return;
+  const model = window.fatpad.stats().model;
+  gcPending ??= withProgress("Computing plain-GC coordinates…", async (progress) => {
+    const client = await worker();
+    const parts = await client.gcBaseline(progress);
+    if (window.fatpad.stats().model !== model) throw new Error("another model was opened");
+    call((h) => h.set_gc_baseline(parts.cageVertices, parts.cageTriangles, parts.handleVertex, parts.phi, parts.psi));
+  }).finally(() => {
+    gcPending = null;
+  });
+  await gcPending;
+}
+
+async function setMode(mode) {
+  $("mode").disabled = true;
+  try {
+    if (mode === "gc") await ensureGc();
+    call((h) => h.set_mode(mode));
+  } finally {
+    $("mode").disabled = false;
+    const gc = call((h) => h.mode()) === "gc";
+    $("mode").setAttribute("aria-pressed", String(gc));
+    measureSoon();
+  }
+}
+
+/** The chosen reference: `ready` once the worker has it (measuring before would fail). */
+const reference = { id: "", ready: false, distance: null, measuring: null, measuredAt: -1, generation: 0 };
+
+function showDistance() {
+  const text = $("reference-rms");
+  if (!reference.id) {
+    text.textContent = "Choose a reference to see how close the pose is.";
+  } else if (!reference.distance) {
+    text.textContent = "Measuring…";
+  } else {
+    const [rms, max] = reference.distance.map((m) => (m * 1000).toFixed(3));
+    text.textContent = `Distance to the reference: RMS ${rms} mm · max ${max} mm`;
+  }
+  text.dataset.rms = reference.distance ? String(reference.distance[0]) : "";
+  $("auto-pose").disabled = !reference.id || autoPosing;
+  $("view").querySelector('option[value="distance"]').disabled = !reference.id;
+  if (!reference.id && $("view").value === "distance") {
+    try {
+      window.fatpad.setView("skin");
+    } catch {
+      // Shown in the page already.
+    }
+  }
+}
+
+/** Measures the current pose against the reference (one request at a time, latest pose). */
+async function measureNow() {
+  if (!reference.id || !reference.ready) return null;
+  while (reference.measuring) await reference.measuring.catch(() => {});
+  const deforms = window.fatpad.stats().deforms;
+  const generation = reference.generation;
+  reference.measuring = (async () => {
+    const client = await worker();
+    const distance = await client.measure(call((h) => h.welded_positions()));
+    if (generation === reference.generation) {
+      reference.distance = distance;
+      reference.measuredAt = deforms;
+      showDistance();
+    }
+    return distance;
+  })();
+  try {
+    return await reference.measuring;
+  } finally {
+    reference.measuring = null;
+  }
+}
+
+/** Re-measures after a pose change, at most one request in flight. */
+function measureSoon() {
+  if (!reference.id || !reference.ready || reference.measuring) return;
+  const deforms = window.fatpad.stats().deforms;
+  if (deforms === reference.measuredAt) return;
+  measureNow().catch((e) => fail(`Could not measure the distance to the reference: ${e?.message ?? e}`));
+}
+setInterval(measureSoon, 120);
+
+async function useReference(id, positions) {
+  reference.generation += 1;
+  const generation = reference.generation;
+  reference.id = id;
+  reference.ready = false;
+  reference.distance = null;
+  showDistance();
+  const client = await worker();
+  await client.setReference(positions);
+  if (generation !== reference.generation) return null;
+  reference.ready = true;
+  return measureNow();
+}
+
+async function chooseReference(id) {
+  $("reference").value = id;
+  if (!id) {
+    call((h) => h.clear_reference());
+    reference.generation += 1;
+    reference.id = "";
+    reference.ready = false;
+    reference.distance = null;
+    showDistance();
+    return null;
+  }
+  return useReference(id, call((h) => h.set_reference(id)));
+}
+
+async function chooseReferenceFile(bytes, name) {
+  const positions = call((h) => h.set_reference_file(bytes, name));
+  const select = $("reference");
+  let option = select.querySelector("option[data-file]");
+  if (!option) {
+    option = document.createElement("option");
+    option.dataset.file = "";
+    select.append(option);
+  }
+  option.value = `file:${name}`;
+  option.textContent = name;
+  select.value = option.value;
+  return useReference(option.value, positions);
+}
+
+let autoPosing = false;
+async function autoPose() {
+  if (!reference.id) throw new Error("choose a reference first");
+  autoPosing = true;
+  showDistance();
+  const bar = $("auto-progress");
+  bar.hidden = false;
+  try {
+    const mode = call((h) => h.mode());
+    const pose = await withProgress("Auto-pose…", async (progress) => {
+      const client = await worker();
+      return client.fit(mode, (f) => {
+        bar.value = f;
+        progress(f);
+      });
+    });
+    window.fatpad.setPose(pose);
+    return await measureNow();
+  } finally {
+    autoPosing = false;
+    bar.hidden = true;
+    showDistance();
+  }
+}
+
+function fillReferences() {
+  const combinations = $("reference-combinations");
+  const units = $("reference-units");
+  combinations.replaceChildren();
+  units.replaceChildren();
+  for (const { id, label, group } of window.fatpad.references()) {
+    const option = document.createElement("option");
+    option.value = id;
+    option.textContent = label;
+    (group === "combination" ? combinations : units).append(option);
+  }
+  $("reference").querySelector("option[data-file]")?.remove();
+  $("reference").value = "";
+  reference.generation += 1;
+  reference.id = "";
+  reference.ready = false;
+  reference.distance = null;
+  showDistance();
+  $("mode").setAttribute("aria-pressed", "false");
+}
+
+/** After any model opened: the reference list is the new model's; views re-applied. */
+function modelOpened() {
+  try {
+    fillReferences();
+    window.fatpad.setView($("view").value);
+    window.fatpad.setCage($("cage").getAttribute("aria-pressed") === "true");
+  } catch {
+    // Shown in the page already.
+  }
+}
+ready.then(modelOpened, () => {});
+
+// ---- session figures, shown in the page ----
+
+function clock(seconds) {
+  const s = Math.floor(seconds);
+  return `${Math.floor(s / 60)}:${String(s % 60).padStart(2, "0")}`;
+}
+
+setInterval(() => {
+  const st = window.fatpad.stats();
+  if (st.seconds === undefined) return;
+  const plural = (n, word) => `${n} ${word}${n === 1 ? "" : "s"}`;
+  $("figures").textContent =
+    `${clock(st.seconds)} · ${plural(st.manipulations, "move")} · ${plural(st.undos, "undo")} · ` +
+    `deform ${st.deformMs.toFixed(2)} ms · frame ${st.frameMs.toFixed(2)} ms`;
+}, 500);
+
+// ---- controls ----
+
 $("undo").addEventListener("click", quietly(() => window.fatpad.undo()));
 $("redo").addEventListener("click", quietly(() => window.fatpad.redo()));
 $("reset").addEventListener("click", quietly(() => window.fatpad.reset()));
@@ -150,9 +433,79 @@ document.addEventListener("keydown", (e) => {
 async function openModelFile(file) {
   const bytes = new Uint8Array(await file.arrayBuffer());
   await ready.catch(() => {});
+  const before = window.fatpad.stats().model;
   quietly(() => call((h) => h.open_file(bytes, file.name)))();
+  if (window.fatpad.stats().model !== before) modelOpened();
   refreshButtons();
 }
+
+$("mode").addEventListener("click", () => {
+  const gc = $("mode").getAttribute("aria-pressed") === "true";
+  setMode(gc ? "fatpad" : "gc").catch(() => {});
+});
+$("view").addEventListener("change", quietly(() => window.fatpad.setView($("view").value)));
+$("cage").addEventListener(
+  "click",
+  quietly(() => window.fatpad.setCage($("cage").getAttribute("aria-pressed") !== "true")),
+);
+$("reference-toggle").addEventListener("click", () => {
+  const panel = $("reference-panel");
+  panel.hidden = !panel.hidden;
+  $("reference-toggle").setAttribute("aria-pressed", String(!panel.hidden));
+});
+$("reference").addEventListener("change", () => {
+  const id = $("reference").value;
+  if (id.startsWith("file:")) return;
+  chooseReference(id).catch(() => {});
+});
+$("reference-load").addEventListener("click", () => $("reference-file").click());
+$("reference-file").addEventListener("change", async (e) => {
+  const file = e.target.files?.[0];
+  e.target.value = "";
+  if (!file) return;
+  const bytes = new Uint8Array(await file.arrayBuffer());
+  chooseReferenceFile(bytes, file.name).catch(() => {
+    $("reference").value = reference.id;
+  });
+});
+$("ghost").addEventListener("click", () => {
+  const on = $("ghost").getAttribute("aria-pressed") !== "true";
+  quietly(() => call((h) => h.set_ghost_visible(on)))();
+  $("ghost").setAttribute("aria-pressed", String(on));
+});
+$("auto-pose").addEventListener("click", () => autoPose().catch(() => {}));
+
+const fileMenu = $("file-menu");
+function closeFileMenu() {
+  fileMenu.hidden = true;
+  $("file-toggle").setAttribute("aria-expanded", "false");
+}
+$("file-toggle").addEventListener("click", (e) => {
+  e.stopPropagation();
+  fileMenu.hidden = !fileMenu.hidden;
+  $("file-toggle").setAttribute("aria-expanded", String(!fileMenu.hidden));
+});
+fileMenu.addEventListener("click", closeFileMenu);
+document.addEventListener("pointerdown", (e) => {
+  if (!fileMenu.hidden && !fileMenu.contains(e.target) && e.target !== $("file-toggle")) closeFileMenu();
+});
+
+function download(bytes, name, type) {
+  const url = URL.createObjectURL(new Blob([bytes], { type }));
+  const a = document.createElement("a");
+  a.href = url;
+  a.download = name;
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(url), 1000);
+}
+$("export-glb").addEventListener("click", () => {
+  const bytes = call((h) => h.export_mesh("glb"));
+  if (bytes) download(bytes, "posed-face.glb", "model/gltf-binary");
+});
+$("export-obj").addEventListener("click", () => {
+  const bytes = call((h) => h.export_mesh("obj"));
+  if (bytes) download(bytes, "posed-face.obj", "model/obj");
+});
 
 $("open").addEventListener("click", () => $("model-file").click());
 $("model-file").addEventListener("change", (e) => {
@@ -173,13 +526,7 @@ $("pose-file").addEventListener("change", async (e) => {
 
 $("export-pose").addEventListener("click", () => {
   const text = call((h) => h.pose_json());
-  if (text === undefined) return;
-  const url = URL.createObjectURL(new Blob([text + "\n"], { type: "application/json" }));
-  const a = document.createElement("a");
-  a.href = url;
-  a.download = "pose.json";
-  a.click();
-  setTimeout(() => URL.revokeObjectURL(url), 1000);
+  if (text !== undefined) download(text + "\n", "pose.json", "application/json");
 });
 
 // Drag and drop a rigged .glb anywhere on the page.

@@ -8,6 +8,7 @@ import { tmpdir } from "node:os";
 import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
+import validator from "gltf-validator";
 
 import { writeFixtures } from "./fixtures.mjs";
 import { decodePng, pixel } from "./png.mjs";
@@ -233,6 +234,7 @@ for (const run of RUNS) {
         assert.deepEqual(await page.evaluate(() => window.fatpad.getPose()), poseBefore);
 
         // Export downloads the pose file.
+        await page.click("#file-toggle");
         const [download] = await Promise.all([page.waitForEvent("download"), page.click("#export-pose")]);
         assert.equal(download.suggestedFilename(), "pose.json");
         assert.deepEqual(JSON.parse(readFileSync(await download.path(), "utf8")), poseBefore);
@@ -268,8 +270,161 @@ for (const run of RUNS) {
         await context.close();
       }
     });
+
+    test("pad map, heat map, cage, plain GC on the same pose, mesh export, session figures", async () => {
+      const { context, page, messages, cdp } = await open(run.flags);
+      const slug = run.name.toLowerCase();
+      try {
+        await page.goto(server.url + run.query);
+        assert.equal(await page.evaluate(() => window.fatpad.ready), run.name);
+        const rest = await page.evaluate(() => Array.from(window.fatpad.restPositions()));
+        const name = "brow.L.outer";
+        const h0 = await handle(page, name);
+        const skin = await shot(page, `editor-${slug}-skin`);
+        // The pixel under the handle and one on the cheek, where the pad map and heat map differ.
+        const spots = [[Math.round(h0.x), Math.round(h0.y) + 4], [480, 360]];
+
+        await page.selectOption("#view", "pads");
+        const pads = await shot(page, `editor-${slug}-pads`);
+        const differs = (a, b) => spots.some(([x, y]) => pixel(a, x, y).some((c, k) => Math.abs(c - pixel(b, x, y)[k]) > 20));
+        assert.ok(differs(pads, skin), "the pad map recolours the face");
+        assert.equal(await page.evaluate(() => window.fatpad.stats().view), "pads");
+
+        // Heat map at rest: static, so dark blue everywhere on the face.
+        await page.selectOption("#view", "heat");
+        assert.equal(await page.isVisible("#legend"), true);
+        let heat = await shot(page, `editor-${slug}-heat-rest`);
+        for (const [x, y] of spots) {
+          const [r, g, b] = pixel(heat, x, y);
+          assert.ok(b > r && b > g && r < 90, `static skin is dark blue, got ${[r, g, b]} at ${x},${y}`);
+        }
+        // A drag warms the dragged pad; far away it stays blue.
+        await touchDrag(page, cdp, [{ x: h0.x, y: h0.y, dx: 0, dy: -30 }]);
+        heat = await shot(page, `editor-${slug}-heat`);
+        const h1 = await handle(page, name);
+        const warm = pixel(heat, Math.round(h1.x), Math.round(h1.y) + 6);
+        assert.ok(warm[0] > warm[2] || warm[1] > warm[2], `moved skin is warm, got ${warm}`);
+        const [r, g, b] = pixel(heat, 480, 420);
+        assert.ok(b > r && b > g, `the chin stays blue under a brow drag, got ${[r, g, b]}`);
+
+        // The cage wireframe: orange lines appear.
+        await page.selectOption("#view", "skin");
+        await page.click("#cage");
+        const cage = await shot(page, `editor-${slug}-cage`);
+        let orange = 0;
+        for (let y = 0; y < cage.height; y += 2) {
+          for (let x = 0; x < cage.width; x += 2) {
+            const [cr, cg, cb] = pixel(cage, x, y);
+            if (cr > 200 && cg > 90 && cg < 190 && cb < 70) orange++;
+          }
+        }
+        assert.ok(orange > 200, `${orange} orange cage pixels`);
+        await page.click("#cage");
+
+        // Plain GC on the same pose: vertices outside the pad move too; back to Fat Pad exactly.
+        const fatpad = await positions(page);
+        const poseFatPad = await page.evaluate(() => window.fatpad.getPose());
+        const pad = new Set(await page.evaluate((n) => Array.from(window.fatpad.padVertices(n)), name));
+        const t0 = Date.now();
+        await page.click("#mode");
+        await page.waitForFunction(() => window.fatpad.stats().mode === "gc", null, { timeout: 120_000 });
+        console.log(`# ${run.name}: plain-GC coordinates computed in the worker in ${((Date.now() - t0) / 1000).toFixed(1)} s`);
+        assert.equal(await page.getAttribute("#mode", "aria-pressed"), "true");
+        const gc = await positions(page);
+        const outside = movedVertices(rest, gc).filter((v) => !pad.has(v));
+        assert.ok(outside.length > 100, `plain GC moves ${outside.length} vertices outside the pad`);
+        assert.deepEqual(await page.evaluate(() => window.fatpad.getPose()), poseFatPad, "the same pose");
+        await page.selectOption("#view", "heat");
+        await shot(page, `editor-${slug}-gc-heat`);
+        await page.selectOption("#view", "skin");
+        await shot(page, `editor-${slug}-gc`);
+        await page.click("#mode");
+        await page.waitForFunction(() => window.fatpad.stats().mode === "fatpad");
+        assert.deepEqual(await positions(page), fatpad, "the same pose under Fat Pad again, exactly");
+
+        // Export the posed mesh: OBJ with the posed vertices, a glb the Khronos validator accepts.
+        await page.click("#file-toggle");
+        const [obj] = await Promise.all([page.waitForEvent("download"), page.click("#export-obj")]);
+        assert.equal(obj.suggestedFilename(), "posed-face.obj");
+        const v = readFileSync(await obj.path(), "utf8").split("\n").filter((l) => l.startsWith("v "));
+        assert.equal(v.length, fatpad.length / 3);
+        const worst = Math.max(...v.map((l, i) => Math.max(...l.split(" ").slice(1).map((c, k) => Math.abs(Number(c) - fatpad[3 * i + k])))));
+        assert.ok(worst < 1e-6, `OBJ vertices within ${worst} of the posed face`);
+        await page.click("#file-toggle");
+        const [glbFile] = await Promise.all([page.waitForEvent("download"), page.click("#export-glb")]);
+        assert.equal(glbFile.suggestedFilename(), "posed-face.glb");
+        const report = await validator.validateBytes(new Uint8Array(readFileSync(await glbFile.path())));
+        assert.equal(report.issues.numErrors + report.issues.numWarnings, 0, JSON.stringify(report.issues.messages.slice(0, 5)));
+
+        // Session figures in the page: time, moves, undos, deform and frame ms.
+        await page.waitForFunction(() => /\d+:\d\d · 1 move · 0 undos · deform \d+\.\d+ ms · frame \d+\.\d+ ms/.test(document.getElementById("figures").textContent));
+        const unexpected = messages.filter((m) => !/Failed to load resource/.test(m));
+        assert.deepEqual(unexpected, [], "console errors or warnings");
+      } finally {
+        await context.close();
+      }
+    });
   });
 }
+
+test("reference panel: choosing an expression shows its distance, auto-pose lowers it in one undo step", async () => {
+  const { context, page, messages } = await open([...BASE_FLAGS]);
+  try {
+    await page.goto(`${server.url}?backend=webgl2`);
+    await page.evaluate(() => window.fatpad.ready);
+    await page.click("#reference-toggle");
+    assert.equal(await page.isVisible("#reference-panel"), true);
+    const ids = await page.$$eval("#reference option", (os) => os.map((o) => o.value));
+    assert.ok(ids.length >= 1 + 4 + 52, `${ids.length} references on offer`);
+    await page.selectOption("#reference", "au12");
+    await page.waitForFunction(() => document.getElementById("reference-rms").dataset.rms !== "");
+    const rms0 = Number(await page.getAttribute("#reference-rms", "data-rms"));
+    assert.ok(rms0 > 2e-4, `the rest face is ${rms0} m from a smile`);
+    assert.match(await page.textContent("#reference-rms"), /RMS \d+\.\d{3} mm/);
+    assert.equal(await page.isHidden("#error"), true, await page.textContent("#error"));
+    // The ghost stands beside the face, framed with it: teal pixels left of the face.
+    const ghost = await shot(page, "editor-reference-ghost");
+    const face = (await page.evaluate(() => window.fatpad.handles())).filter((h) => h.visible);
+    const left = Math.min(...face.map((h) => h.x));
+    let teal = 0;
+    for (let y = 0; y < ghost.height; y += 3) {
+      for (let x = 0; x < left - 20; x += 3) {
+        const [r, g, b] = pixel(ghost, x, y);
+        if (g > r + 30 && b > r + 10) teal++;
+      }
+    }
+    assert.ok(teal > 300, `${teal} teal ghost pixels beside the face`);
+    await page.selectOption("#view", "distance");
+    await shot(page, "editor-reference-distance");
+    await page.click("#auto-pose");
+    await page.waitForFunction((r0) => {
+      const rms = Number(document.getElementById("reference-rms").dataset.rms);
+      return rms > 0 && rms < r0 * 0.9 && document.getElementById("auto-progress").hidden;
+    }, rms0, { timeout: 120_000 });
+    const rms1 = Number(await page.getAttribute("#reference-rms", "data-rms"));
+    console.log(`# auto-pose to AU-12 (Fat Pad): RMS Hausdorff ${(rms0 * 1000).toFixed(3)} → ${(rms1 * 1000).toFixed(3)} mm`);
+    const pose = await page.evaluate(() => window.fatpad.getPose());
+    assert.ok(Object.keys(pose.handles).length > 2, "the fit moved handles");
+    await shot(page, "editor-reference-fitted");
+    await page.selectOption("#view", "skin");
+    await page.click("#ghost");
+    await shot(page, "editor-reference-fitted-skin");
+    // One undo step: back to the rest pose, and the distance back up.
+    await page.click("#undo");
+    await page.waitForFunction((r0) => Math.abs(Number(document.getElementById("reference-rms").dataset.rms) - r0) < 1e-9, rms0);
+    // A mesh of another topology is refused with a message; the reference stays.
+    await page.setInputFiles("#reference-file", { name: "small.obj", mimeType: "model/obj", buffer: Buffer.from("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n") });
+    await page.waitForSelector("#error:not([hidden])");
+    assert.match(await page.textContent("#error"), /small\.obj.*3 vertices/);
+    assert.equal(await page.inputValue("#reference"), "au12");
+    // No reference: the distance map is not on offer.
+    await page.selectOption("#reference", "");
+    assert.equal(await page.isDisabled('#view option[value="distance"]'), true);
+    assert.deepEqual(messages, []);
+  } finally {
+    await context.close();
+  }
+});
 
 test("a panic in the wasm shows a message and the autosaved pose survives it", async () => {
   const { context, page, messages } = await open([...BASE_FLAGS]);
@@ -307,10 +462,19 @@ test("phone layout: large controls along the top, the face clear of them", async
   try {
     await page.goto(`${server.url}?backend=webgl2`);
     await page.evaluate(() => window.fatpad.ready);
-    const boxes = await page.$$eval("#toolbar button", (bs) => bs.map((b) => b.getBoundingClientRect().toJSON()));
+    const boxes = await page.$$eval("#toolbar > button, #toolbar > select", (bs) => bs.map((b) => b.getBoundingClientRect().toJSON()));
     for (const b of boxes) assert.ok(b.width >= 44 && b.height >= 44, JSON.stringify(b));
     assert.ok(Math.max(...boxes.map((b) => b.bottom)) < 844 * 0.25, "controls stay in the top quarter");
     await shot(page, "editor-phone");
+    // The reference strip fits the width, above the status line, with touch-sized controls.
+    await page.click("#reference-toggle");
+    await page.selectOption("#reference", "sadness");
+    await page.waitForFunction(() => document.getElementById("reference-rms").dataset.rms !== "");
+    const strip = await page.$$eval("#reference-panel button, #reference-panel select", (bs) => bs.map((b) => b.getBoundingClientRect().toJSON()));
+    for (const b of strip.filter((b) => b.width > 0)) {
+      assert.ok(b.height >= 44 && b.left >= 0 && b.right <= 390 && b.bottom < 844 - 40, JSON.stringify(b));
+    }
+    await shot(page, "editor-phone-reference");
     assert.deepEqual(messages, []);
   } finally {
     await context.close();

@@ -145,6 +145,19 @@ pub fn fit_pose(
     deformer: Deformer<'_>,
     params: &FitParams,
 ) -> Result<FitResult, FitError> {
+    fit_pose_with_progress(rig, target, deformer, params, &mut |_| {})
+}
+
+/// [`fit_pose`], reporting progress: `progress(fraction)` once at the start (0), after
+/// every Levenberg–Marquardt iteration (the fraction of [`FitParams::max_iterations`]
+/// used), and 1 last on success. Non-decreasing; a fit that converges early jumps to 1.
+pub fn fit_pose_with_progress(
+    rig: &Rig,
+    target: &[DVec3],
+    deformer: Deformer<'_>,
+    params: &FitParams,
+    progress: &mut dyn FnMut(f64),
+) -> Result<FitResult, FitError> {
     let n = rig.rest.len();
     if target.len() != n {
         return Err(FitError::VertexCount { target: target.len(), face: n });
@@ -152,6 +165,7 @@ pub fn fit_pose(
     if let Some(v) = target.iter().position(|p| !p.is_finite()) {
         return Err(FitError::NonFinite(v));
     }
+    progress(0.0);
     let active = active_handles(rig, target, params);
     let model = Model::new(rig, deformer);
     let m = active.len() * 3;
@@ -166,7 +180,11 @@ pub fn fit_pose(
     let mut mu = 1e-4;
     let mut iterations = 0;
     if m > 0 {
-        for _ in 0..params.max_iterations {
+        for iteration in 0..params.max_iterations {
+            if iteration > 0 {
+                // Iterations are steps of equal cost: the Jacobian and its normal equations.
+                progress(iteration as f64 / params.max_iterations as f64);
+            }
             let cols = model.jacobian(&active, &x)?;
             // Normal equations: (JᵀJ + λI + μ·diag) dx = −(Jᵀr + λx).
             let r: Vec<DVec3> = pos.iter().zip(target).map(|(a, b)| *a - *b).collect();
@@ -239,6 +257,7 @@ pub fn fit_pose(
             (e / n.max(1) as f64).sqrt()
         }
     };
+    progress(1.0);
     Ok(FitResult {
         vertex_rms: rms(&positions),
         rest_vertex_rms: rms(&rig.rest),
@@ -599,6 +618,23 @@ mod tests {
             fit_pose(&rig, &bad, Deformer::FatPad, &FitParams::default()),
             Err(FitError::NonFinite(3))
         ));
+    }
+
+    #[test]
+    fn progress_is_monotone_and_the_result_is_the_plain_fit() {
+        let rig = rig();
+        let truth = pose(&[("u.L.a", DVec3::new(0.002, 0.012, 0.003))]);
+        let target = rig.deform(&truth).expect("pose");
+        let mut seen = Vec::new();
+        let params = FitParams::default();
+        let fit = fit_pose_with_progress(&rig, &target, Deformer::FatPad, &params, &mut |f| seen.push(f))
+            .expect("fit");
+        let plain = fit_pose(&rig, &target, Deformer::FatPad, &params).expect("fit");
+        assert_eq!(fit.pose, plain.pose);
+        assert_eq!(fit.positions, plain.positions);
+        assert!(seen.len() >= 2 && seen[0] == 0.0 && seen.last() == Some(&1.0), "{seen:?}");
+        assert!(seen.windows(2).all(|w| w[0] <= w[1]) && seen.iter().all(|f| (0.0..=1.0).contains(f)));
+        assert!(seen.len() >= fit.iterations, "one call per iteration: {seen:?}");
     }
 
     #[test]

@@ -113,6 +113,9 @@ const INSIDE_TOLERANCE: f64 = 1e-13;
 
 const FOUR_PI: f64 = 4.0 * PI;
 
+/// How many times [`Cage::coordinates_many_with_progress`] reports progress, about.
+const PROGRESS_STEPS: usize = 100;
+
 /// Why a cage, a point or a deformed cage cannot be used.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum GreenError {
@@ -208,6 +211,28 @@ pub enum GreenError {
         /// Faces of the cage.
         cage_faces: usize,
     },
+    /// Flat coordinate arrays whose lengths do not make a table of whole rows
+    /// ([`CoordinateTable::from_parts`]).
+    #[error(
+        "a coordinate table for {vertex_count} cage vertices and {face_count} faces cannot have \
+         {phi_len} φ and {psi_len} ψ values"
+    )]
+    TableShape {
+        /// Cage vertices (φ per row).
+        vertex_count: usize,
+        /// Cage faces (ψ per row).
+        face_count: usize,
+        /// φ values given.
+        phi_len: usize,
+        /// ψ values given.
+        psi_len: usize,
+    },
+    /// A coordinate in a table is NaN or infinite ([`CoordinateTable::from_parts`]).
+    #[error("the coordinates of point {point} are not finite")]
+    NonFiniteCoordinate {
+        /// Row (point) of the first non-finite value.
+        point: usize,
+    },
 }
 
 /// Green coordinates of one point: `φ` per cage vertex, `ψ` per cage face.
@@ -230,6 +255,39 @@ pub struct CoordinateTable {
 }
 
 impl CoordinateTable {
+    /// A table from its flat parts, as [`CoordinateTable::phi_flat`] and
+    /// [`CoordinateTable::psi_flat`] give them back: `phi` point-major with
+    /// `vertex_count` values per point, `psi` with `face_count` per point.
+    ///
+    /// Errors: [`GreenError::TableShape`] if either count is 0 or the lengths are not
+    /// the same whole number of rows, [`GreenError::NonFiniteCoordinate`] for a NaN
+    /// or infinite value (naming its point).
+    pub fn from_parts(
+        vertex_count: usize,
+        face_count: usize,
+        phi: Vec<f64>,
+        psi: Vec<f64>,
+    ) -> Result<Self, GreenError> {
+        let shape =
+            || GreenError::TableShape { vertex_count, face_count, phi_len: phi.len(), psi_len: psi.len() };
+        if vertex_count == 0 || face_count == 0 {
+            return Err(shape());
+        }
+        let points = phi.len() / vertex_count;
+        if points * vertex_count != phi.len() || points.checked_mul(face_count) != Some(psi.len()) {
+            return Err(shape());
+        }
+        let bad_phi = phi.iter().position(|x| !x.is_finite()).map(|i| i / vertex_count);
+        let bad_psi = psi.iter().position(|x| !x.is_finite()).map(|i| i / face_count);
+        if let Some(point) = match (bad_phi, bad_psi) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        } {
+            return Err(GreenError::NonFiniteCoordinate { point });
+        }
+        Ok(Self { vertex_count, face_count, phi, psi })
+    }
+
     /// Number of points.
     pub fn len(&self) -> usize {
         self.phi.len().checked_div(self.vertex_count).unwrap_or(0)
@@ -452,6 +510,18 @@ impl Cage {
     /// Green coordinates of many points, in one flat table (no allocation per point).
     /// Fails on the first non-finite point, naming its index.
     pub fn coordinates_many(&self, points: &[DVec3]) -> Result<CoordinateTable, GreenError> {
+        self.coordinates_many_with_progress(points, &mut |_| {})
+    }
+
+    /// [`Cage::coordinates_many`], reporting progress: `progress(fraction)` with the
+    /// fraction of points done, non-decreasing in [0, 1], about a hundred times (once
+    /// per chunk of points), and 1 last when every point is done. The result is the
+    /// same table.
+    pub fn coordinates_many_with_progress(
+        &self,
+        points: &[DVec3],
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<CoordinateTable, GreenError> {
         let (nv, nf) = (self.vertex_count(), self.face_count());
         let mut table = CoordinateTable {
             vertex_count: nv,
@@ -460,11 +530,19 @@ impl Cage {
             psi: vec![0.0; points.len() * nf],
         };
         let mut scratch = self.scratch();
+        let chunk = points.len().div_ceil(PROGRESS_STEPS).max(1);
+        let mut next_report = chunk;
+        progress(0.0);
         for (index, ((&point, phi), psi)) in
             points.iter().zip(table.phi.chunks_exact_mut(nv)).zip(table.psi.chunks_exact_mut(nf)).enumerate()
         {
             self.coordinates_into(point, index, &mut scratch, phi, psi)?;
+            if index + 1 == next_report && next_report < points.len() {
+                progress(next_report as f64 / points.len() as f64);
+                next_report += chunk;
+            }
         }
+        progress(1.0);
         Ok(table)
     }
 
@@ -1260,5 +1338,47 @@ mod tests {
         let table = other.coordinates_many(&[DVec3::ZERO]).expect("finite");
         let d = DeformedCage::new(&cage, cage.vertices().to_vec()).expect("rest pose");
         assert!(matches!(d.deform_table(&table), Err(GreenError::CoordinateMismatch { .. })));
+    }
+
+    #[test]
+    fn tables_round_trip_through_their_parts_and_progress_is_monotone() {
+        let cage = u_cage(9);
+        let (inside, outside) = sample_points(&cage, 12, 150, 1.0);
+        let points: Vec<DVec3> = inside.into_iter().chain(outside).collect();
+        let mut seen = Vec::new();
+        let table =
+            cage.coordinates_many_with_progress(&points, &mut |f| seen.push(f)).expect("finite points");
+        assert_eq!(table, cage.coordinates_many(&points).expect("finite points"));
+        assert!(seen.len() > 10 && seen.len() <= 102, "{} progress calls", seen.len());
+        assert!(seen.windows(2).all(|w| w[0] <= w[1]) && seen[0] == 0.0 && seen.last() == Some(&1.0));
+        let mut empty = Vec::new();
+        cage.coordinates_many_with_progress(&[], &mut |f| empty.push(f)).expect("no points");
+        assert_eq!(empty.last(), Some(&1.0));
+
+        let (nv, nf) = (table.vertex_count(), table.face_count());
+        let back = CoordinateTable::from_parts(nv, nf, table.phi_flat().to_vec(), table.psi_flat().to_vec())
+            .expect("parts");
+        assert_eq!(back, table);
+        assert!(CoordinateTable::from_parts(nv, nf, vec![], vec![]).expect("no points").is_empty());
+        let shape = |r: Result<CoordinateTable, GreenError>| matches!(r, Err(GreenError::TableShape { .. }));
+        assert!(shape(CoordinateTable::from_parts(
+            nv,
+            nf,
+            table.phi_flat()[1..].to_vec(),
+            table.psi_flat().to_vec()
+        )));
+        assert!(shape(CoordinateTable::from_parts(
+            nv,
+            nf,
+            table.phi_flat().to_vec(),
+            table.psi_flat()[nf..].to_vec()
+        )));
+        assert!(shape(CoordinateTable::from_parts(0, nf, vec![], vec![])));
+        let mut psi = table.psi_flat().to_vec();
+        psi[3 * nf + 1] = f64::NAN;
+        assert_eq!(
+            CoordinateTable::from_parts(nv, nf, table.phi_flat().to_vec(), psi).err(),
+            Some(GreenError::NonFiniteCoordinate { point: 3 })
+        );
     }
 }

@@ -61,6 +61,9 @@ pub enum RigError {
     /// A pose offset or a target is NaN or infinite.
     #[error("pose: offset of `{0}` is not finite")]
     NonFiniteOffset(String),
+    /// Parts given to [`GcBaseline::from_parts`] that do not fit the rig or each other.
+    #[error("plain GC baseline: {0}")]
+    Baseline(String),
 }
 
 /// A fat pad as the bake takes it: face vertices, cage, movable border, handles.
@@ -550,10 +553,37 @@ pub struct GcBaseline {
     pub table: CoordinateTable,
 }
 
+/// A [`GcBaseline`] as flat arrays ([`GcBaseline::to_parts`], [`GcBaseline::from_parts`]):
+/// what a worker thread sends back after the expensive build.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GcParts {
+    /// Rest positions of the cage vertices.
+    pub cage_vertices: Vec<DVec3>,
+    /// Cage triangles, counter-clockwise seen from outside.
+    pub cage_triangles: Vec<[u32; 3]>,
+    /// Cage vertex of each rig handle, in rig order.
+    pub handle_vertex: Vec<u32>,
+    /// φ of every face vertex, point-major (`rig.rest.len() × cage_vertices.len()`).
+    pub phi: Vec<f64>,
+    /// ψ of every face vertex, point-major (`rig.rest.len() × cage_triangles.len()`).
+    pub psi: Vec<f64>,
+}
+
 impl GcBaseline {
     /// Builds the single cage from every handle of the rig (upper-face offset) and the
     /// dense coordinates of every face vertex.
     pub fn new(rig: &Rig, params: &BakeParams) -> Result<Self, RigError> {
+        Self::new_with_progress(rig, params, &mut |_| {})
+    }
+
+    /// [`GcBaseline::new`], reporting progress: `progress(fraction)` non-decreasing in
+    /// [0, 1], 1 last on success. The dense coordinates are nearly all of the work, so
+    /// the fraction is that of the face vertices done.
+    pub fn new_with_progress(
+        rig: &Rig,
+        params: &BakeParams,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<Self, RigError> {
         let face = TriMesh::new(rig.rest.clone(), rig.triangles.clone());
         let normals = smoothed_normals(&face, params.normal_radius);
         let handles: Vec<CageHandle> = rig
@@ -568,8 +598,78 @@ impl GcBaseline {
             .map_err(|source| RigError::Cage { cage: "gc", source })?;
         let handle_vertex = built.handle_vertex.clone();
         let cage = rig_cage("gc", built)?;
-        let table = cage.cage.coordinates_many(&rig.rest)?;
+        let table = cage.cage.coordinates_many_with_progress(&rig.rest, progress)?;
         Ok(Self { cage, handle_vertex, table })
+    }
+
+    /// The baseline as flat arrays; [`GcBaseline::from_parts`] takes them back.
+    pub fn to_parts(&self) -> GcParts {
+        GcParts {
+            cage_vertices: self.cage.cage.vertices().to_vec(),
+            cage_triangles: self.cage.cage.triangles().to_vec(),
+            handle_vertex: self.handle_vertex.clone(),
+            phi: self.table.phi_flat().to_vec(),
+            psi: self.table.psi_flat().to_vec(),
+        }
+    }
+
+    /// A baseline from the parts [`GcBaseline::to_parts`] gives, checked against `rig`;
+    /// it deforms exactly (bit for bit) as the baseline the parts came from. Only the
+    /// cage's normals and areas are recomputed ([`Cage::new`]), no coordinate.
+    ///
+    /// The cage's `fixed` flags are not among the parts: every vertex but the handles'
+    /// is marked fixed, which is what the baseline does with them (the plain-GC helpers
+    /// and rim never move).
+    ///
+    /// Errors: [`RigError::Baseline`] if the handle count is not the rig's, a handle
+    /// vertex is out of range or used twice, or the table is not `rig.rest.len()` rows of
+    /// the cage's vertex and face counts; [`RigError::Green`] if the cage is not a valid
+    /// cage (indices out of range, non-finite vertices, open, inward…) or a coordinate is
+    /// not finite.
+    pub fn from_parts(
+        cage_vertices: Vec<DVec3>,
+        cage_triangles: Vec<[u32; 3]>,
+        handle_vertex: Vec<u32>,
+        phi: Vec<f64>,
+        psi: Vec<f64>,
+        rig: &Rig,
+    ) -> Result<GcBaseline, RigError> {
+        if handle_vertex.len() != rig.handles.len() {
+            return Err(RigError::Baseline(format!(
+                "{} handle vertices for a rig of {} handles",
+                handle_vertex.len(),
+                rig.handles.len()
+            )));
+        }
+        let (nv, nf, n) = (cage_vertices.len(), cage_triangles.len(), rig.rest.len());
+        let mut fixed = vec![true; nv];
+        for (h, &v) in handle_vertex.iter().enumerate() {
+            match fixed.get_mut(v as usize) {
+                Some(f) if *f => *f = false,
+                Some(_) => {
+                    return Err(RigError::Baseline(format!(
+                        "handle {h} (`{}`) shares cage vertex {v} with another handle",
+                        rig.handles[h].name
+                    )))
+                }
+                None => {
+                    return Err(RigError::Baseline(format!(
+                        "handle {h} (`{}`) is cage vertex {v}, the cage has {nv}",
+                        rig.handles[h].name
+                    )))
+                }
+            }
+        }
+        if nv.checked_mul(n) != Some(phi.len()) || nf.checked_mul(n) != Some(psi.len()) {
+            return Err(RigError::Baseline(format!(
+                "{} φ and {} ψ values do not make {n} face vertices × ({nv} cage vertices, {nf} faces)",
+                phi.len(),
+                psi.len()
+            )));
+        }
+        let cage = Cage::new(TriMesh::new(cage_vertices, cage_triangles))?;
+        let table = CoordinateTable::from_parts(nv, nf, phi, psi)?;
+        Ok(GcBaseline { cage: RigCage { name: "gc".into(), cage, fixed }, handle_vertex, table })
     }
 
     /// The posed face under plain GC: the cage's handle vertices moved by the pose.
@@ -772,6 +872,59 @@ mod tests {
             .filter(|&v| !pad.contains(&(v as u32)) && (moved[v] - rig.rest[v]).length() > 1e-5)
             .count();
         assert!(outside > 100, "plain GC is global: {outside} vertices outside the pad moved");
+    }
+
+    #[test]
+    fn a_baseline_rebuilt_from_its_parts_deforms_bit_for_bit_the_same() {
+        let rig = rig();
+        let mut seen = Vec::new();
+        let gc = GcBaseline::new_with_progress(&rig, &BakeParams::default(), &mut |f| seen.push(f))
+            .expect("baseline");
+        assert!(seen.windows(2).all(|w| w[0] <= w[1]) && seen.last() == Some(&1.0), "{seen:?}");
+        let parts = gc.to_parts();
+        let GcParts { cage_vertices, cage_triangles, handle_vertex, phi, psi } = parts.clone();
+        let back = GcBaseline::from_parts(cage_vertices, cage_triangles, handle_vertex, phi, psi, &rig)
+            .expect("its own parts");
+        assert_eq!(back.to_parts(), parts);
+        assert_eq!(back.table, gc.table);
+        for (v, f) in back.cage.fixed.iter().enumerate() {
+            assert_eq!(*f, !gc.handle_vertex.contains(&(v as u32)), "cage vertex {v}");
+        }
+        let p = pose(&[("u.L.a", DVec3::new(0.002, 0.01, 0.0)), ("l.R.b", DVec3::new(0.0, -0.006, 0.003))]);
+        let bits = |v: Vec<DVec3>| v.iter().flat_map(|p| p.to_array().map(f64::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(back.deform(&rig, &p).expect("pose")), bits(gc.deform(&rig, &p).expect("pose")));
+
+        let rebuild = |f: &dyn Fn(&mut GcParts)| {
+            let mut q = parts.clone();
+            f(&mut q);
+            GcBaseline::from_parts(q.cage_vertices, q.cage_triangles, q.handle_vertex, q.phi, q.psi, &rig)
+        };
+        let baseline = |r: Result<GcBaseline, RigError>| matches!(r, Err(RigError::Baseline(_)));
+        assert!(baseline(rebuild(&|q| {
+            q.handle_vertex.pop();
+        })));
+        assert!(baseline(rebuild(&|q| q.handle_vertex[0] = 10_000)));
+        assert!(baseline(rebuild(&|q| q.handle_vertex[1] = q.handle_vertex[0])));
+        assert!(baseline(rebuild(&|q| {
+            q.phi.pop();
+        })));
+        assert!(baseline(rebuild(&|q| q.psi.truncate(q.psi.len() - q.cage_triangles.len()))));
+        assert!(matches!(
+            rebuild(&|q| q.phi[q.cage_vertices.len() + 1] = f64::INFINITY),
+            Err(RigError::Green(GreenError::NonFiniteCoordinate { point: 1 }))
+        ));
+        assert!(matches!(
+            rebuild(&|q| q.cage_vertices[2].y = f64::NAN),
+            Err(RigError::Green(GreenError::InvalidCage(_)))
+        ));
+        assert!(matches!(
+            rebuild(&|q| q.cage_triangles[0][1] = 9_999),
+            Err(RigError::Green(GreenError::InvalidCage(_)))
+        ));
+        assert!(matches!(
+            rebuild(&|q| q.cage_triangles[0].swap(1, 2)),
+            Err(RigError::Green(GreenError::InconsistentOrientation { .. }))
+        ));
     }
 
     #[test]

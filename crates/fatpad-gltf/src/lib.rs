@@ -518,18 +518,9 @@ pub fn load_mesh(path: &Path) -> Result<ImportedMesh, ImportError> {
 #[cfg(not(target_arch = "wasm32"))]
 pub fn load_mesh_with(path: &Path, mesh: MeshSelector) -> Result<ImportedMesh, ImportError> {
     let bytes = std::fs::read(path).map_err(|source| ImportError::Io { path: path.to_owned(), source })?;
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    let is_gltf = match ext.as_deref() {
-        Some("gltf" | "glb") => true,
-        Some("obj") => false,
-        _ => {
-            let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
-            if bytes.starts_with(b"glTF") || first == Some(&b'{') {
-                true
-            } else {
-                return Err(ImportError::UnknownFormat { path: path.to_owned() });
-            }
-        }
+    let ext = path.extension().and_then(|e| e.to_str());
+    let Some(is_gltf) = is_gltf_file(&bytes, ext) else {
+        return Err(ImportError::UnknownFormat { path: path.to_owned() });
     };
     if is_gltf {
         let base = path.parent().map(Path::to_owned).unwrap_or_default();
@@ -537,6 +528,20 @@ pub fn load_mesh_with(path: &Path, mesh: MeshSelector) -> Result<ImportedMesh, I
         read_gltf(&bytes, &resolve, mesh)
     } else {
         read_obj(&String::from_utf8_lossy(&bytes))
+    }
+}
+
+/// Whether a mesh file is glTF (`Some(true)`) or OBJ (`Some(false)`): by its extension
+/// (`gltf`/`glb`, `obj`; any case), else by content (glb magic or a JSON object is glTF);
+/// `None` when neither tells.
+pub fn is_gltf_file(bytes: &[u8], extension: Option<&str>) -> Option<bool> {
+    match extension.map(str::to_ascii_lowercase).as_deref() {
+        Some("gltf" | "glb") => Some(true),
+        Some("obj") => Some(false),
+        _ => {
+            let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
+            (bytes.starts_with(b"glTF") || first == Some(&b'{')).then_some(true)
+        }
     }
 }
 

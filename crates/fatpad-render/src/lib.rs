@@ -9,18 +9,37 @@
 //! in `src/shaders/*.wgsl`, each validated by naga in `tests/shaders.rs`.
 
 mod camera;
+mod colors;
 mod mesh_renderer;
 mod normals;
 
 pub use camera::{Bounds, CameraUniform, OrbitCamera};
+pub use colors::{heat_color, pad_palette};
 pub use mesh_renderer::{MeshRenderer, RenderError, DEPTH_FORMAT};
 pub use normals::{smooth_normals, SmoothNormals};
 
-/// The WGSL source of the lit mesh shader, embedded at compile time.
-pub const MESH_WGSL: &str = include_str!("shaders/mesh.wgsl");
+/// Prepends `shaders/common.wgsl` (camera uniform, output encoding) to a shader file of the
+/// crate: WGSL has no include.
+macro_rules! shader {
+    ($file:literal) => {
+        concat!(include_str!("shaders/common.wgsl"), include_str!(concat!("shaders/", $file)))
+    };
+}
 
-/// Every shader of this crate as `(file name, source)`, for validation in tests and tools.
-pub const SHADERS: &[(&str, &str)] = &[("mesh.wgsl", MESH_WGSL)];
+/// The WGSL source of the lit mesh shader, embedded at compile time.
+pub const MESH_WGSL: &str = shader!("mesh.wgsl");
+
+/// The WGSL source of the ghost (a reference expression drawn as a solid model beside the
+/// face), embedded at compile time.
+pub const GHOST_WGSL: &str = shader!("ghost.wgsl");
+
+/// The WGSL source of the unlit cage wireframe, embedded at compile time.
+pub const LINES_WGSL: &str = shader!("lines.wgsl");
+
+/// Every shader of this crate as `(file name, full source)`, for validation in tests and tools.
+/// `common.wgsl` is a prelude of each, not a shader of its own.
+pub const SHADERS: &[(&str, &str)] =
+    &[("mesh.wgsl", MESH_WGSL), ("ghost.wgsl", GHOST_WGSL), ("lines.wgsl", LINES_WGSL)];
 
 /// Device limits the renderer needs: the WebGL2 downlevel set, so one build runs on both
 /// browser backends. Use it as `required_limits`, clamped to the adapter with

@@ -1,4 +1,6 @@
-//! The lit mesh pass: one indexed triangle mesh, depth tested, optionally multisampled.
+//! The lit mesh pass: one indexed triangle mesh, depth tested, optionally multisampled, with
+//! the editor's overlays in the same pass: a ghost (a solid model) of a reference expression and the
+//! cage wireframe.
 
 use std::fmt;
 
@@ -17,6 +19,16 @@ const POSITION_ATTRIBUTE: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![
 const NORMAL_ATTRIBUTE: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![1 => Float32x3];
 /// `@location(2) tint` of `mesh.wgsl`: 0 plain skin, 1 the highlight colour (a held pad).
 const TINT_ATTRIBUTE: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![2 => Float32];
+/// `@location(3) color` of `mesh.wgsl`: linear RGB albedo of the colour mode.
+const COLOR_ATTRIBUTE: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![3 => Float32x3];
+
+/// Vertex colour of a new mesh until [`MeshRenderer::set_colors`]: a neutral mid grey, so the
+/// colour mode without colours shows the shape and no misleading map.
+const DEFAULT_VERTEX_COLOR: [f32; 3] = [0.35, 0.35, 0.35];
+
+/// Opacity of the cage lines behind the skin: enough to follow the cage, faint enough not to be
+/// mistaken for the front.
+const HIDDEN_LINE_ALPHA: f64 = 0.25;
 
 /// Why a mesh or a position update was refused. The GPU state is unchanged when this is returned.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -49,7 +61,34 @@ pub enum RenderError {
         /// Floats given.
         actual: usize,
     },
-    /// No mesh was set before `update_positions`.
+    /// `set_colors` got a slice whose length is not `vertex_count`.
+    ColorCountMismatch {
+        /// Colours expected.
+        expected: usize,
+        /// Colours given.
+        actual: usize,
+    },
+    /// A colour given to `set_colors` is NaN or infinite.
+    NonFiniteColor {
+        /// The vertex whose colour is not finite.
+        vertex: usize,
+    },
+    /// A line segment references point `index` but `set_lines` got only `vertex_count` points.
+    EdgeIndexOutOfRange {
+        /// The offending index.
+        index: u32,
+        /// Number of line points.
+        vertex_count: usize,
+    },
+    /// `update_line_positions` got a different number of points than the last `set_lines`.
+    LinePositionCountMismatch {
+        /// Points expected.
+        expected: usize,
+        /// Points given.
+        actual: usize,
+    },
+    /// No mesh was set before a per-vertex call (`update_positions`, `set_tint`, `set_colors`,
+    /// `set_ghost`).
     NoMesh,
     /// The mesh is larger than a buffer of this device may be.
     TooLarge {
@@ -74,6 +113,16 @@ impl fmt::Display for RenderError {
             Self::TintCountMismatch { expected, actual } => {
                 write!(f, "expected {expected} tint values, got {actual}")
             }
+            Self::ColorCountMismatch { expected, actual } => {
+                write!(f, "expected {expected} vertex colours, got {actual}")
+            }
+            Self::NonFiniteColor { vertex } => write!(f, "vertex {vertex} has a non-finite colour"),
+            Self::EdgeIndexOutOfRange { index, vertex_count } => {
+                write!(f, "a line uses point {index} but there are {vertex_count} points")
+            }
+            Self::LinePositionCountMismatch { expected, actual } => {
+                write!(f, "expected {expected} line points, got {actual}")
+            }
             Self::NoMesh => write!(f, "no mesh has been set"),
             Self::TooLarge { bytes, limit } => {
                 write!(f, "the mesh needs a {bytes}-byte buffer, the device allows {limit}")
@@ -89,9 +138,26 @@ struct GpuMesh {
     positions: wgpu::Buffer,
     normals: wgpu::Buffer,
     tint: wgpu::Buffer,
+    colors: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
     normal_solver: SmoothNormals,
+    /// The ghost shares this mesh's triangles, so it lives and dies with it.
+    ghost: Option<GpuGhost>,
+}
+
+/// Vertex buffers of the ghost overlay: other positions and their normals, the mesh's indices.
+struct GpuGhost {
+    positions: wgpu::Buffer,
+    normals: wgpu::Buffer,
+}
+
+/// The cage wireframe: its own points and segments, independent of the mesh.
+struct GpuLines {
+    positions: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    vertex_count: usize,
+    index_count: u32,
 }
 
 /// Size-dependent render targets: depth, and the multisampled colour target when MSAA is on.
@@ -101,20 +167,35 @@ struct Targets {
     msaa: Option<wgpu::TextureView>,
 }
 
-/// Draws one lit triangle mesh (the face) into a colour target.
+/// Draws one lit triangle mesh (the face) into a colour target, with optional overlays.
 ///
 /// Create it once per device with the surface's view format; call [`MeshRenderer::resize`]
 /// whenever the surface is (re)configured, [`MeshRenderer::set_mesh`] to upload a mesh,
 /// [`MeshRenderer::update_positions`] every time the mesh deforms, and
 /// [`MeshRenderer::render`] each frame.
+///
+/// Display options, all off until set: per-vertex colours ([`MeshRenderer::set_colors`],
+/// [`MeshRenderer::set_color_mode`]) for the pad and heat maps, a solid ghost of another
+/// pose of the same mesh ([`MeshRenderer::set_ghost`]) and a wireframe over everything
+/// ([`MeshRenderer::set_lines`]), the cages. A frame draws skin, ghost, then lines.
 pub struct MeshRenderer {
+    /// The skin with its skin tone.
     pipeline: wgpu::RenderPipeline,
+    /// The skin with the per-vertex colours as albedo (`COLOR_MODE` set).
+    color_pipeline: wgpu::RenderPipeline,
+    ghost_pipeline: wgpu::RenderPipeline,
+    /// Lines behind the skin (depth Greater, faint) and in front of it (LessEqual, opaque).
+    hidden_lines_pipeline: wgpu::RenderPipeline,
+    visible_lines_pipeline: wgpu::RenderPipeline,
     camera_buffer: wgpu::Buffer,
     camera_bind_group: wgpu::BindGroup,
     color_format: wgpu::TextureFormat,
     sample_count: u32,
     clear_color: wgpu::Color,
+    color_mode: bool,
+    lines_visible: bool,
     mesh: Option<GpuMesh>,
+    lines: Option<GpuLines>,
     targets: Option<Targets>,
 }
 
@@ -123,10 +204,15 @@ impl MeshRenderer {
     /// samples (1 or 4; see [`crate::pick_sample_count`]). Any 8-bit format works: for a
     /// non-sRGB one the shader applies the sRGB encoding itself.
     pub fn new(device: &wgpu::Device, color_format: wgpu::TextureFormat, sample_count: u32) -> Self {
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("mesh.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(crate::MESH_WGSL.into()),
-        });
+        let module = |label: &'static str, source: &'static str| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            })
+        };
+        let mesh_shader = module("mesh.wgsl", crate::MESH_WGSL);
+        let ghost_shader = module("ghost.wgsl", crate::GHOST_WGSL);
+        let lines_shader = module("lines.wgsl", crate::LINES_WGSL);
         let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("camera"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -169,57 +255,119 @@ impl MeshRenderer {
                 step_mode: wgpu::VertexStepMode::Vertex,
                 attributes: &TINT_ATTRIBUTE,
             }),
+            Some(vec3_layout(&COLOR_ATTRIBUTE)),
         ];
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("mesh"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &buffers,
-            },
+        let ghost_buffers = [Some(vec3_layout(&POSITION_ATTRIBUTE)), Some(vec3_layout(&NORMAL_ATTRIBUTE))];
+        let line_buffers = [Some(vec3_layout(&POSITION_ATTRIBUTE))];
+        // Every pass encodes sRGB itself when the target cannot (see mesh.wgsl).
+        let encode_srgb = if color_format.is_srgb() { 0.0 } else { 1.0 };
+        // Everything that differs between the five pipelines; the rest is shared.
+        struct Spec<'a> {
+            label: &'static str,
+            module: &'a wgpu::ShaderModule,
+            buffers: &'a [Option<wgpu::VertexBufferLayout<'a>>],
+            primitive: wgpu::PrimitiveState,
+            depth_write: bool,
+            depth_compare: wgpu::CompareFunction,
+            blend: Option<wgpu::BlendState>,
+            constants: &'a [(&'a str, f64)],
+        }
+        let pipeline = |spec: Spec<'_>| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(spec.label),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: spec.module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: spec.buffers,
+                },
+                primitive: spec.primitive,
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(spec.depth_write),
+                    depth_compare: Some(spec.depth_compare),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: wgpu::MultisampleState { count: sample_count, ..Default::default() },
+                fragment: Some(wgpu::FragmentState {
+                    module: spec.module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: spec.constants,
+                        ..Default::default()
+                    },
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: color_format,
+                        blend: spec.blend,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let skin_constants = [("ENCODE_SRGB", encode_srgb)];
+        let color_constants = [("ENCODE_SRGB", encode_srgb), ("COLOR_MODE", 1.0)];
+        // Faces are open surfaces (eyes, mouth, neck): both sides are drawn and the shaders
+        // light the back side. The skin and the ghost (a solid model beside it) alike.
+        let solid = |label, module, buffers, constants| Spec {
+            label,
+            module,
+            buffers,
             primitive: wgpu::PrimitiveState {
                 topology: wgpu::PrimitiveTopology::TriangleList,
                 front_face: wgpu::FrontFace::Ccw,
-                // Faces are open surfaces (eyes, mouth, neck): both sides are drawn and the
-                // shader lights the back side.
                 cull_mode: None,
                 ..Default::default()
             },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: wgpu::MultisampleState { count: sample_count, ..Default::default() },
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &[("ENCODE_SRGB", if color_format.is_srgb() { 0.0 } else { 1.0 })],
-                    ..Default::default()
-                },
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: color_format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+            depth_write: true,
+            depth_compare: wgpu::CompareFunction::Less,
+            blend: None,
+            constants,
+        };
+        let hidden_line_constants = [("ENCODE_SRGB", encode_srgb), ("LINE_ALPHA", HIDDEN_LINE_ALPHA)];
+        let lines = |label, depth_compare, blend, constants| Spec {
+            label,
+            module: &lines_shader,
+            buffers: &line_buffers,
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::LineList,
+                ..Default::default()
+            },
+            // Lines never write depth: the skin's depth alone splits them into hidden and visible.
+            depth_write: false,
+            depth_compare,
+            blend,
+            constants,
+        };
         Self {
-            pipeline,
+            pipeline: pipeline(solid("mesh", &mesh_shader, &buffers, &skin_constants)),
+            color_pipeline: pipeline(solid("mesh colours", &mesh_shader, &buffers, &color_constants)),
+            ghost_pipeline: pipeline(solid("ghost", &ghost_shader, &ghost_buffers, &skin_constants)),
+            hidden_lines_pipeline: pipeline(lines(
+                "hidden lines",
+                wgpu::CompareFunction::Greater,
+                Some(wgpu::BlendState::ALPHA_BLENDING),
+                &hidden_line_constants,
+            )),
+            visible_lines_pipeline: pipeline(lines(
+                "visible lines",
+                wgpu::CompareFunction::LessEqual,
+                None,
+                &skin_constants,
+            )),
             camera_buffer,
             camera_bind_group,
             color_format,
             sample_count,
             // A dark blue-grey backdrop (linear), distinct from skin and from black.
             clear_color: wgpu::Color { r: 0.018, g: 0.022, b: 0.030, a: 1.0 },
+            color_mode: false,
+            lines_visible: true,
             mesh: None,
+            lines: None,
             targets: None,
         }
     }
@@ -246,6 +394,8 @@ impl MeshRenderer {
 
     /// Uploads a mesh, replacing the current one. Normals are computed here from the positions
     /// (smooth, welded across seams); the rest positions fix the weld map for later updates.
+    /// Tint, vertex colours and the ghost belong to the old mesh and are reset (no tint, grey,
+    /// no ghost); the colour mode and the wireframe stay.
     pub fn set_mesh(
         &mut self,
         device: &wgpu::Device,
@@ -288,8 +438,10 @@ impl MeshRenderer {
                 contents: bytemuck::cast_slice(triangles),
                 usage: wgpu::BufferUsages::INDEX,
             }),
+            colors: vertex_buffer("colors", &vec![DEFAULT_VERTEX_COLOR; positions.len()]),
             index_count: (triangles.len() * 3) as u32,
             normal_solver,
+            ghost: None,
         });
         Ok(())
     }
@@ -325,6 +477,163 @@ impl MeshRenderer {
         Ok(())
     }
 
+    /// Sets the per-vertex colours of the colour mode (linear RGB, one per vertex in the order
+    /// of [`MeshRenderer::set_mesh`]; see [`crate::pad_palette`] and [`crate::heat_color`]).
+    /// They are kept until the next `set_mesh`, which resets them to a neutral grey; they are
+    /// shown only while [`MeshRenderer::set_color_mode`] is on. Components are clamped to
+    /// `0..=1` in the shader.
+    pub fn set_colors(&mut self, queue: &wgpu::Queue, colors: &[[f32; 3]]) -> Result<(), RenderError> {
+        let mesh = self.mesh.as_ref().ok_or(RenderError::NoMesh)?;
+        let expected = mesh.normal_solver.vertex_count();
+        if colors.len() != expected {
+            return Err(RenderError::ColorCountMismatch { expected, actual: colors.len() });
+        }
+        if let Some(vertex) = colors.iter().position(|c| !c.iter().all(|v| v.is_finite())) {
+            return Err(RenderError::NonFiniteColor { vertex });
+        }
+        queue.write_buffer(&mesh.colors, 0, bytemuck::cast_slice(colors));
+        Ok(())
+    }
+
+    /// Switches the colour mode: on, the lit albedo is the vertex colour of
+    /// [`MeshRenderer::set_colors`] instead of the skin tone (the held-pad tint of
+    /// [`MeshRenderer::set_tint`] still applies on top, so a held pad stays visible on a map);
+    /// off, the skin is drawn exactly as without this feature. It persists across meshes.
+    pub fn set_color_mode(&mut self, on: bool) {
+        self.color_mode = on;
+    }
+
+    /// Shows a ghost of the current mesh at other `positions` (flat `x, y, z` floats, same
+    /// vertex count and order as [`MeshRenderer::set_mesh`]), drawn as a solid pale-teal model,
+    /// depth tested with the skin; `None` hides it. Typically a reference expression, placed by
+    /// the caller beside the face.
+    ///
+    /// Normals come from the mesh's own [`SmoothNormals`] (the ghost is the same mesh, deformed,
+    /// so the seam welding holds). The first call allocates two buffers on `device`; later calls
+    /// rewrite them through `queue`, so it may be called per frame. A new mesh drops the ghost.
+    pub fn set_ghost(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        positions: Option<&[f32]>,
+    ) -> Result<(), RenderError> {
+        let Some(positions) = positions else {
+            if let Some(mesh) = &mut self.mesh {
+                mesh.ghost = None;
+            }
+            return Ok(());
+        };
+        let mesh = self.mesh.as_mut().ok_or(RenderError::NoMesh)?;
+        let expected = mesh.normal_solver.vertex_count() * 3;
+        if positions.len() != expected {
+            return Err(RenderError::PositionCountMismatch { expected, actual: positions.len() });
+        }
+        if let Some(i) = positions.iter().position(|c| !c.is_finite()) {
+            return Err(RenderError::NonFinitePosition { vertex: i / 3 });
+        }
+        let points: &[[f32; 3]] = bytemuck::cast_slice(positions);
+        let normals = mesh.normal_solver.compute(points);
+        match &mesh.ghost {
+            Some(ghost) => {
+                queue.write_buffer(&ghost.positions, 0, bytemuck::cast_slice(points));
+                queue.write_buffer(&ghost.normals, 0, bytemuck::cast_slice(&normals));
+            }
+            None => {
+                let buffer = |label, data: &[[f32; 3]]| {
+                    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some(label),
+                        contents: bytemuck::cast_slice(data),
+                        usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                    })
+                };
+                mesh.ghost = Some(GpuGhost {
+                    positions: buffer("ghost positions", points),
+                    normals: buffer("ghost normals", &normals),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether a ghost is shown (set by [`MeshRenderer::set_ghost`] and not dropped since).
+    pub fn has_ghost(&self) -> bool {
+        self.mesh.as_ref().is_some_and(|m| m.ghost.is_some())
+    }
+
+    /// Uploads a wireframe (the cages): `positions` are its points, `edges` its segments as
+    /// pairs of indices into them. Replaces the previous wireframe; empty `positions` and `edges`
+    /// remove it. Independent of the mesh: a new mesh keeps the lines, and lines draw without a
+    /// mesh. Drawn unlit in saturated orange, 1 px wide, opaque in front of the skin and faint
+    /// behind it. Allocates on `device`; move the points with
+    /// [`MeshRenderer::update_line_positions`].
+    pub fn set_lines(
+        &mut self,
+        device: &wgpu::Device,
+        positions: &[[f32; 3]],
+        edges: &[[u32; 2]],
+    ) -> Result<(), RenderError> {
+        if let Some(vertex) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(RenderError::NonFinitePosition { vertex });
+        }
+        if let Some(&index) = edges.iter().flatten().find(|&&i| i as usize >= positions.len()) {
+            return Err(RenderError::EdgeIndexOutOfRange { index, vertex_count: positions.len() });
+        }
+        let limit = device.limits().max_buffer_size;
+        let bytes = (std::mem::size_of_val(positions) as u64).max(std::mem::size_of_val(edges) as u64);
+        if bytes > limit {
+            return Err(RenderError::TooLarge { bytes, limit });
+        }
+        if positions.is_empty() {
+            self.lines = None;
+            return Ok(());
+        }
+        // Points without edges are kept (so updates of the same count stay valid) but draw nothing.
+        let buffer = |label, contents, usage| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            })
+        };
+        self.lines = Some(GpuLines {
+            positions: buffer(
+                "line positions",
+                bytemuck::cast_slice(positions),
+                wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            ),
+            indices: buffer("line indices", bytemuck::cast_slice(edges), wgpu::BufferUsages::INDEX),
+            vertex_count: positions.len(),
+            index_count: (edges.len() * 2) as u32,
+        });
+        Ok(())
+    }
+
+    /// Moves the wireframe's points (same count and order as the last
+    /// [`MeshRenderer::set_lines`]; 0 when there are none) without reallocating: the per-frame
+    /// path when the cages follow the pose.
+    pub fn update_line_positions(
+        &mut self,
+        queue: &wgpu::Queue,
+        positions: &[[f32; 3]],
+    ) -> Result<(), RenderError> {
+        let expected = self.lines.as_ref().map_or(0, |l| l.vertex_count);
+        if positions.len() != expected {
+            return Err(RenderError::LinePositionCountMismatch { expected, actual: positions.len() });
+        }
+        if let Some(vertex) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(RenderError::NonFinitePosition { vertex });
+        }
+        if let Some(lines) = &self.lines {
+            queue.write_buffer(&lines.positions, 0, bytemuck::cast_slice(positions));
+        }
+        Ok(())
+    }
+
+    /// Shows or hides the wireframe without dropping it (shown by default).
+    pub fn set_lines_visible(&mut self, on: bool) {
+        self.lines_visible = on;
+    }
+
     /// Writes the camera uniform for the next [`MeshRenderer::render`].
     pub fn set_camera(&self, queue: &wgpu::Queue, camera: &CameraUniform) {
         queue.write_buffer(&self.camera_buffer, 0, bytemuck::bytes_of(camera));
@@ -358,7 +667,8 @@ impl MeshRenderer {
 
     /// Records the mesh pass into `encoder`, clearing and drawing into `target` (a view of
     /// the colour format given to [`MeshRenderer::new`], sized as given to
-    /// [`MeshRenderer::resize`]). Without a mesh it only clears.
+    /// [`MeshRenderer::resize`]): the skin, then the ghost, then the wireframe (its hidden part,
+    /// then its visible part). Without a mesh it draws only the wireframe, if any.
     pub fn render(&self, encoder: &mut wgpu::CommandEncoder, target: &wgpu::TextureView) {
         let Some(targets) = &self.targets else {
             return;
@@ -403,16 +713,32 @@ impl MeshRenderer {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        let Some(mesh) = &self.mesh else {
-            return;
-        };
-        pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.camera_bind_group, &[]);
-        pass.set_vertex_buffer(0, mesh.positions.slice(..));
-        pass.set_vertex_buffer(1, mesh.normals.slice(..));
-        pass.set_vertex_buffer(2, mesh.tint.slice(..));
-        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        if let Some(mesh) = &self.mesh {
+            pass.set_pipeline(if self.color_mode { &self.color_pipeline } else { &self.pipeline });
+            pass.set_vertex_buffer(0, mesh.positions.slice(..));
+            pass.set_vertex_buffer(1, mesh.normals.slice(..));
+            pass.set_vertex_buffer(2, mesh.tint.slice(..));
+            pass.set_vertex_buffer(3, mesh.colors.slice(..));
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            if let Some(ghost) = &mesh.ghost {
+                // After the skin, whose depth it is tested against; same index buffer.
+                pass.set_pipeline(&self.ghost_pipeline);
+                pass.set_vertex_buffer(0, ghost.positions.slice(..));
+                pass.set_vertex_buffer(1, ghost.normals.slice(..));
+                pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            }
+        }
+        if let Some(lines) = self.lines.as_ref().filter(|l| self.lines_visible && l.index_count > 0) {
+            pass.set_vertex_buffer(0, lines.positions.slice(..));
+            pass.set_index_buffer(lines.indices.slice(..), wgpu::IndexFormat::Uint32);
+            // Hidden part first, then the visible part over it; neither writes depth.
+            for pipeline in [&self.hidden_lines_pipeline, &self.visible_lines_pipeline] {
+                pass.set_pipeline(pipeline);
+                pass.draw_indexed(0..lines.index_count, 0, 0..1);
+            }
+        }
     }
 }
 

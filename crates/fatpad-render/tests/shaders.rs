@@ -11,7 +11,7 @@ fn every_wgsl_shader_validates() {
         .expect("src/shaders exists")
         .filter_map(|e| e.ok())
         .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|name| name.ends_with(".wgsl"))
+        .filter(|name| name.ends_with(".wgsl") && name != "common.wgsl")
         .collect();
     on_disk.sort();
     let mut listed: Vec<String> = fatpad_render::SHADERS.iter().map(|(name, _)| (*name).to_owned()).collect();

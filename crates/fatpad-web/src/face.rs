@@ -5,9 +5,22 @@
 //! `render_to_welded` maps one to the other, so a pose is drawn by copying each render
 //! vertex's welded position.
 
+use fatpad_core::rig::GcBaseline;
 use fatpad_editor::Document;
-use fatpad_gltf::rig::{read_rig_glb, RigFileError};
+use fatpad_gltf::rig::{read_rig_glb, RigFileError, RiggedFace};
+use fatpad_gltf::GlbMesh;
 use glam::{DVec3, Vec3};
+
+/// Which deformation draws the pose: the paper's Fat Pad cages, or its baseline, one plain
+/// Green-coordinate cage over the whole face with the same handles and the same offsets.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Mode {
+    /// `Rig::deform`: each handle moves its own pad, attenuated.
+    #[default]
+    FatPad,
+    /// `GcBaseline::deform`: dense coordinates, every vertex moves with every handle.
+    Gc,
+}
 
 /// A posed face ready to draw.
 #[derive(Debug)]
@@ -28,13 +41,19 @@ pub struct OpenFace {
     pad_render: Vec<Vec<u32>>,
     /// Rest normal at each handle's skin point (hides markers on the far side of the head).
     handle_normals: Vec<Vec3>,
+    /// The file's face (render vertices, UVs, name, expression morph targets).
+    pub source: RiggedFace,
+    /// The plain-GC baseline, once computed (off the main thread) and handed in.
+    gc: Option<GcBaseline>,
+    /// The deformation in use.
+    mode: Mode,
 }
 
 impl OpenFace {
     /// Reads a rigged `.glb` (`fatpad bake`). Computes no geodesic and no Green coordinate:
     /// everything is baked into the file.
     pub fn from_glb(bytes: &[u8]) -> Result<Self, RigFileError> {
-        let (face, rig) = read_rig_glb(bytes)?;
+        let (mut face, rig) = read_rig_glb(bytes)?;
         let rest: Vec<f32> = face.positions.iter().flat_map(|p| p.as_vec3().to_array()).collect();
         let mut welded_to_render: Vec<Vec<u32>> = vec![Vec::new(); rig.rest.len()];
         for (r, &w) in face.render_to_welded.iter().enumerate() {
@@ -64,21 +83,56 @@ impl OpenFace {
             })
             .collect();
         let welded = rig.rest.clone();
+        let triangles = std::mem::take(&mut face.triangles);
+        let render_to_welded = face.render_to_welded.clone();
         Ok(Self {
             doc: Document::new(rig),
-            triangles: face.triangles,
-            render_to_welded: face.render_to_welded,
+            triangles,
+            render_to_welded,
             positions: rest.clone(),
             rest,
             welded,
             pad_render,
             handle_normals,
+            source: face,
+            gc: None,
+            mode: Mode::FatPad,
         })
     }
 
-    /// Re-deforms the mesh from the document's pose.
+    /// The deformation in use.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Whether the plain-GC baseline is there to switch to.
+    pub fn has_gc(&self) -> bool {
+        self.gc.is_some()
+    }
+
+    /// Hands in the plain-GC baseline (computed elsewhere: it takes seconds).
+    pub fn set_gc(&mut self, gc: GcBaseline) {
+        self.gc = Some(gc);
+    }
+
+    /// Switches the deformation; plain GC needs its baseline first. Call `refresh` after.
+    pub fn set_mode(&mut self, mode: Mode) -> Result<(), &'static str> {
+        if mode == Mode::Gc && self.gc.is_none() {
+            return Err("the plain-GC coordinates are not computed yet");
+        }
+        self.mode = mode;
+        Ok(())
+    }
+
+    /// Re-deforms the mesh from the document's pose, with the deformation in use.
     pub fn refresh(&mut self) {
-        self.welded = self.doc.deform();
+        self.welded = match (&self.gc, self.mode) {
+            // The pose only ever holds known handles and finite offsets.
+            (Some(gc), Mode::Gc) => {
+                gc.deform(self.doc.rig(), self.doc.pose()).unwrap_or_else(|_| self.doc.deform())
+            }
+            _ => self.doc.deform(),
+        };
         for (r, &w) in self.render_to_welded.iter().enumerate() {
             let p = self.welded[w as usize].as_vec3();
             self.positions[3 * r..3 * r + 3].copy_from_slice(&p.to_array());
@@ -93,6 +147,135 @@ impl OpenFace {
     /// Rest render-vertex positions, flat `x, y, z`.
     pub fn rest_positions(&self) -> &[f32] {
         &self.rest
+    }
+
+    /// Posed welded positions (the rig's vertices).
+    pub fn welded(&self) -> &[DVec3] {
+        &self.welded
+    }
+
+    /// Welded positions of render-order flat `x, y, z` values (a reference given per render
+    /// vertex, the ghost), the first render vertex of each welded one winning.
+    pub fn to_render(&self, welded: &[DVec3]) -> Vec<f32> {
+        let mut out = Vec::with_capacity(self.render_to_welded.len() * 3);
+        for &w in &self.render_to_welded {
+            let p = welded.get(w as usize).copied().unwrap_or(DVec3::ZERO).as_vec3();
+            out.extend_from_slice(&p.to_array());
+        }
+        out
+    }
+
+    /// Per render vertex, the colour of its pad in `palette` (indexed by pad; the first pad
+    /// listing a vertex wins), `none` off every pad.
+    pub fn pad_colors(&self, palette: &[[f32; 3]], none: [f32; 3]) -> Vec<[f32; 3]> {
+        let mut out = vec![none; self.render_to_welded.len()];
+        let mut set = vec![false; out.len()];
+        for (p, render) in self.pad_render.iter().enumerate() {
+            let Some(&color) = palette.get(p % palette.len().max(1)) else { continue };
+            for &r in render {
+                if !std::mem::replace(&mut set[r as usize], true) {
+                    out[r as usize] = color;
+                }
+            }
+        }
+        out
+    }
+
+    /// Per render vertex, how far it is from where it rests, metres.
+    pub fn displacement(&self) -> Vec<f32> {
+        self.positions
+            .chunks_exact(3)
+            .zip(self.rest.chunks_exact(3))
+            .map(|(p, r)| Vec3::from_slice(p).distance(Vec3::from_slice(r)))
+            .collect()
+    }
+
+    /// Per render vertex, how far the posed face is from the surface of a reference whose
+    /// triangles are in `reference` (a BVH over the rig's welded triangles), metres: the
+    /// point-to-surface distance of `fatpad fit`'s Hausdorff figures, one way (pose → reference).
+    pub fn distance_to(&self, reference: &fatpad_core::hausdorff::TriangleBvh) -> Vec<f32> {
+        let welded: Vec<f32> =
+            self.welded.iter().map(|&p| reference.closest_point(p).distance as f32).collect();
+        self.render_to_welded.iter().map(|&w| welded.get(w as usize).copied().unwrap_or(0.0)).collect()
+    }
+
+    /// The cage(s) of the deformation in use, posed: vertex positions and unique edges.
+    /// Fat Pad: the rig's cages (upper and lower face), each handle's cage vertex moved by its
+    /// offset; plain GC: the one baseline cage.
+    pub fn cage_lines(&self) -> (Vec<[f32; 3]>, Vec<[u32; 2]>) {
+        let rig = self.doc.rig();
+        let offsets: Vec<DVec3> = rig
+            .handles
+            .iter()
+            .map(|h| self.doc.pose().offsets.get(&h.name).copied().unwrap_or(DVec3::ZERO))
+            .collect();
+        let mut positions = Vec::new();
+        let mut edges = Vec::new();
+        let mut add = |cage: &fatpad_core::green::Cage, moved: &dyn Fn(usize) -> DVec3| {
+            let base = positions.len() as u32;
+            for (i, v) in cage.vertices().iter().enumerate() {
+                positions.push((*v + moved(i)).as_vec3().to_array());
+            }
+            let mut unique: Vec<[u32; 2]> = cage
+                .triangles()
+                .iter()
+                .flat_map(|t| [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]])
+                .map(|[a, b]| [a.min(b) + base, a.max(b) + base])
+                .collect();
+            unique.sort_unstable();
+            unique.dedup();
+            edges.extend(unique);
+        };
+        match (&self.gc, self.mode) {
+            (Some(gc), Mode::Gc) => {
+                let moved = |i: usize| {
+                    gc.handle_vertex
+                        .iter()
+                        .zip(&offsets)
+                        .filter(|(&v, _)| v as usize == i)
+                        .map(|(_, d)| *d)
+                        .sum()
+                };
+                add(&gc.cage.cage, &moved);
+            }
+            _ => {
+                for (c, cage) in rig.cages.iter().enumerate() {
+                    let moved = |i: usize| {
+                        rig.handles
+                            .iter()
+                            .zip(&offsets)
+                            .filter(|(h, _)| h.cage as usize == c && h.cage_vertex as usize == i)
+                            .map(|(_, d)| *d)
+                            .sum()
+                    };
+                    add(&cage.cage, &moved);
+                }
+            }
+        }
+        (positions, edges)
+    }
+
+    /// The posed face as a plain `.glb` (render vertices in file order, normals of the posed
+    /// surface, the file's UVs and name; no rig, no morph targets).
+    pub fn export_glb(&self) -> Result<Vec<u8>, fatpad_gltf::ExportError> {
+        let points = self.points();
+        let normals = fatpad_render::smooth_normals(&points, &self.triangles);
+        let mesh = GlbMesh {
+            positions: points.iter().map(|p| Vec3::from_array(*p).as_dvec3()).collect(),
+            triangles: self.triangles.clone(),
+            normals: Some(normals.iter().map(|n| Vec3::from_array(*n).as_dvec3()).collect()),
+            uvs: self.source.uvs.clone(),
+            name: Some(format!("{} (posed)", self.source.name.as_deref().unwrap_or("face"))),
+            extras: None,
+            targets: Vec::new(),
+        };
+        fatpad_gltf::write_glb(&mesh)
+    }
+
+    /// The posed face as OBJ text (render vertices in file order: `fatpad fit --target` reads it).
+    pub fn export_obj(&self) -> String {
+        let points: Vec<DVec3> = self.points().iter().map(|p| Vec3::from_array(*p).as_dvec3()).collect();
+        fatpad_gltf::write_obj(&points, &self.triangles)
     }
 
     /// Render positions as points, for bounds.
@@ -170,5 +353,74 @@ mod tests {
             std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/../../public/face.glb")).expect("face");
         let e = OpenFace::from_glb(&plain).expect_err("no rig");
         assert!(matches!(e, RigFileError::NoRig), "{e}");
+    }
+
+    #[test]
+    fn pad_map_colours_every_pad_vertex_and_leaves_the_rest_neutral() {
+        let face = face();
+        let palette = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let none = [0.5, 0.5, 0.5];
+        let colors = face.pad_colors(&palette, none);
+        assert_eq!(colors.len(), face.rest.len() / 3);
+        let in_some_pad: std::collections::BTreeSet<u32> =
+            face.pad_render.iter().flatten().copied().collect();
+        for (r, c) in colors.iter().enumerate() {
+            assert_eq!(*c == none, !in_some_pad.contains(&(r as u32)), "render vertex {r}");
+        }
+    }
+
+    #[test]
+    fn cage_lines_follow_the_pose_and_gc_mode_needs_its_baseline() {
+        let mut face = face();
+        let (rest, edges) = face.cage_lines();
+        assert!(!edges.is_empty());
+        assert!(edges.iter().flatten().all(|&i| (i as usize) < rest.len()));
+        let h = face.doc.rig().handle_index("brow.L.outer").expect("handle");
+        let start = face.handle_point(h).as_dvec3();
+        face.doc.begin_drag(h).expect("handle");
+        face.doc.drag_to(h, start + DVec3::new(0.0, 0.004, 0.0)).expect("finite");
+        face.doc.end_drag(h);
+        let (posed, posed_edges) = face.cage_lines();
+        assert_eq!(posed_edges, edges);
+        let moved = rest.iter().zip(&posed).filter(|(a, b)| a != b).count();
+        assert_eq!(moved, 1, "exactly the handle's cage vertex moves");
+        assert!(face.set_mode(Mode::Gc).is_err());
+        assert_eq!(face.mode(), Mode::FatPad);
+    }
+
+    #[test]
+    fn the_exported_obj_has_the_posed_render_vertices_in_file_order() {
+        let mut face = face();
+        let h = face.doc.rig().handle_index("upperLip.L.corner").expect("handle");
+        let start = face.handle_point(h).as_dvec3();
+        face.doc.begin_drag(h).expect("handle");
+        face.doc.drag_to(h, start + DVec3::new(0.003, 0.003, 0.0)).expect("finite");
+        face.doc.end_drag(h);
+        face.refresh();
+        let obj = fatpad_gltf::read_obj(&face.export_obj()).expect("our OBJ reads back");
+        assert_eq!(obj.file_positions.len(), face.positions.len() / 3);
+        for (r, p) in obj.file_positions.iter().enumerate() {
+            let q = Vec3::from_slice(&face.positions[3 * r..3 * r + 3]).as_dvec3();
+            assert!((*p - q).length() < 1e-6, "vertex {r}");
+        }
+        let glb = face.export_glb().expect("glb");
+        assert!(OpenFace::from_glb(&glb).is_err(), "a posed export is a plain mesh, not a rig");
+        assert!(face.displacement().iter().any(|&d| d > 1e-4));
+    }
+
+    #[test]
+    fn the_distance_map_is_zero_at_the_reference_and_grows_where_the_pose_leaves_it() {
+        let mut face = face();
+        let rest = fatpad_core::TriMesh::new(face.doc.rig().rest.clone(), face.doc.rig().triangles.clone());
+        let bvh = fatpad_core::hausdorff::TriangleBvh::new(&rest).expect("valid face");
+        assert!(face.distance_to(&bvh).iter().all(|&d| d < 1e-6));
+        let h = face.doc.rig().handle_index("chin.center").expect("handle");
+        let start = face.handle_point(h).as_dvec3();
+        face.doc.begin_drag(h).expect("handle");
+        face.doc.drag_to(h, start + DVec3::new(0.0, 0.0, 0.004)).expect("finite");
+        face.doc.end_drag(h);
+        face.refresh();
+        let far = face.distance_to(&bvh).iter().fold(0.0f32, |a, &d| a.max(d));
+        assert!(far > 0.002, "pulling the chin 4 mm out leaves the rest surface by {far} m");
     }
 }

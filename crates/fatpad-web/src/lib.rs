@@ -1,7 +1,7 @@
 //! The browser glue of fatpad: the only crate that touches JavaScript.
 //!
 //! It owns the canvas, the wgpu surface and device, pointer input and the page's status and
-//! error lines, and exposes one opaque [`WebHandle`] to the page's `app.js`. Everything that can
+//! error lines, and exposes one opaque `WebHandle` to the page's `app.js`. Everything that can
 //! be decided without a browser (reading a `.glb`, turning pointer events into camera actions)
 //! lives in plain modules tested natively; `web` is the wasm-only remainder.
 //!
@@ -10,10 +10,17 @@
 
 pub mod face;
 pub mod input;
+pub mod reference;
 pub mod view;
 
 #[cfg(target_arch = "wasm32")]
+mod compute;
+#[cfg(target_arch = "wasm32")]
+mod panic;
+#[cfg(target_arch = "wasm32")]
 mod web;
 
+#[cfg(target_arch = "wasm32")]
+pub use compute::Compute;
 #[cfg(target_arch = "wasm32")]
 pub use web::WebHandle;

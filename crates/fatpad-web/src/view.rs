@@ -68,6 +68,34 @@ pub fn pick_handle(markers: &[Option<(f32, f32)>], x: f32, y: f32, radius: f32) 
         .map(|(i, _)| i)
 }
 
+/// Marker spacing (CSS px, centre to nearest visible neighbour) at and above which a ring is
+/// drawn at full size.
+pub const MARKER_FULL_SPACING_PX: f32 = 18.0;
+
+/// Smallest ring scale: a ring never shrinks below this fraction of its size.
+pub const MARKER_MIN_SCALE: f32 = 0.5;
+
+/// The scale of each marker's ring: 1 where its nearest visible neighbour is at least
+/// [`MARKER_FULL_SPACING_PX`] away, shrinking in proportion below that (down to
+/// [`MARKER_MIN_SCALE`]), so crowded rings (a phone, a zoomed-out head) stay apart instead of
+/// merging into a blob. Hidden markers get 1. Quadratic in the marker count: 55 handles.
+pub fn marker_sizes(markers: &[Option<(f32, f32)>]) -> Vec<f32> {
+    markers
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let Some((x, y)) = *m else { return 1.0 };
+            let nearest = markers
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .filter_map(|(_, n)| n.map(|(nx, ny)| ((nx - x).powi(2) + (ny - y).powi(2)).sqrt()))
+                .fold(f32::INFINITY, f32::min);
+            (nearest / MARKER_FULL_SPACING_PX).clamp(MARKER_MIN_SCALE, 1.0)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -107,5 +135,16 @@ mod tests {
         assert_eq!(pick_handle(&markers, 100.0, 121.0, HANDLE_HIT_RADIUS_PX), Some(0));
         assert_eq!(pick_handle(&markers, 100.0, 123.0, HANDLE_HIT_RADIUS_PX), None);
         assert_eq!(pick_handle(&[None], 0.0, 0.0, HANDLE_HIT_RADIUS_PX), None);
+    }
+
+    #[test]
+    fn crowded_rings_shrink_and_lonely_ones_keep_their_size() {
+        let markers = [Some((0.0, 0.0)), Some((13.0, 0.0)), Some((200.0, 0.0)), None, Some((2.0, 0.0))];
+        let sizes = marker_sizes(&markers);
+        assert_eq!(sizes[2], 1.0);
+        assert_eq!(sizes[3], 1.0);
+        assert_eq!(sizes[0], MARKER_MIN_SCALE, "2 px from a neighbour: the smallest ring");
+        assert!((sizes[1] - 11.0 / MARKER_FULL_SPACING_PX).abs() < 1e-6);
+        assert_eq!(marker_sizes(&[Some((1.0, 1.0))]), vec![1.0]);
     }
 }

@@ -12,7 +12,7 @@ use wasm_bindgen::JsCast;
 use wasm_bindgen_futures::JsFuture;
 use web_sys::{HtmlCanvasElement, HtmlElement, PointerEvent, WheelEvent};
 
-use crate::face::OpenFace;
+use crate::face::{Mode, OpenFace};
 use crate::input::{CameraAction, Gestures};
 use crate::view::{pick_handle, Viewport, HANDLE_HIT_RADIUS_PX};
 
@@ -23,16 +23,61 @@ const DEFAULT_MODEL: &str = "public/rig.glb";
 /// localStorage key prefix of the autosaved pose; the model's URL or file name follows.
 const AUTOSAVE_PREFIX: &str = "fatpad.pose:";
 
+/// Displacement that the heat map shows at full scale (red), metres. Fixed rather than the
+/// pose's own maximum, so Fat Pad and plain GC of the same pose compare colour for colour.
+pub const HEAT_FULL_SCALE_M: f32 = 0.008;
+
+/// Distance to the reference that the distance map shows at full scale (red), metres.
+pub const DISTANCE_FULL_SCALE_M: f32 = 0.004;
+
+/// The ghost (the reference) stands this many face widths to the viewer's left of the face.
+const GHOST_SPACING: f32 = 1.15;
+
+/// How the skin is coloured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum View {
+    /// Lit skin.
+    #[default]
+    Skin,
+    /// Each fat pad its colour.
+    Pads,
+    /// Displacement from the rest face: static is dark blue, [`HEAT_FULL_SCALE_M`] red.
+    Heat,
+    /// Distance of each vertex to the reference's: dark blue where the pose matches,
+    /// [`DISTANCE_FULL_SCALE_M`] red. Falls back to the skin without a reference.
+    Distance,
+}
+
+impl View {
+    fn parse(name: &str) -> Option<Self> {
+        match name {
+            "skin" => Some(Self::Skin),
+            "pads" => Some(Self::Pads),
+            "heat" => Some(Self::Heat),
+            "distance" => Some(Self::Distance),
+            _ => None,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Skin => "skin",
+            Self::Pads => "pads",
+            Self::Heat => "heat",
+            Self::Distance => "distance",
+        }
+    }
+}
+
+/// Neutral colour of skin outside every pad in the pad map (linear RGB).
+const NO_PAD: [f32; 3] = [0.18, 0.18, 0.19];
+
 thread_local! {
     /// The page element that shows errors; set by `WebHandle::start`, read by the panic hook.
     static ERROR_LINE: RefCell<Option<HtmlElement>> = const { RefCell::new(None) };
-    /// The first panic message, once the program has panicked.
-    static PANIC_MESSAGE: RefCell<Option<String>> = const { RefCell::new(None) };
 }
 
-fn has_panicked() -> bool {
-    PANIC_MESSAGE.with(|p| p.try_borrow().map(|p| p.is_some()).unwrap_or(true))
-}
+use crate::panic::has_panicked;
 
 /// Hides the page's error line (a later success supersedes an earlier failure).
 fn hide_error() {
@@ -99,20 +144,10 @@ fn show_error(message: &str) {
 }
 
 fn install_panic_hook() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        std::panic::set_hook(Box::new(|info| {
-            console_error_panic_hook::hook(info);
-            let message = info.to_string();
-            PANIC_MESSAGE.with(|p| {
-                if let Ok(mut p) = p.try_borrow_mut() {
-                    p.get_or_insert(message.clone());
-                }
-            });
-            show_error(&format!(
-                "fatpad stopped because of an internal error. Reload the page to retry. ({message})"
-            ));
-        }));
+    crate::panic::install(|message| {
+        show_error(&format!(
+            "fatpad stopped because of an internal error. Reload the page to retry. ({message})"
+        ))
     });
 }
 
@@ -254,6 +289,20 @@ struct App {
     opened_ms: f64,
     /// Reading the last rig file opened (bytes → document), ms.
     read_ms: f64,
+    /// The bytes of the open rig file (the worker reads its own copy).
+    model_bytes: Rc<Vec<u8>>,
+    /// Skin colouring.
+    view: View,
+    /// Whether the cage wireframe is drawn.
+    cage_visible: bool,
+    /// The reference expression (welded positions), if one is chosen.
+    reference: Option<Vec<glam::DVec3>>,
+    /// Its surface, for the distance map.
+    reference_bvh: Option<fatpad_core::hausdorff::TriangleBvh>,
+    /// Whether the reference is drawn over the face.
+    ghost_visible: bool,
+    /// How many models were opened (the page's worker holds model number `models_opened`).
+    models_opened: u32,
 }
 
 impl App {
@@ -300,6 +349,13 @@ impl App {
             frame_ms: Timing::default(),
             opened_ms: 0.0,
             read_ms: 0.0,
+            model_bytes: Rc::new(Vec::new()),
+            view: View::Skin,
+            cage_visible: false,
+            reference: None,
+            reference_bvh: None,
+            ghost_visible: true,
+            models_opened: 0,
         })
     }
 
@@ -331,8 +387,80 @@ impl App {
         self.create_markers(&face);
         self.face = Some(face);
         self.opened_ms = now_ms();
+        self.reference = None;
+        self.reference_bvh = None;
+        self.models_opened += 1;
         self.pose_changed();
+        self.decorations_changed();
         Ok(())
+    }
+
+    /// Re-uploads what depends on the view settings rather than on the pose: pad colours,
+    /// the cage's edges, the ghost.
+    fn decorations_changed(&mut self) {
+        let Some(face) = &self.face else { return };
+        let colors = match self.view {
+            View::Pads => {
+                Some(face.pad_colors(&fatpad_render::pad_palette(face.doc.rig().pads.len()), NO_PAD))
+            }
+            View::Heat | View::Distance => self.heat_colors(),
+            View::Skin => None,
+        };
+        let colored = colors.is_some();
+        if let Some(colors) = colors {
+            if let Err(e) = self.renderer.set_colors(&self.gpu.queue, &colors) {
+                show_error(&format!("Could not colour the face: {e}"));
+            }
+        }
+        self.renderer.set_color_mode(colored);
+        if self.cage_visible {
+            let (positions, edges) = face.cage_lines();
+            if let Err(e) = self.renderer.set_lines(&self.gpu.device, &positions, &edges) {
+                show_error(&format!("Could not draw the cage: {e}"));
+            }
+        }
+        self.renderer.set_lines_visible(self.cage_visible);
+        let ghost = self.ghost_positions();
+        if let Err(e) = self.renderer.set_ghost(&self.gpu.device, &self.gpu.queue, ghost.as_deref()) {
+            show_error(&format!("Could not draw the reference: {e}"));
+        }
+    }
+
+    /// The reference as drawn (render vertices, flat), beside the face to the viewer's left,
+    /// when there is one and the ghost is on.
+    fn ghost_positions(&self) -> Option<Vec<f32>> {
+        let face = self.face.as_ref()?;
+        let reference = self.reference.as_ref().filter(|_| self.ghost_visible)?;
+        let width = self.bounds.map_or(0.2, |b| b.max[0] - b.min[0]);
+        let mut positions = face.to_render(reference);
+        for x in positions.iter_mut().step_by(3) {
+            *x -= GHOST_SPACING * width;
+        }
+        Some(positions)
+    }
+
+    /// Frames the face, and the ghost beside it when one is shown.
+    fn frame_with_ghost(&mut self) {
+        let (Some(face), Some(ghost)) = (&self.face, self.ghost_positions()) else {
+            self.frame_home();
+            return;
+        };
+        let mut points = face.points();
+        points.extend(ghost.chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
+        if let Some(both) = Bounds::from_positions(&points) {
+            self.camera = OrbitCamera::framing(&both, self.aspect());
+        }
+    }
+
+    /// Colours of the heat map (displacement from rest) or the distance map (to the
+    /// reference; `None` without one).
+    fn heat_colors(&self) -> Option<Vec<[f32; 3]>> {
+        let face = self.face.as_ref()?;
+        let (values, scale) = match self.view {
+            View::Distance => (face.distance_to(self.reference_bvh.as_ref()?), DISTANCE_FULL_SCALE_M),
+            _ => (face.displacement(), HEAT_FULL_SCALE_M),
+        };
+        Some(values.iter().map(|&d| fatpad_render::heat_color(d / scale)).collect())
     }
 
     /// The front view of the open face (on opening it and on a double tap).
@@ -366,16 +494,25 @@ impl App {
 
     /// Redeforms the mesh from the document's pose, uploads it and autosaves the pose.
     fn pose_changed(&mut self) {
-        let Some(face) = &mut self.face else { return };
         let t0 = now_ms();
+        let Some(face) = &mut self.face else { return };
         face.refresh();
-        let uploaded = self.renderer.update_positions(&self.gpu.queue, face.positions());
-        self.deform_ms.add(now_ms() - t0);
-        if let Err(e) = uploaded {
-            show_error(&format!("Could not draw the pose: {e}"));
+        let mut uploaded = self.renderer.update_positions(&self.gpu.queue, face.positions());
+        if self.cage_visible {
+            let (positions, _) = face.cage_lines();
+            uploaded = uploaded.and(self.renderer.update_line_positions(&self.gpu.queue, &positions));
         }
         if let Some(storage) = storage() {
             let _ = storage.set_item(&self.autosave_key, &face.doc.pose_json());
+        }
+        if matches!(self.view, View::Heat | View::Distance) {
+            if let Some(colors) = self.heat_colors() {
+                uploaded = uploaded.and(self.renderer.set_colors(&self.gpu.queue, &colors));
+            }
+        }
+        self.deform_ms.add(now_ms() - t0);
+        if let Err(e) = uploaded {
+            show_error(&format!("Could not draw the pose: {e}"));
         }
     }
 
@@ -412,12 +549,19 @@ impl App {
 
     fn update_markers(&self) {
         let Some(face) = &self.face else { return };
-        for (h, (marker, at)) in self.markers.iter().zip(self.marker_positions()).enumerate() {
+        let at = self.marker_positions();
+        let sizes = crate::view::marker_sizes(&at);
+        for (h, (marker, (at, size))) in self.markers.iter().zip(at.iter().zip(sizes)).enumerate() {
+            let size = if face.doc.is_dragging(h) { 1.0 } else { size };
             let classes = marker.class_list();
             let _ = classes.toggle_with_force("away", at.is_none());
             let _ = classes.toggle_with_force("held", face.doc.is_dragging(h));
             if let Some((x, y)) = at {
-                let _ = marker.style().set_property("transform", &format!("translate({x:.2}px, {y:.2}px)"));
+                // Rings shrink where handles crowd (a phone, a zoomed-out head), so neighbours
+                // stay apart; the touch target (the hit test) does not shrink.
+                let _ = marker
+                    .style()
+                    .set_property("transform", &format!("translate({x:.2}px, {y:.2}px) scale({size:.2})"));
             }
         }
     }
@@ -533,7 +677,7 @@ impl App {
             }
             CameraAction::Pan { dx, dy } => self.camera.pan(dx, dy, css_height),
             CameraAction::Zoom { factor } => self.camera.zoom(factor, radius * 0.3, radius * 40.0),
-            CameraAction::Frame => self.frame_home(),
+            CameraAction::Frame => self.frame_with_ghost(),
         }
     }
 
@@ -819,7 +963,7 @@ impl Shared {
 
 /// Shows an error in the page and turns it into the `JsValue` JavaScript gets (the one place
 /// where errors cross to JS).
-fn finish(result: Result<(), String>) -> Result<(), JsValue> {
+fn finish<T>(result: Result<T, String>) -> Result<T, JsValue> {
     result.map_err(|message| {
         show_error(&message);
         js_sys::Error::new(&message).into()
@@ -936,6 +1080,7 @@ impl WebHandle {
                 set("deforms", app.deform_ms.count.into());
                 set("frameMs", app.frame_ms.last.into());
                 set("frameMsMean", app.frame_ms.mean().into());
+                set("model", app.models_opened.into());
                 if let Some(face) = &app.face {
                     let session = face.doc.stats((now_ms() - app.opened_ms) / 1000.0);
                     set("seconds", session.seconds.into());
@@ -943,6 +1088,8 @@ impl WebHandle {
                     set("undos", session.undos.into());
                     set("redos", session.redos.into());
                     set("handles", (face.doc.rig().handles.len() as u32).into());
+                    set("mode", if face.mode() == Mode::Gc { "gc" } else { "fatpad" }.into());
+                    set("view", app.view.name().into());
                 }
             }
         }
@@ -957,7 +1104,7 @@ impl WebHandle {
 
     /// The first panic message, if any.
     pub fn panic_message(&self) -> Option<String> {
-        PANIC_MESSAGE.with(|p| p.try_borrow().ok().and_then(|p| p.clone()))
+        crate::panic::message()
     }
 
     /// Opens the rigged `.glb` at `url` instead of the open face. Resolves once it is drawn;
@@ -1072,6 +1219,220 @@ impl WebHandle {
         vertices.map_err(|_| JsValue::from(js_sys::Error::new(&format!("no handle named “{name}”"))))
     }
 
+    /// Colours the skin: `"skin"` (lit skin), `"pads"` (each fat pad its colour), `"heat"`
+    /// (displacement from the rest face, static dark blue, red at 8 mm) or `"distance"` (to the
+    /// reference, dark blue where it matches, red at 4 mm; the skin without a reference).
+    pub fn set_view(&self, name: &str) -> Result<(), JsValue> {
+        let view = View::parse(name).ok_or_else(|| js_sys::Error::new(&format!("no view “{name}”")))?;
+        self.with_face(|app| {
+            app.view = view;
+            app.decorations_changed();
+            Some(())
+        })
+    }
+
+    /// The skin colouring: `"skin"`, `"pads"` or `"heat"`.
+    pub fn view(&self) -> Result<String, JsValue> {
+        self.with_face(|app| Some(app.view.name().to_owned()))
+    }
+
+    /// Shows or hides the cage wireframe (the two Fat Pad cages, or the plain-GC cage).
+    pub fn set_cage_visible(&self, on: bool) -> Result<(), JsValue> {
+        self.with_face(|app| {
+            app.cage_visible = on;
+            app.decorations_changed();
+            Some(())
+        })
+    }
+
+    /// The bytes of the open rig file (for the worker that computes the plain-GC coordinates
+    /// and fits poses).
+    pub fn model_bytes(&self) -> Result<js_sys::Uint8Array, JsValue> {
+        self.with_face(|app| Some(js_sys::Uint8Array::from(app.model_bytes.as_slice())))
+    }
+
+    /// Hands in the plain-GC baseline the worker computed (`Compute.gc_baseline`).
+    pub fn set_gc_baseline(
+        &self,
+        cage_vertices: &[f64],
+        cage_triangles: &[u32],
+        handle_vertex: &[u32],
+        phi: Vec<f64>,
+        psi: Vec<f64>,
+    ) -> Result<(), JsValue> {
+        let result = self.with_face(|app| {
+            let face = app.face.as_mut()?;
+            let vertices =
+                cage_vertices.chunks_exact(3).map(|c| glam::DVec3::new(c[0], c[1], c[2])).collect();
+            let triangles = cage_triangles.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+            Some(
+                fatpad_core::rig::GcBaseline::from_parts(
+                    vertices,
+                    triangles,
+                    handle_vertex.to_vec(),
+                    phi,
+                    psi,
+                    face.doc.rig(),
+                )
+                .map(|gc| face.set_gc(gc))
+                .map_err(|e| format!("Could not use the plain-GC coordinates: {e}")),
+            )
+        })?;
+        finish(result)
+    }
+
+    /// Switches the deformation: `"fatpad"` or `"gc"` (after `set_gc_baseline`). The pose
+    /// stays: the same handle offsets, another deformation.
+    pub fn set_mode(&self, name: &str) -> Result<(), JsValue> {
+        let mode = match name {
+            "fatpad" => Mode::FatPad,
+            "gc" => Mode::Gc,
+            _ => return Err(js_sys::Error::new(&format!("no mode “{name}”")).into()),
+        };
+        let result = self.with_face(|app| {
+            let changed = app.face.as_mut()?.set_mode(mode);
+            app.pose_changed();
+            app.decorations_changed();
+            Some(changed.map_err(String::from))
+        })?;
+        finish(result)
+    }
+
+    /// The deformation in use: `"fatpad"` or `"gc"`.
+    pub fn mode(&self) -> Result<String, JsValue> {
+        self.with_face(|app| {
+            Some(match app.face.as_ref()?.mode() {
+                Mode::FatPad => "fatpad".to_owned(),
+                Mode::Gc => "gc".to_owned(),
+            })
+        })
+    }
+
+    /// Whether the plain-GC coordinates are there (`set_gc_baseline` was called for this face).
+    pub fn has_gc(&self) -> Result<bool, JsValue> {
+        self.with_face(|app| Some(app.face.as_ref()?.has_gc()))
+    }
+
+    /// The posed face as a file: `"glb"` (binary glTF) or `"obj"`, render vertices in the
+    /// file's order, with the deformation in use.
+    pub fn export_mesh(&self, format: &str) -> Result<js_sys::Uint8Array, JsValue> {
+        let result = self.with_face(|app| {
+            let face = app.face.as_ref()?;
+            Some(match format {
+                "glb" => face.export_glb().map_err(|e| format!("Could not write the .glb: {e}")),
+                "obj" => Ok(face.export_obj().into_bytes()),
+                _ => Err(format!("no mesh format “{format}”")),
+            })
+        })?;
+        finish(result.map(|bytes| js_sys::Uint8Array::from(bytes.as_slice())))
+    }
+
+    /// The reference expressions on offer: `[{ id, label, group }]`, the paper's
+    /// combinations (`group: "combination"`) then every expression unit of the file
+    /// (`group: "unit"`, id = label = the morph target's name).
+    pub fn references(&self) -> Result<js_sys::Array, JsValue> {
+        self.with_face(|app| {
+            let face = app.face.as_ref()?;
+            let out = js_sys::Array::new();
+            let push = |id: &str, label: &str, group: &str| {
+                let object = js_sys::Object::new();
+                for (k, v) in [("id", id), ("label", label), ("group", group)] {
+                    let _ = js_sys::Reflect::set(&object, &JsValue::from_str(k), &JsValue::from_str(v));
+                }
+                out.push(&object);
+            };
+            let units = crate::reference::unit_names(&face.source);
+            for preset in crate::reference::COMBINATIONS {
+                if preset.mix.iter().all(|(name, _)| units.iter().any(|u| u == name)) {
+                    push(preset.id, preset.label, "combination");
+                }
+            }
+            for unit in &units {
+                push(unit, unit, "unit");
+            }
+            Some(out)
+        })
+    }
+
+    /// Chooses reference `id` (from `references`): shows it as a ghost (if on) and returns its
+    /// welded positions, flat `x, y, z` (what the worker measures against and fits to).
+    pub fn set_reference(&self, id: &str) -> Result<js_sys::Float64Array, JsValue> {
+        let result = self.with_face(|app| {
+            let face = app.face.as_ref()?;
+            let mix: Vec<(String, f64)> = match crate::reference::COMBINATIONS.iter().find(|p| p.id == id) {
+                Some(preset) => preset.mix.iter().map(|(n, w)| ((*n).to_owned(), *w)).collect(),
+                None => vec![(id.to_owned(), 1.0)],
+            };
+            Some(
+                crate::reference::mix_positions(&face.source, face.doc.rig(), &mix)
+                    .map_err(|e| format!("Could not build the reference: {e}")),
+            )
+        })?;
+        finish(result.map(|positions| self.use_reference(positions)))
+    }
+
+    /// Uses a mesh of the face's topology (an .obj or .glb the user picked, named `name`) as
+    /// the reference; returns its welded positions like `set_reference`. A file of another
+    /// topology is refused with both vertex counts and the reference stays as it was.
+    pub fn set_reference_file(&self, bytes: &[u8], name: &str) -> Result<js_sys::Float64Array, JsValue> {
+        let result = self.with_face(|app| {
+            let face = app.face.as_ref()?;
+            Some(
+                crate::reference::reference_from_file(bytes, name, &face.source, face.doc.rig())
+                    .map_err(|e| format!("Could not use “{name}” as the reference: {e}")),
+            )
+        })?;
+        finish(result.map(|positions| self.use_reference(positions)))
+    }
+
+    /// No reference (the ghost goes).
+    pub fn clear_reference(&self) -> Result<(), JsValue> {
+        self.with_face(|app| {
+            app.reference = None;
+            app.reference_bvh = None;
+            app.decorations_changed();
+            app.frame_home();
+            Some(())
+        })
+    }
+
+    /// Shows or hides the reference over the face.
+    pub fn set_ghost_visible(&self, on: bool) -> Result<(), JsValue> {
+        self.with_face(|app| {
+            app.ghost_visible = on;
+            app.decorations_changed();
+            app.frame_with_ghost();
+            Some(())
+        })
+    }
+
+    /// The posed welded positions (the rig's vertices), flat `x, y, z`: what the worker
+    /// measures against the reference.
+    pub fn welded_positions(&self) -> Result<js_sys::Float64Array, JsValue> {
+        self.with_face(|app| {
+            let flat: Vec<f64> = app.face.as_ref()?.welded().iter().flat_map(|p| p.to_array()).collect();
+            Some(js_sys::Float64Array::from(flat.as_slice()))
+        })
+    }
+
+    fn use_reference(&self, positions: Vec<glam::DVec3>) -> js_sys::Float64Array {
+        let flat: Vec<f64> = positions.iter().flat_map(|p| p.to_array()).collect();
+        let _ = self.with_face(|app| {
+            let first = app.reference.is_none();
+            let rig = app.face.as_ref()?.doc.rig();
+            let surface = fatpad_core::TriMesh::new(positions.clone(), rig.triangles.clone());
+            // The reference is validated already (finite, the face's topology).
+            app.reference_bvh = fatpad_core::hausdorff::TriangleBvh::new(&surface).ok();
+            app.reference = Some(positions);
+            app.decorations_changed();
+            if first {
+                app.frame_with_ghost();
+            }
+            Some(())
+        });
+        js_sys::Float64Array::from(flat.as_slice())
+    }
+
     /// Panics on purpose, for the tests of what a panic leaves behind (a message in the page,
     /// the autosaved pose). Not part of the page's API.
     pub fn panic_for_tests(&self) {
@@ -1160,6 +1521,7 @@ fn open_bytes(shared: &Rc<Shared>, bytes: &[u8], label: &str, key: &str) -> Resu
     let read_ms = now_ms() - t0;
     app.open_face(face, key).map_err(|e| format!("Could not show the model “{label}”: {e}"))?;
     app.read_ms = read_ms;
+    app.model_bytes = Rc::new(bytes.to_vec());
     hide_error();
     // Draw now rather than on the next animation frame, so `ready` means "on screen";
     // a reconfigured surface gets a couple of retries.

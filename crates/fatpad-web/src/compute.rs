@@ -1,0 +1,169 @@
+//! wasm-only: the heavy work of the editor, run inside a module Web Worker (`web/worker.js`)
+//! so the page stays responsive: the dense Green coordinates of the plain-GC baseline, the
+//! fit of a pose to the reference ("auto-pose") and the distance of a posed face to it.
+//!
+//! Every method reports progress through a JavaScript callback and returns typed errors as
+//! `JsError`s with a readable message; no input panics. Should something panic anyway, the
+//! message is kept for [`Compute::panic_message`] and the worker is to be replaced.
+
+use fatpad_core::fit::{fit_pose_with_progress, Deformer, FitParams};
+use fatpad_core::rig::{BakeParams, GcBaseline, Rig};
+use fatpad_core::DVec3;
+use fatpad_gltf::rig::read_rig_glb;
+use wasm_bindgen::prelude::*;
+
+use crate::reference::ReferenceDistance;
+
+/// Calls `progress(fraction)`; an exception in the callback is ignored (progress is advisory).
+fn report(progress: &js_sys::Function, fraction: f64) {
+    let _ignored = progress.call1(&JsValue::NULL, &JsValue::from_f64(fraction));
+}
+
+/// Flat `x, y, z` as points, checked against the rig's welded vertex count.
+fn points(xyz: &[f64], expected: usize, what: &str) -> Result<Vec<DVec3>, JsError> {
+    if xyz.len() != 3 * expected {
+        return Err(JsError::new(&format!(
+            "{what}: {} numbers for {expected} vertices (x, y, z each: {} expected)",
+            xyz.len(),
+            3 * expected
+        )));
+    }
+    let out: Vec<DVec3> = xyz.chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect();
+    if let Some(v) = out.iter().position(|p| !p.is_finite()) {
+        return Err(JsError::new(&format!("{what}: vertex {v} is not finite")));
+    }
+    Ok(out)
+}
+
+fn set(object: &js_sys::Object, key: &str, value: &JsValue) -> Result<(), JsError> {
+    js_sys::Reflect::set(object, &JsValue::from_str(key), value)
+        .map(|_| ())
+        .map_err(|_| JsError::new(&format!("cannot set `{key}` on the result")))
+}
+
+/// Share of a plain-GC fit's progress bar given to building the baseline when it is not
+/// built yet. Natively, on the default face (3260 vertices, a 73-vertex cage), the build
+/// takes 0.07–0.25 s and the plain-GC fit 3.5–5 s (40 iterations).
+const GC_BUILD_SHARE: f64 = 0.05;
+
+/// The editor's worker-side computations on one rig.
+#[wasm_bindgen]
+pub struct Compute {
+    rig: Rig,
+    gc: Option<GcBaseline>,
+    reference: Option<ReferenceDistance>,
+}
+
+#[wasm_bindgen]
+impl Compute {
+    /// Reads the rig from a rigged `.glb` (`fatpad bake`); the same bytes the page opened.
+    #[wasm_bindgen(constructor)]
+    pub fn new(rig_glb: &[u8]) -> Result<Compute, JsError> {
+        crate::panic::install(|_| {});
+        let (_, rig) =
+            read_rig_glb(rig_glb).map_err(|e| JsError::new(&format!("cannot read the rig: {e}")))?;
+        Ok(Self { rig, gc: None, reference: None })
+    }
+
+    /// The first panic message of this wasm instance, if it panicked (the instance must then
+    /// be replaced: start a new worker).
+    pub fn panic_message() -> Option<String> {
+        crate::panic::message()
+    }
+
+    /// Number of welded vertices of the rig (positions are `3 ×` this many numbers).
+    pub fn vertex_count(&self) -> usize {
+        self.rig.rest.len()
+    }
+
+    /// The paper's plain-GC baseline with the default bake settings (as `fatpad pose --mode gc`
+    /// and `fatpad fit --mode gc`), built once and cached; `progress(fraction)` in [0, 1].
+    ///
+    /// Returns `{ cageVertices: Float64Array (x, y, z), cageTriangles: Uint32Array (3 per
+    /// face), handleVertex: Uint32Array (per rig handle), phi: Float64Array (vertices ×
+    /// cage vertices), psi: Float64Array (vertices × cage faces) }`: the arguments of
+    /// `GcBaseline::from_parts`, fresh buffers the worker can transfer.
+    pub fn gc_baseline(&mut self, progress: &js_sys::Function) -> Result<js_sys::Object, JsError> {
+        let gc = self.baseline(&mut |f| report(progress, f))?;
+        let cage = &gc.cage.cage;
+        let vertices: Vec<f64> = cage.vertices().iter().flat_map(|v| v.to_array()).collect();
+        let triangles: Vec<u32> = cage.triangles().iter().flatten().copied().collect();
+        let out = js_sys::Object::new();
+        set(&out, "cageVertices", &js_sys::Float64Array::from(&vertices[..]).into())?;
+        set(&out, "cageTriangles", &js_sys::Uint32Array::from(&triangles[..]).into())?;
+        set(&out, "handleVertex", &js_sys::Uint32Array::from(&gc.handle_vertex[..]).into())?;
+        set(&out, "phi", &js_sys::Float64Array::from(gc.table.phi_flat()).into())?;
+        set(&out, "psi", &js_sys::Float64Array::from(gc.table.psi_flat()).into())?;
+        Ok(out)
+    }
+
+    /// Sets the reference expression: welded positions, flat `x, y, z`, the rig's order.
+    pub fn set_reference(&mut self, welded_xyz: &[f64]) -> Result<(), JsError> {
+        let reference = points(welded_xyz, self.rig.rest.len(), "the reference")?;
+        let distance = ReferenceDistance::new(&self.rig.triangles, reference)
+            .map_err(|e| JsError::new(&e.to_string()))?;
+        self.reference = Some(distance);
+        Ok(())
+    }
+
+    /// Whether a reference is set.
+    pub fn has_reference(&self) -> bool {
+        self.reference.is_some()
+    }
+
+    /// `[rms, max]`: the symmetric RMS and maximum Hausdorff distances, metres, between the
+    /// posed face (welded positions, flat `x, y, z`) and the reference, as `fatpad fit`
+    /// reports them.
+    pub fn measure(&self, posed_welded_xyz: &[f64]) -> Result<js_sys::Array, JsError> {
+        let distance = self.reference.as_ref().ok_or_else(|| JsError::new("no reference is set"))?;
+        let posed = points(posed_welded_xyz, self.rig.rest.len(), "the posed face")?;
+        let (rms, max) = distance.measure(&posed).map_err(|e| JsError::new(&e.to_string()))?;
+        Ok(js_sys::Array::of2(&JsValue::from_f64(rms), &JsValue::from_f64(max)))
+    }
+
+    /// Fits a pose to the reference (`fatpad fit` with its default settings): `mode` is
+    /// `"fatpad"` (Fat Pad cages) or `"gc"` (the plain-GC baseline, built first if needed,
+    /// which counts as the first part of the progress). Returns the pose file,
+    /// `{"handles": {NAME: [dx, dy, dz]}}` (`fatpad_editor::pose_to_json`).
+    pub fn fit(&mut self, mode: &str, progress: &js_sys::Function) -> Result<String, JsError> {
+        if self.reference.is_none() {
+            return Err(JsError::new("no reference is set"));
+        }
+        let (start, share) = match mode {
+            "fatpad" => (0.0, 1.0),
+            "gc" if self.gc.is_some() => (0.0, 1.0),
+            "gc" => {
+                self.baseline(&mut |f| report(progress, f * GC_BUILD_SHARE))?;
+                (GC_BUILD_SHARE, 1.0 - GC_BUILD_SHARE)
+            }
+            other => {
+                return Err(JsError::new(&format!("fit mode must be \"fatpad\" or \"gc\", not {other:?}")))
+            }
+        };
+        let target = self.reference.as_ref().ok_or_else(|| JsError::new("no reference is set"))?.reference();
+        let deformer = match (mode, &self.gc) {
+            ("gc", Some(gc)) => Deformer::Gc(gc),
+            ("gc", None) => return Err(JsError::new("the plain GC baseline is missing")),
+            _ => Deformer::FatPad,
+        };
+        let fit = fit_pose_with_progress(&self.rig, target, deformer, &FitParams::default(), &mut |f| {
+            report(progress, start + share * f)
+        })
+        .map_err(|e| JsError::new(&format!("fit: {e}")))?;
+        Ok(fatpad_editor::pose_to_json(&fit.pose))
+    }
+}
+
+impl Compute {
+    /// The cached baseline, built on first use.
+    fn baseline(&mut self, progress: &mut dyn FnMut(f64)) -> Result<&GcBaseline, JsError> {
+        if self.gc.is_none() {
+            let gc = GcBaseline::new_with_progress(&self.rig, &BakeParams::default(), progress)
+                .map_err(|e| JsError::new(&format!("plain GC baseline: {e}")))?;
+            self.gc = Some(gc);
+        } else {
+            progress(1.0);
+        }
+        self.gc.as_ref().ok_or_else(|| JsError::new("the plain GC baseline is missing"))
+    }
+}
