@@ -146,6 +146,25 @@ struct GpuMesh {
     ghost: Option<GpuGhost>,
 }
 
+/// Points of a mesh (borrowed from flat floats) and their smooth normals.
+type PointsAndNormals<'a> = (&'a [[f32; 3]], Vec<[f32; 3]>);
+
+impl GpuMesh {
+    /// `positions` (flat `x, y, z`) as points of this mesh, checked (count, finite), and their
+    /// smooth normals.
+    fn checked_points<'a>(&self, positions: &'a [f32]) -> Result<PointsAndNormals<'a>, RenderError> {
+        let expected = self.normal_solver.vertex_count() * 3;
+        if positions.len() != expected {
+            return Err(RenderError::PositionCountMismatch { expected, actual: positions.len() });
+        }
+        if let Some(i) = positions.iter().position(|c| !c.is_finite()) {
+            return Err(RenderError::NonFinitePosition { vertex: i / 3 });
+        }
+        let points: &[[f32; 3]] = bytemuck::cast_slice(positions);
+        Ok((points, self.normal_solver.compute(points)))
+    }
+}
+
 /// Vertex buffers of the ghost overlay: other positions and their normals, the mesh's indices.
 struct GpuGhost {
     positions: wgpu::Buffer,
@@ -451,15 +470,7 @@ impl MeshRenderer {
     /// path of deformation: no allocation on the GPU, two buffer writes.
     pub fn update_positions(&mut self, queue: &wgpu::Queue, positions: &[f32]) -> Result<(), RenderError> {
         let mesh = self.mesh.as_ref().ok_or(RenderError::NoMesh)?;
-        let expected = mesh.normal_solver.vertex_count() * 3;
-        if positions.len() != expected {
-            return Err(RenderError::PositionCountMismatch { expected, actual: positions.len() });
-        }
-        if let Some(i) = positions.iter().position(|c| !c.is_finite()) {
-            return Err(RenderError::NonFinitePosition { vertex: i / 3 });
-        }
-        let points: &[[f32; 3]] = bytemuck::cast_slice(positions);
-        let normals = mesh.normal_solver.compute(points);
+        let (points, normals) = mesh.checked_points(positions)?;
         queue.write_buffer(&mesh.positions, 0, bytemuck::cast_slice(points));
         queue.write_buffer(&mesh.normals, 0, bytemuck::cast_slice(&normals));
         Ok(())
@@ -524,15 +535,7 @@ impl MeshRenderer {
             return Ok(());
         };
         let mesh = self.mesh.as_mut().ok_or(RenderError::NoMesh)?;
-        let expected = mesh.normal_solver.vertex_count() * 3;
-        if positions.len() != expected {
-            return Err(RenderError::PositionCountMismatch { expected, actual: positions.len() });
-        }
-        if let Some(i) = positions.iter().position(|c| !c.is_finite()) {
-            return Err(RenderError::NonFinitePosition { vertex: i / 3 });
-        }
-        let points: &[[f32; 3]] = bytemuck::cast_slice(positions);
-        let normals = mesh.normal_solver.compute(points);
+        let (points, normals) = mesh.checked_points(positions)?;
         match &mesh.ghost {
             Some(ghost) => {
                 queue.write_buffer(&ghost.positions, 0, bytemuck::cast_slice(points));
