@@ -341,6 +341,19 @@ for (const run of RUNS) {
         await page.click("#mode");
         await page.waitForFunction(() => window.fatpad.stats().mode === "fatpad");
         assert.deepEqual(await positions(page), fatpad, "the same pose under Fat Pad again, exactly");
+        // Under plain GC too, a dragged handle's skin point follows the finger (its own solve).
+        await page.click("#mode");
+        await page.waitForFunction(() => window.fatpad.stats().mode === "gc");
+        const c0 = await handle(page, "chin.center");
+        await touchDrag(page, cdp, [{ x: c0.x, y: c0.y, dx: 5, dy: 14 }], { hold: true });
+        const c1 = await handle(page, "chin.center");
+        const gcMiss = Math.hypot(c1.x - c0.x - 5, c1.y - c0.y - 14);
+        assert.ok(gcMiss < FOLLOW_PX, `plain GC: skin point ${gcMiss.toFixed(2)} px from the finger`);
+        await release(cdp);
+        await page.keyboard.press("Control+z");
+        await page.click("#mode");
+        await page.waitForFunction(() => window.fatpad.stats().mode === "fatpad");
+        assert.deepEqual(await positions(page), fatpad, "undo of the GC drag gives the Fat Pad pose back");
 
         // Export the posed mesh: OBJ with the posed vertices, a glb the Khronos validator accepts.
         await page.click("#file-toggle");
@@ -357,7 +370,7 @@ for (const run of RUNS) {
         assert.equal(report.issues.numErrors + report.issues.numWarnings, 0, JSON.stringify(report.issues.messages.slice(0, 5)));
 
         // Session figures in the page: time, moves, undos, deform and frame ms.
-        await page.waitForFunction(() => /\d+:\d\d · 1 move · 0 undos · deform \d+\.\d+ ms · frame \d+\.\d+ ms/.test(document.getElementById("figures").textContent));
+        await page.waitForFunction(() => /\d+:\d\d · 2 moves · 1 undo · deform \d+\.\d+ ms · frame \d+\.\d+ ms/.test(document.getElementById("figures").textContent));
         const unexpected = messages.filter((m) => !/Failed to load resource/.test(m));
         assert.deepEqual(unexpected, [], "console errors or warnings");
       } finally {

@@ -682,6 +682,48 @@ impl GcBaseline {
         let deformed = DeformedCage::new(&self.cage.cage, verts)?;
         Ok(deformed.deform_table(&self.table)?)
     }
+
+    /// Where handle `h`'s skin point is under `pose` with plain GC.
+    pub fn skin_point(&self, rig: &Rig, pose: &Pose, h: usize) -> Result<DVec3, RigError> {
+        let deltas = rig.resolve(pose)?;
+        self.skin_point_with(rig, &deltas, h)
+    }
+
+    fn skin_point_with(&self, rig: &Rig, deltas: &[DVec3], h: usize) -> Result<DVec3, RigError> {
+        let mut verts = self.cage.cage.vertices().to_vec();
+        for (g, d) in deltas.iter().enumerate() {
+            verts[self.handle_vertex[g] as usize] += *d;
+        }
+        let deformed = DeformedCage::new(&self.cage.cage, verts)?;
+        let v = rig.handles[h].vertex as usize;
+        Ok(deformed.deform_slices(self.table.phi(v), self.table.psi(v)))
+    }
+
+    /// Direct manipulation under plain GC, like [`Rig::solve_handle`]: the offset of handle
+    /// `h` that puts its skin point (deformed by the single cage) at `target`, the other
+    /// offsets of `pose` unchanged. Returns the offset and the residual distance.
+    pub fn solve_handle(
+        &self,
+        rig: &Rig,
+        pose: &Pose,
+        h: usize,
+        target: DVec3,
+    ) -> Result<(DVec3, f64), RigError> {
+        let handle = rig.handles.get(h).ok_or_else(|| RigError::UnknownHandle(format!("#{h}")))?;
+        if !target.is_finite() {
+            return Err(RigError::NonFiniteOffset(handle.name.clone()));
+        }
+        let deltas = rig.resolve(pose)?;
+        let start = deltas[h];
+        let gain = self.table.phi(handle.vertex as usize)[self.handle_vertex[h] as usize];
+        let f = |d: DVec3| {
+            let mut moved = deltas.clone();
+            moved[h] = d;
+            // A cage that cannot be deformed (degenerate faces) counts as far off.
+            self.skin_point_with(rig, &moved, h).map_or(DVec3::splat(f64::INFINITY), |p| p - target)
+        };
+        solve3(f, start, gain)
+    }
 }
 
 /// Boundary loops of a face (eyes, mouth, neck), for templates that mark openings.
@@ -872,6 +914,24 @@ mod tests {
             .filter(|&v| !pad.contains(&(v as u32)) && (moved[v] - rig.rest[v]).length() > 1e-5)
             .count();
         assert!(outside > 100, "plain GC is global: {outside} vertices outside the pad moved");
+    }
+
+    #[test]
+    fn a_plain_gc_drag_puts_the_skin_point_on_the_target() {
+        let rig = rig();
+        let gc = GcBaseline::new(&rig, &BakeParams::default()).expect("baseline");
+        let h = rig.handle_index("u.L.a").expect("handle");
+        let others = pose(&[("l.R.a", DVec3::new(0.0, -0.003, 0.001))]);
+        let start = gc.skin_point(&rig, &others, h).expect("point");
+        let target = start + DVec3::new(0.002, 0.004, 0.001);
+        let (offset, residual) = gc.solve_handle(&rig, &others, h, target).expect("solve");
+        assert!(residual < 1e-9, "residual {residual}");
+        let mut posed = others.clone();
+        posed.offsets.insert("u.L.a".into(), offset);
+        let v = rig.handles[h].vertex as usize;
+        let deformed = gc.deform(&rig, &posed).expect("pose");
+        assert!((deformed[v] - target).length() < 1e-9, "the deformed face agrees with the solve");
+        assert!(gc.solve_handle(&rig, &others, h, DVec3::splat(f64::NAN)).is_err());
     }
 
     #[test]

@@ -8,6 +8,10 @@ use glam::DVec3;
 use crate::history::History;
 use crate::pose_file::{pose_from_json, pose_to_json, PoseFileError};
 
+/// A direct-manipulation solve: `(rig, pose, handle, target)` → (offset, residual), as
+/// [`Rig::solve_handle`].
+pub type Solve<'a> = dyn Fn(&Rig, &Pose, usize, DVec3) -> Result<(DVec3, f64), RigError> + 'a;
+
 /// Why an edit was refused. The document is left as it was.
 #[derive(Debug, thiserror::Error)]
 pub enum EditError {
@@ -144,6 +148,13 @@ impl Document {
     /// (unless another pointer holds it). Returns the distance by which the skin point misses
     /// the target (a single cage vertex cannot pull the skin arbitrarily far).
     pub fn drag_to(&mut self, h: usize, target: DVec3) -> Result<f64, EditError> {
+        self.drag_to_with(h, target, &|rig, pose, h, target| rig.solve_handle(pose, h, target))
+    }
+
+    /// [`Document::drag_to`] with another deformation's direct-manipulation solve: `solve(rig,
+    /// pose, h, target)` returns the offset of `h` that puts its skin point at `target` and the
+    /// residual (the plain-GC baseline's `GcBaseline::solve_handle`, when the editor shows it).
+    pub fn drag_to_with(&mut self, h: usize, target: DVec3, solve: &Solve<'_>) -> Result<f64, EditError> {
         let name = self.rig.handles.get(h).ok_or(EditError::NoHandle(h))?.name.clone();
         if !self.drags.contains_key(&h) {
             return Err(EditError::NotDragging(name));
@@ -153,7 +164,7 @@ impl Document {
         }
         let twin = self.rig.handles[h].twin.map(|t| t as usize);
         let midline = twin == Some(h);
-        let (mut offset, residual) = self.rig.solve_handle(&self.pose, h, target)?;
+        let (mut offset, residual) = solve(&self.rig, &self.pose, h, target)?;
         if self.symmetry && midline {
             offset.x = 0.0;
         }
@@ -165,7 +176,7 @@ impl Document {
             let mirror = |v: DVec3| DVec3::new(-v.x, v.y, v.z);
             let rest = |g: usize| self.rig.rest[self.rig.handles[g].vertex as usize];
             let twin_target = rest(t) + mirror(target - rest(h));
-            let (twin_offset, _) = self.rig.solve_handle(&next, t, twin_target)?;
+            let (twin_offset, _) = solve(&self.rig, &next, t, twin_target)?;
             next.offsets.insert(self.rig.handles[t].name.clone(), twin_offset);
         }
         if next != self.pose {

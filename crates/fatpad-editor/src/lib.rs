@@ -14,6 +14,6 @@ mod document;
 mod history;
 pub mod pose_file;
 
-pub use document::{Document, EditError, SessionStats};
+pub use document::{Document, EditError, SessionStats, Solve};
 pub use history::{History, HISTORY_LIMIT};
 pub use pose_file::{pose_from_json, pose_to_json, PoseFileError};

@@ -124,6 +124,17 @@ impl OpenFace {
         Ok(())
     }
 
+    /// Drags held handle `h` so that its skin point, under the deformation in use, goes to
+    /// `target` (`Document::drag_to`, with the plain-GC solve in GC mode). Returns the miss.
+    pub fn drag_to(&mut self, h: usize, target: DVec3) -> Result<f64, fatpad_editor::EditError> {
+        match (&self.gc, self.mode) {
+            (Some(gc), Mode::Gc) => self
+                .doc
+                .drag_to_with(h, target, &|rig, pose, h, target| gc.solve_handle(rig, pose, h, target)),
+            _ => self.doc.drag_to(h, target),
+        }
+    }
+
     /// Re-deforms the mesh from the document's pose, with the deformation in use.
     pub fn refresh(&mut self) {
         self.welded = match (&self.gc, self.mode) {

@@ -622,7 +622,7 @@ impl App {
         let (x, y) = self.canvas_point(e);
         let Some(target) = self.viewport().drag_target(x, y, held.anchor) else { return true };
         let Some(face) = &mut self.face else { return true };
-        if face.doc.drag_to(held.handle, target.as_dvec3()).is_ok() {
+        if face.drag_to(held.handle, target.as_dvec3()).is_ok() {
             self.pose_changed();
         }
         true
