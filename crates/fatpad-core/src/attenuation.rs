@@ -11,6 +11,17 @@
 //! `m ∈ [0, 1]` that ramps along the border, and DESIGN.md's blend applies:
 //! `w = m(i) + (1 − m(i))·(d(v,h) − d(i,h))²/d(i,h)²`.
 //!
+//! The fall-off from the handle to the border is a [`Falloff`] of `r = d(v,h)/d(i,h)`:
+//! the paper's `(1 − r)²` ([`Falloff::Quadratic`], the expression above) or the
+//! smooth step `1 − 3r² + 2r³` ([`Falloff::Smooth`], what the bake uses). Both are 1
+//! at the handle and reach 0 at the border with zero slope, as the paper asks ("the
+//! weight must decrease slowly to zero at the border"); the quadratic also has slope
+//! −2 at the handle, so a drag raises a cone-tipped bump, and it keeps only a quarter
+//! of the weight half-way to the border, so where two pads overlap both weights are
+//! small and the skin between their handles lags (rings in the fits' heat maps). The
+//! smooth step is flat at the handle (a round bump) and keeps half the weight half-way.
+//! With a movable border, `w = m(i) + (1 − m(i))·f(r)`.
+//!
 //! Decisions where the paper is silent (all tested below):
 //! - Distances are geodesic on the pad's own surface (the triangles whose three
 //!   corners are pad vertices), so a concave pad's distances go around its notch
@@ -64,8 +75,31 @@ pub enum AttenuationError {
     Geodesic(#[from] GeodesicError),
 }
 
-/// A pad as the weight computation sees it: a vertex set of the face and the
-/// movable-border scalar of its border vertices.
+/// How a handle's weight falls from 1 at the handle to 0 at the pad border, as a
+/// function of `r = d(v,h)/d(i,h)` in [0, 1] (module documentation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Falloff {
+    /// The paper's equation 1, `(1 − r)²`: zero slope at the border, slope −2 at the handle.
+    #[default]
+    Quadratic,
+    /// The smooth step `1 − 3r² + 2r³`: zero slope at the handle and at the border,
+    /// 1/2 half-way (the quadratic: 1/4).
+    Smooth,
+}
+
+impl Falloff {
+    /// The weight at `r = d(v,h)/d(i,h)` (clamped to [0, 1]), before the movable-border blend.
+    pub fn weight(self, r: f64) -> f64 {
+        let r = r.clamp(0.0, 1.0);
+        match self {
+            Falloff::Quadratic => (1.0 - r) * (1.0 - r),
+            Falloff::Smooth => 1.0 - r * r * (3.0 - 2.0 * r),
+        }
+    }
+}
+
+/// A pad as the weight computation sees it: a vertex set of the face, the
+/// movable-border scalar of its border vertices and the fall-off of its weights.
 #[derive(Clone, Debug, Default)]
 pub struct PadRegion {
     /// Face vertices of the pad (any order, no duplicates).
@@ -73,6 +107,8 @@ pub struct PadRegion {
     /// `m` of border vertices on movable borders (1 = moves freely with the handle);
     /// vertices absent here are fixed (m = 0).
     pub movable: HashMap<u32, f64>,
+    /// The fall-off from handle to border ([`Falloff::Quadratic`], the paper's, by default).
+    pub falloff: Falloff,
 }
 
 /// The weights of one handle over its pad.
@@ -240,7 +276,11 @@ pub fn attenuation_on(
             }
             Ok(match best {
                 Some((_, di, mi)) => {
-                    let falloff = ((dv - di) / di).powi(2);
+                    let falloff = match pad.falloff {
+                        // The paper's expression as written (bit for bit).
+                        Falloff::Quadratic => ((dv - di) / di).powi(2),
+                        smooth => smooth.weight(dv / di),
+                    };
                     let mi = mi.clamp(0.0, 1.0);
                     (mi + (1.0 - mi) * falloff).clamp(0.0, 1.0)
                 }
@@ -320,7 +360,7 @@ mod tests {
     #[test]
     fn flat_disc_with_central_handle_gives_the_quadratic_falloff() {
         let (mesh, pad, h) = disc(41, 1.0);
-        let region = PadRegion { vertices: pad.clone(), movable: HashMap::new() };
+        let region = PadRegion { vertices: pad.clone(), ..Default::default() };
         let map = attenuation(&mesh, &region, h, DVec3::Z).expect("weights");
         let c = mesh.positions[h as usize];
         let surface = PadSurface::new(&mesh, &pad).expect("surface");
@@ -357,7 +397,7 @@ mod tests {
         let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
         let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
         let h = (10 * n + 10) as u32;
-        let map = attenuation(&mesh, &PadRegion { vertices: pad, movable: HashMap::new() }, h, DVec3::Z)
+        let map = attenuation(&mesh, &PadRegion { vertices: pad, ..Default::default() }, h, DVec3::Z)
             .expect("weights");
         for i in 11..20 {
             let v = 10 * n + i;
@@ -373,6 +413,32 @@ mod tests {
     }
 
     #[test]
+    fn smooth_falloff_is_the_smooth_step_of_the_same_ratio() {
+        // The square pad of the test above: along the axis r = d/0.5 exactly.
+        let n = 21;
+        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
+        let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+        let h = (10 * n + 10) as u32;
+        let region = PadRegion { vertices: pad, falloff: Falloff::Smooth, ..Default::default() };
+        let map = attenuation(&mesh, &region, h, DVec3::Z).expect("weights");
+        for i in 11..20 {
+            let r = (i as f64 - 10.0) * 0.05 / 0.5;
+            let expect = 1.0 - 3.0 * r * r + 2.0 * r * r * r;
+            let w = map.weights[10 * n + i];
+            assert!((w - expect).abs() < 1e-9, "i {i}: {w} vs {expect}");
+            // Never below the paper's quadratic: more weight between handle and border.
+            assert!(w >= Falloff::Quadratic.weight(r) - 1e-12);
+        }
+        assert_eq!(map.weights[h as usize], 1.0);
+        assert_eq!(map.weights[10 * n + 20], 0.0, "border");
+        // Flat at the handle (no cone tip) and at the border; half the weight half-way.
+        let f = Falloff::Smooth;
+        assert!((1.0 - f.weight(1e-4)) < 1e-7 && f.weight(1.0 - 1e-4) < 1e-7);
+        assert!((f.weight(0.5) - 0.5).abs() < 1e-15 && (Falloff::Quadratic.weight(0.5) - 0.25).abs() < 1e-15);
+        assert_eq!((f.weight(-1.0), f.weight(2.0)), (1.0, 0.0));
+    }
+
+    #[test]
     fn concave_pad_takes_the_crossing_just_beyond_v() {
         // A U-shaped pad (the paper's nostril case): the ray from the handle crosses the
         // notch; vertices before the notch use the notch's border, not the far one.
@@ -385,9 +451,8 @@ mod tests {
             })
             .collect();
         let h = (2 * n + 10) as u32; // below the notch, (0.5, 0.1)
-        let map =
-            attenuation(&mesh, &PadRegion { vertices: pad.clone(), movable: HashMap::new() }, h, DVec3::Z)
-                .expect("weights");
+        let map = attenuation(&mesh, &PadRegion { vertices: pad.clone(), ..Default::default() }, h, DVec3::Z)
+            .expect("weights");
         let idx = |k: usize| pad.iter().position(|&v| v == k as u32).expect("in pad");
         // Vertex (0.5, 0.25) lies between h and the notch bottom at y = 0.3: d(h,i) = 0.2.
         let v = 5 * n + 10;
@@ -414,7 +479,7 @@ mod tests {
         let left_of = ((n - 1) * n + 3) as u32;
         assert!((movable[&left_of] - 0.75).abs() < 1e-12, "one edge into the ramp");
         assert!(!movable.contains_key(&(((n - 1) * n) as u32)), "four edges away: fixed");
-        let region = PadRegion { vertices: pad, movable };
+        let region = PadRegion { vertices: pad, movable, ..Default::default() };
         let h = (10 * n + 10) as u32;
         let map = attenuation_on(&surface, &region, h, DVec3::Z).expect("weights");
         // Top-edge vertices move freely; the vertex just below the movable border is ~1.
@@ -432,7 +497,7 @@ mod tests {
         let n = 11;
         let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
         let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
-        let region = PadRegion { vertices: pad, movable: HashMap::new() };
+        let region = PadRegion { vertices: pad, ..Default::default() };
         // A handle on the border: finite weights in [0, 1], handle itself 1.
         let map = attenuation(&mesh, &region, 5, DVec3::Z).expect("weights");
         assert!(map.weights.iter().all(|w| w.is_finite() && (0.0..=1.0).contains(w)));
@@ -445,7 +510,7 @@ mod tests {
             attenuation(&mesh, &region, 60, DVec3::ZERO),
             Err(AttenuationError::BadNormal { .. })
         ));
-        let tiny = PadRegion { vertices: vec![0, 1], movable: HashMap::new() };
+        let tiny = PadRegion { vertices: vec![0, 1], ..Default::default() };
         assert!(matches!(attenuation(&mesh, &tiny, 0, DVec3::Z), Err(AttenuationError::EmptyPad { .. })));
     }
 
@@ -456,7 +521,7 @@ mod tests {
         let n = 11;
         let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
         let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
-        let region = PadRegion { vertices: pad, movable: HashMap::new() };
+        let region = PadRegion { vertices: pad, ..Default::default() };
         let h = (5 * n + 5) as u32;
         let map = attenuation(&mesh, &region, h, DVec3::X).expect("weights");
         assert!(map.weights.iter().all(|w| w.is_finite() && (0.0..=1.0).contains(w)));

@@ -20,7 +20,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use glam::{DMat3, DVec3};
 
-use crate::attenuation::{attenuation_on, movable_ramp, AttenuationError, PadRegion, PadSurface};
+use crate::attenuation::{attenuation_on, movable_ramp, AttenuationError, Falloff, PadRegion, PadSurface};
 use crate::cage::{
     build_cage, smoothed_normals, BuiltCage, CageError, CageHandle, CageParams, CageRegion, OffsetRule,
 };
@@ -102,11 +102,19 @@ pub struct BakeParams {
     pub normal_radius: f64,
     /// Border edges over which the movable-border scalar ramps from 1 to 0.
     pub movable_ramp_edges: usize,
+    /// The weights' fall-off from handle to pad border. Default [`Falloff::Quadratic`],
+    /// the paper's equation 1.
+    pub falloff: Falloff,
 }
 
 impl Default for BakeParams {
     fn default() -> Self {
-        Self { cage: CageParams::default(), normal_radius: 0.015, movable_ramp_edges: 3 }
+        Self {
+            cage: CageParams::default(),
+            normal_radius: 0.015,
+            movable_ramp_edges: 3,
+            falloff: Falloff::Quadratic,
+        }
     }
 }
 
@@ -305,7 +313,10 @@ pub fn bake(
             let mut m: Vec<(u32, f64)> = movable.iter().map(|(&v, &m)| (v, m)).collect();
             m.sort_unstable_by_key(|&(v, _)| v);
             pads[h.pad as usize].movable = m;
-            slot.insert((surface, PadRegion { vertices: p.vertices.clone(), movable }));
+            slot.insert((
+                surface,
+                PadRegion { vertices: p.vertices.clone(), movable, falloff: params.falloff },
+            ));
         }
         let (surface, region) = &surfaces[&h.pad];
         let map = attenuation_on(surface, region, h.vertex, normals[h.vertex as usize])
