@@ -112,11 +112,14 @@ PADS = [
                   dict(name="jaw", at=(8.6, -7.0))]),
 ]
 
-# Extra rings of overlap beyond the default of 1 (the paper overlaps pads so their
-# borders blend; the smile needs the corner, nasolabial, middle cheek and jowl to
-# share ground).
-OVERLAP_RINGS = 1
-EXTRA_OVERLAP = {"upperLip": 1, "nasolabial": 1}
+# Rings of overlap (the paper overlaps pads so their borders blend). A pad's weights
+# are 0 on its own border, so with one ring a vertex on one pad's border sat on the
+# first ring inside its neighbour, where that weight is nearly 0 too: a static seam
+# in all but name (rings in the fits' heat maps). Two rings everywhere, and extra
+# ones where the smile and the frown move the skin across pad borders: the mouth
+# corner, where upper lip, lower lip, nasolabial, middle cheek and jowl meet.
+OVERLAP_RINGS = 2
+EXTRA_OVERLAP = {"upperLip": 2, "lowerLip": 1, "nasolabial": 1, "jowl": 1, "middleCheek": 1}
 
 # Checks: pad sizes (vertices, whole pad incl. overlap) must fall in this range.
 PAD_SIZE = (12, 900)
