@@ -68,6 +68,11 @@ def evaluate(args, key, units):
     for mode in ("fatpad", "gc"):
         fitted = os.path.join(args.work, f"{key}.{mode}.obj")
         out[mode] = json.loads(run([args.fatpad, "fit", args.rig, "--target", target, "--mode", mode, "--json", "-o", fitted]))
+    # The same face baked with the smooth fall-off (same pads, handles and cages): Fat Pad only.
+    fitted = os.path.join(args.work, f"{key}.smooth.obj")
+    out["smooth"] = json.loads(
+        run([args.fatpad, "fit", args.rig_smooth, "--target", target, "--mode", "fatpad", "--json", "-o", fitted])
+    )
     return out
 
 
@@ -144,7 +149,7 @@ def picture(args, key, title, result):
 
 
 def row(name, r, note=""):
-    fp, gc = r["fatpad"], r["gc"]
+    fp, gc, sm = r["fatpad"], r["gc"], r["smooth"]
     mm = lambda x: f"{x * 1000:.3f}"
     rest = fp["rest_rms_hausdorff"]
     ratio = fp["rms_hausdorff"] / gc["rms_hausdorff"] if gc["rms_hausdorff"] > 0 else float("nan")
@@ -152,14 +157,15 @@ def row(name, r, note=""):
         note = note or "no skin motion"
     return (
         f"| {name} | {mm(rest)} | {mm(fp['rms_hausdorff'])} | {mm(gc['rms_hausdorff'])} | {ratio:.2f} |"
+        f" {mm(sm['rms_hausdorff'])} |"
         f" {mm(fp['max_hausdorff'])} | {mm(gc['max_hausdorff'])} | {mm(fp['unreachable_vertex_rms'])} |"
         f" {fp['seconds']:.3f} | {gc['seconds']:.2f} | {note} |"
     )
 
 
 HEADER = (
-    "| expression | unposed | Fat Pad | GC | Fat Pad / GC | Fat Pad max | GC max | Fat Pad out of reach (vertex RMS) |"
-    " Fat Pad s | GC s | note |\n|---|---|---|---|---|---|---|---|---|---|---|"
+    "| expression | unposed | Fat Pad | GC | Fat Pad / GC | Fat Pad, smooth fall-off | Fat Pad max | GC max |"
+    " Fat Pad out of reach (vertex RMS) | Fat Pad s | GC s | note |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
@@ -167,6 +173,7 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("--fatpad", required=True)
     p.add_argument("--rig", required=True)
+    p.add_argument("--rig-smooth", required=True, help="the same face baked with --falloff smooth")
     p.add_argument("--work", required=True)
     p.add_argument("--template", required=True)
     p.add_argument("--out", required=True)
@@ -186,7 +193,7 @@ def main():
         print(key, r["fatpad"]["rms_hausdorff"], r["gc"]["rms_hausdorff"], file=sys.stderr)
     headline = "\n".join(lines)
     lines = [HEADER]
-    stats = {"units": 0, "moving": 0, "half": 0, "better": 0, "below_1mm": 0}
+    stats = {"units": 0, "moving": 0, "half": 0, "better": 0, "below_1mm": 0, "smooth_better": 0, "smooth_half": 0}
     for name in unit_names(args.fatpad, args.rig):
         r = evaluate(args, name, {name: 1.0})
         results[name] = r
@@ -198,6 +205,9 @@ def main():
             stats["half"] += fp <= 0.5 * gc
             stats["better"] += fp < gc
             stats["below_1mm"] += fp < 1e-3
+            sm = r["smooth"]["rms_hausdorff"]
+            stats["smooth_better"] += sm < gc
+            stats["smooth_half"] += sm <= 0.5 * gc
         print(name, fp, gc, file=sys.stderr)
     units = "\n".join(lines)
     fp_t = [r["fatpad"]["seconds"] for r in results.values()]
@@ -205,7 +215,8 @@ def main():
     summary = (
         f"Of the {stats['units']} units, {stats['moving']} move the skin (unposed RMS ≥ {NO_MOTION * 1000:.2f} mm). "
         f"On those, Fat Pad's best fit is at most half of GC's on **{stats['half']}**, better than GC's on "
-        f"**{stats['better']}**, and below 1 mm on **{stats['below_1mm']}**. "
+        f"**{stats['better']}**, and below 1 mm on **{stats['below_1mm']}**; with the smooth fall-off, better "
+        f"than GC's on **{stats['smooth_better']}** and at most half on **{stats['smooth_half']}**. "
         f"Fit time: Fat Pad median {sorted(fp_t)[len(fp_t) // 2]:.3f} s (max {max(fp_t):.3f} s), "
         f"GC median {sorted(gc_t)[len(gc_t) // 2]:.2f} s (max {max(gc_t):.2f} s)."
     )

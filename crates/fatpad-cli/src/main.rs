@@ -93,6 +93,11 @@ enum Command {
         /// Output rig file (.glb).
         #[arg(short, long)]
         output: PathBuf,
+        /// Weight fall-off from handle to pad border: `quadratic` is the paper's eq. 1;
+        /// `smooth` (1 − 3r² + 2r³, flat at the handle) fits expressions better
+        /// (docs/evaluation.md).
+        #[arg(long, value_enum, default_value_t = FalloffArg::Quadratic)]
+        falloff: FalloffArg,
     },
     /// Writes the face of a rig deformed by a pose.
     Pose {
@@ -181,7 +186,28 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Fit(args) => fit::run(&args, out),
         Command::Pose { rig, pose, output, mode } => pose_command(&rig, &pose, &output, mode),
         Command::Convert { input, output, weld } => convert(&input, &output, weld),
-        Command::Bake { face, template, output } => bake_command(&face, template.as_deref(), &output, out),
+        Command::Bake { face, template, output, falloff } => {
+            let params = fatpad_core::rig::BakeParams { falloff: falloff.into(), ..Default::default() };
+            bake_command(&face, template.as_deref(), &output, &params, out)
+        }
+    }
+}
+
+/// `fatpad bake --falloff`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum FalloffArg {
+    /// The paper's eq. 1, `(1 − r)²`.
+    Quadratic,
+    /// The smooth step `1 − 3r² + 2r³`.
+    Smooth,
+}
+
+impl From<FalloffArg> for fatpad_core::attenuation::Falloff {
+    fn from(f: FalloffArg) -> Self {
+        match f {
+            FalloffArg::Quadratic => Self::Quadratic,
+            FalloffArg::Smooth => Self::Smooth,
+        }
     }
 }
 
@@ -338,6 +364,7 @@ fn bake_command(
     face_path: &Path,
     template: Option<&Path>,
     output: &Path,
+    params: &fatpad_core::rig::BakeParams,
     out: &mut impl Write,
 ) -> Result<()> {
     let template = match template {
@@ -345,7 +372,7 @@ fn bake_command(
         None => template::Template::hm08()?,
     };
     let face = bake::load_face(face_path)?;
-    let rig = bake::bake_face(&face, &template, &fatpad_core::rig::BakeParams::default())?;
+    let rig = bake::bake_face(&face, &template, params)?;
     let rigged = fatpad_gltf::rig::RiggedFace {
         targets: face.targets.clone(),
         ..fatpad_gltf::rig::RiggedFace::from_imported(&face.mesh, Some(face.base_vertex.clone()))

@@ -151,3 +151,42 @@ fn the_committed_default_rig_is_the_bake_of_the_committed_face() {
     let committed = std::fs::read(repo().join("public/rig.glb")).expect("public/rig.glb");
     assert!(fresh == committed, "public/rig.glb is stale: run scripts/rig/regenerate.sh");
 }
+
+#[test]
+fn the_smooth_falloff_bakes_other_weights_on_the_same_pads() {
+    let dir = scratch("falloff");
+    let face = repo().join("public/face.glb");
+    let smooth = dir.join("smooth.glb");
+    ok(&fatpad(&[
+        "bake",
+        &face.display().to_string(),
+        "--falloff",
+        "smooth",
+        "-o",
+        &smooth.display().to_string(),
+    ]));
+    let report: serde_json::Value =
+        serde_json::from_str(&ok(&fatpad(&["inspect", &smooth.display().to_string(), "--json"])))
+            .expect("json");
+    let committed = repo().join("public/rig.glb");
+    let default: serde_json::Value =
+        serde_json::from_str(&ok(&fatpad(&["inspect", &committed.display().to_string(), "--json"])))
+            .expect("json");
+    assert_eq!(report["rig"]["pads"], 30);
+    assert_eq!(report["rig"]["pads"], default["rig"]["pads"], "same pads");
+    assert_eq!(report["rig"]["cages"], default["rig"]["cages"], "the same cages");
+    assert_ne!(
+        std::fs::read(&smooth).expect("rig"),
+        std::fs::read(&committed).expect("rig"),
+        "other weights"
+    );
+    let bad = fatpad(&[
+        "bake",
+        &face.display().to_string(),
+        "--falloff",
+        "cubic",
+        "-o",
+        &smooth.display().to_string(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+}
