@@ -198,14 +198,17 @@ struct Targets {
 /// pose of the same mesh ([`MeshRenderer::set_ghost`]) and a wireframe over everything
 /// ([`MeshRenderer::set_lines`]), the cages. A frame draws skin, ghost, then lines.
 pub struct MeshRenderer {
+    /// Builds the pipelines: the skin's at once, the overlays' when first needed (on WebGL2
+    /// each is a program link: building all five at startup made the first frame ~70 ms later
+    /// in headless Chromium, `scripts/bench-web`).
+    factory: PipelineFactory,
     /// The skin with its skin tone.
     pipeline: wgpu::RenderPipeline,
     /// The skin with the per-vertex colours as albedo (`COLOR_MODE` set).
-    color_pipeline: wgpu::RenderPipeline,
-    ghost_pipeline: wgpu::RenderPipeline,
-    /// Lines behind the skin (depth Greater, faint) and in front of it (LessEqual, opaque).
-    hidden_lines_pipeline: wgpu::RenderPipeline,
-    visible_lines_pipeline: wgpu::RenderPipeline,
+    color_pipeline: Option<wgpu::RenderPipeline>,
+    ghost_pipeline: Option<wgpu::RenderPipeline>,
+    /// Lines behind the skin (depth Greater, faint), then in front of it (LessEqual, opaque).
+    lines_pipelines: Option<[wgpu::RenderPipeline; 2]>,
     camera_buffer: wgpu::Buffer,
     camera_bind_group: wgpu::BindGroup,
     color_format: wgpu::TextureFormat,
@@ -261,122 +264,21 @@ impl MeshRenderer {
             bind_group_layouts: &[Some(&camera_layout)],
             immediate_size: 0,
         });
-        let vec3_layout = |attributes| wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<[f32; 3]>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes,
-        };
-        let buffers = [
-            Some(vec3_layout(&POSITION_ATTRIBUTE)),
-            Some(vec3_layout(&NORMAL_ATTRIBUTE)),
-            Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<f32>() as u64,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &TINT_ATTRIBUTE,
-            }),
-            Some(vec3_layout(&COLOR_ATTRIBUTE)),
-        ];
-        let ghost_buffers = [Some(vec3_layout(&POSITION_ATTRIBUTE)), Some(vec3_layout(&NORMAL_ATTRIBUTE))];
-        let line_buffers = [Some(vec3_layout(&POSITION_ATTRIBUTE))];
-        // Every pass encodes sRGB itself when the target cannot (see mesh.wgsl).
-        let encode_srgb = if color_format.is_srgb() { 0.0 } else { 1.0 };
-        // Everything that differs between the five pipelines; the rest is shared.
-        struct Spec<'a> {
-            label: &'static str,
-            module: &'a wgpu::ShaderModule,
-            buffers: &'a [Option<wgpu::VertexBufferLayout<'a>>],
-            primitive: wgpu::PrimitiveState,
-            depth_write: bool,
-            depth_compare: wgpu::CompareFunction,
-            blend: Option<wgpu::BlendState>,
-            constants: &'a [(&'a str, f64)],
-        }
-        let pipeline = |spec: Spec<'_>| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(spec.label),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: spec.module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: spec.buffers,
-                },
-                primitive: spec.primitive,
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(spec.depth_write),
-                    depth_compare: Some(spec.depth_compare),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: wgpu::MultisampleState { count: sample_count, ..Default::default() },
-                fragment: Some(wgpu::FragmentState {
-                    module: spec.module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: wgpu::PipelineCompilationOptions {
-                        constants: spec.constants,
-                        ..Default::default()
-                    },
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: color_format,
-                        blend: spec.blend,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let skin_constants = [("ENCODE_SRGB", encode_srgb)];
-        let color_constants = [("ENCODE_SRGB", encode_srgb), ("COLOR_MODE", 1.0)];
-        // Faces are open surfaces (eyes, mouth, neck): both sides are drawn and the shaders
-        // light the back side. The skin and the ghost (a solid model beside it) alike.
-        let solid = |label, module, buffers, constants| Spec {
-            label,
-            module,
-            buffers,
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                front_face: wgpu::FrontFace::Ccw,
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_write: true,
-            depth_compare: wgpu::CompareFunction::Less,
-            blend: None,
-            constants,
-        };
-        let hidden_line_constants = [("ENCODE_SRGB", encode_srgb), ("LINE_ALPHA", HIDDEN_LINE_ALPHA)];
-        let lines = |label, depth_compare, blend, constants| Spec {
-            label,
-            module: &lines_shader,
-            buffers: &line_buffers,
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::LineList,
-                ..Default::default()
-            },
-            // Lines never write depth: the skin's depth alone splits them into hidden and visible.
-            depth_write: false,
-            depth_compare,
-            blend,
-            constants,
+        let factory = PipelineFactory {
+            device: device.clone(),
+            layout,
+            mesh_shader,
+            ghost_shader,
+            lines_shader,
+            color_format,
+            sample_count,
         };
         Self {
-            pipeline: pipeline(solid("mesh", &mesh_shader, &buffers, &skin_constants)),
-            color_pipeline: pipeline(solid("mesh colours", &mesh_shader, &buffers, &color_constants)),
-            ghost_pipeline: pipeline(solid("ghost", &ghost_shader, &ghost_buffers, &skin_constants)),
-            hidden_lines_pipeline: pipeline(lines(
-                "hidden lines",
-                wgpu::CompareFunction::Greater,
-                Some(wgpu::BlendState::ALPHA_BLENDING),
-                &hidden_line_constants,
-            )),
-            visible_lines_pipeline: pipeline(lines(
-                "visible lines",
-                wgpu::CompareFunction::LessEqual,
-                None,
-                &skin_constants,
-            )),
+            pipeline: factory.build(Kind::Skin),
+            factory,
+            color_pipeline: None,
+            ghost_pipeline: None,
+            lines_pipelines: None,
             camera_buffer,
             camera_bind_group,
             color_format,
@@ -511,6 +413,9 @@ impl MeshRenderer {
     /// [`MeshRenderer::set_tint`] still applies on top, so a held pad stays visible on a map);
     /// off, the skin is drawn exactly as without this feature. It persists across meshes.
     pub fn set_color_mode(&mut self, on: bool) {
+        if on && self.color_pipeline.is_none() {
+            self.color_pipeline = Some(self.factory.build(Kind::Colors));
+        }
         self.color_mode = on;
     }
 
@@ -536,6 +441,9 @@ impl MeshRenderer {
         };
         let mesh = self.mesh.as_mut().ok_or(RenderError::NoMesh)?;
         let (points, normals) = mesh.checked_points(positions)?;
+        if self.ghost_pipeline.is_none() {
+            self.ghost_pipeline = Some(self.factory.build(Kind::Ghost));
+        }
         match &mesh.ghost {
             Some(ghost) => {
                 queue.write_buffer(&ghost.positions, 0, bytemuck::cast_slice(points));
@@ -589,6 +497,10 @@ impl MeshRenderer {
         if positions.is_empty() {
             self.lines = None;
             return Ok(());
+        }
+        if self.lines_pipelines.is_none() {
+            self.lines_pipelines =
+                Some([Kind::HiddenLines, Kind::VisibleLines].map(|k| self.factory.build(k)));
         }
         // Points without edges are kept (so updates of the same count stay valid) but draw nothing.
         let buffer = |label, contents, usage| {
@@ -718,28 +630,171 @@ impl MeshRenderer {
         });
         pass.set_bind_group(0, &self.camera_bind_group, &[]);
         if let Some(mesh) = &self.mesh {
-            pass.set_pipeline(if self.color_mode { &self.color_pipeline } else { &self.pipeline });
+            let colored = self.color_pipeline.as_ref().filter(|_| self.color_mode);
+            pass.set_pipeline(colored.unwrap_or(&self.pipeline));
             pass.set_vertex_buffer(0, mesh.positions.slice(..));
             pass.set_vertex_buffer(1, mesh.normals.slice(..));
             pass.set_vertex_buffer(2, mesh.tint.slice(..));
             pass.set_vertex_buffer(3, mesh.colors.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..mesh.index_count, 0, 0..1);
-            if let Some(ghost) = &mesh.ghost {
+            if let (Some(ghost), Some(pipeline)) = (&mesh.ghost, &self.ghost_pipeline) {
                 // After the skin, whose depth it is tested against; same index buffer.
-                pass.set_pipeline(&self.ghost_pipeline);
+                pass.set_pipeline(pipeline);
                 pass.set_vertex_buffer(0, ghost.positions.slice(..));
                 pass.set_vertex_buffer(1, ghost.normals.slice(..));
                 pass.draw_indexed(0..mesh.index_count, 0, 0..1);
             }
         }
-        if let Some(lines) = self.lines.as_ref().filter(|l| self.lines_visible && l.index_count > 0) {
+        let lines = self.lines.as_ref().filter(|l| self.lines_visible && l.index_count > 0);
+        if let (Some(lines), Some(pipelines)) = (lines, &self.lines_pipelines) {
             pass.set_vertex_buffer(0, lines.positions.slice(..));
             pass.set_index_buffer(lines.indices.slice(..), wgpu::IndexFormat::Uint32);
             // Hidden part first, then the visible part over it; neither writes depth.
-            for pipeline in [&self.hidden_lines_pipeline, &self.visible_lines_pipeline] {
+            for pipeline in pipelines {
                 pass.set_pipeline(pipeline);
                 pass.draw_indexed(0..lines.index_count, 0, 0..1);
+            }
+        }
+    }
+}
+
+/// Which pipeline: the skin, the skin in colour mode, the ghost, the hidden and the visible
+/// part of the lines.
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    Skin,
+    Colors,
+    Ghost,
+    HiddenLines,
+    VisibleLines,
+}
+
+/// What building a pipeline needs, kept so that the overlays' pipelines are built on first use.
+struct PipelineFactory {
+    device: wgpu::Device,
+    layout: wgpu::PipelineLayout,
+    mesh_shader: wgpu::ShaderModule,
+    ghost_shader: wgpu::ShaderModule,
+    lines_shader: wgpu::ShaderModule,
+    color_format: wgpu::TextureFormat,
+    sample_count: u32,
+}
+
+impl PipelineFactory {
+    fn build(&self, kind: Kind) -> wgpu::RenderPipeline {
+        let vec3_layout = |attributes| wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<[f32; 3]>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes,
+        };
+        let buffers = [
+            Some(vec3_layout(&POSITION_ATTRIBUTE)),
+            Some(vec3_layout(&NORMAL_ATTRIBUTE)),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<f32>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &TINT_ATTRIBUTE,
+            }),
+            Some(vec3_layout(&COLOR_ATTRIBUTE)),
+        ];
+        let ghost_buffers = [Some(vec3_layout(&POSITION_ATTRIBUTE)), Some(vec3_layout(&NORMAL_ATTRIBUTE))];
+        let line_buffers = [Some(vec3_layout(&POSITION_ATTRIBUTE))];
+        // Every pass encodes sRGB itself when the target cannot (see mesh.wgsl).
+        let encode_srgb = if self.color_format.is_srgb() { 0.0 } else { 1.0 };
+        // Everything that differs between the five pipelines; the rest is shared.
+        struct Spec<'a> {
+            label: &'static str,
+            module: &'a wgpu::ShaderModule,
+            buffers: &'a [Option<wgpu::VertexBufferLayout<'a>>],
+            primitive: wgpu::PrimitiveState,
+            depth_write: bool,
+            depth_compare: wgpu::CompareFunction,
+            blend: Option<wgpu::BlendState>,
+            constants: &'a [(&'a str, f64)],
+        }
+        let pipeline = |spec: Spec<'_>| {
+            self.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(spec.label),
+                layout: Some(&self.layout),
+                vertex: wgpu::VertexState {
+                    module: spec.module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: spec.buffers,
+                },
+                primitive: spec.primitive,
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(spec.depth_write),
+                    depth_compare: Some(spec.depth_compare),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: wgpu::MultisampleState { count: self.sample_count, ..Default::default() },
+                fragment: Some(wgpu::FragmentState {
+                    module: spec.module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: spec.constants,
+                        ..Default::default()
+                    },
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: self.color_format,
+                        blend: spec.blend,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let skin_constants = [("ENCODE_SRGB", encode_srgb)];
+        let color_constants = [("ENCODE_SRGB", encode_srgb), ("COLOR_MODE", 1.0)];
+        // Faces are open surfaces (eyes, mouth, neck): both sides are drawn and the shaders
+        // light the back side. The skin and the ghost (a solid model beside it) alike.
+        let solid = |label, module, buffers, constants| Spec {
+            label,
+            module,
+            buffers,
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                front_face: wgpu::FrontFace::Ccw,
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_write: true,
+            depth_compare: wgpu::CompareFunction::Less,
+            blend: None,
+            constants,
+        };
+        let hidden_line_constants = [("ENCODE_SRGB", encode_srgb), ("LINE_ALPHA", HIDDEN_LINE_ALPHA)];
+        let lines = |label, depth_compare, blend, constants| Spec {
+            label,
+            module: &self.lines_shader,
+            buffers: &line_buffers,
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::LineList,
+                ..Default::default()
+            },
+            // Lines never write depth: the skin's depth alone splits them into hidden and visible.
+            depth_write: false,
+            depth_compare,
+            blend,
+            constants,
+        };
+        match kind {
+            Kind::Skin => pipeline(solid("mesh", &self.mesh_shader, &buffers, &skin_constants)),
+            Kind::Colors => pipeline(solid("mesh colours", &self.mesh_shader, &buffers, &color_constants)),
+            Kind::Ghost => pipeline(solid("ghost", &self.ghost_shader, &ghost_buffers, &skin_constants)),
+            Kind::HiddenLines => pipeline(lines(
+                "hidden lines",
+                wgpu::CompareFunction::Greater,
+                Some(wgpu::BlendState::ALPHA_BLENDING),
+                &hidden_line_constants,
+            )),
+            Kind::VisibleLines => {
+                pipeline(lines("visible lines", wgpu::CompareFunction::LessEqual, None, &skin_constants))
             }
         }
     }
