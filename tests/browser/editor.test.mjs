@@ -325,11 +325,20 @@ for (const run of RUNS) {
         const fatpad = await positions(page);
         const poseFatPad = await page.evaluate(() => window.fatpad.getPose());
         const pad = new Set(await page.evaluate((n) => Array.from(window.fatpad.padVertices(n)), name));
+        // Progress is shown while the worker computes (recorded as the line changes).
+        await page.evaluate(() => {
+          window.progressSeen = [];
+          const line = document.getElementById("progress-line");
+          new MutationObserver(() => window.progressSeen.push(line.textContent)).observe(line, { childList: true, characterData: true, subtree: true });
+        });
         const t0 = Date.now();
         await page.click("#mode");
         await page.waitForFunction(() => window.fatpad.stats().mode === "gc", null, { timeout: 120_000 });
         console.log(`# ${run.name}: plain-GC coordinates computed in the worker in ${((Date.now() - t0) / 1000).toFixed(1)} s`);
         assert.equal(await page.getAttribute("#mode", "aria-pressed"), "true");
+        const progress = await page.evaluate(() => window.progressSeen);
+        assert.ok(progress.some((t) => /^Computing plain-GC coordinates… \d+ %$/.test(t)), JSON.stringify(progress.slice(0, 3)));
+        assert.equal(await page.isHidden("#progress-line"), true, "the progress line goes when done");
         const gc = await positions(page);
         const outside = movedVertices(rest, gc).filter((v) => !pad.has(v));
         assert.ok(outside.length > 100, `plain GC moves ${outside.length} vertices outside the pad`);
@@ -425,6 +434,23 @@ test("reference panel: choosing an expression shows its distance, auto-pose lowe
     // One undo step: back to the rest pose, and the distance back up.
     await page.click("#undo");
     await page.waitForFunction((r0) => Math.abs(Number(document.getElementById("reference-rms").dataset.rms) - r0) < 1e-9, rms0);
+    // A mesh of the face's topology as the reference: a pose exported as .obj, loaded back
+    // after a reset. Auto-pose then finds that pose again (nearly: the fit is regularised).
+    await page.evaluate(() => window.fatpad.setPose({ handles: { "brow.L.outer": [0, 0.006, 0.002], "chin.center": [0, -0.004, 0.003] } }));
+    const objBytes = await page.evaluate(() => Array.from(window.fatpad.exportMesh("obj")));
+    await page.click("#reset");
+    await page.setInputFiles("#reference-file", { name: "my pose.obj", mimeType: "model/obj", buffer: Buffer.from(objBytes) });
+    await page.waitForFunction(() => document.getElementById("reference").value === "file:my pose.obj" && document.getElementById("reference-rms").dataset.rms !== "");
+    const rmsFile0 = Number(await page.getAttribute("#reference-rms", "data-rms"));
+    assert.ok(rmsFile0 > 5e-5, `the rest face is ${rmsFile0} m from the loaded pose`);
+    await page.click("#auto-pose");
+    await page.waitForFunction((r0) => {
+      const rms = Number(document.getElementById("reference-rms").dataset.rms);
+      return rms < r0 * 0.5 && document.getElementById("auto-progress").hidden;
+    }, rmsFile0, { timeout: 120_000 });
+    console.log(`# auto-pose to a loaded .obj of a pose: RMS ${(rmsFile0 * 1000).toFixed(3)} → ${(Number(await page.getAttribute("#reference-rms", "data-rms")) * 1000).toFixed(3)} mm`);
+    await page.selectOption("#reference", "au12");
+    await page.waitForFunction(() => document.getElementById("reference-rms").dataset.rms !== "");
     // A mesh of another topology is refused with a message; the reference stays.
     await page.setInputFiles("#reference-file", { name: "small.obj", mimeType: "model/obj", buffer: Buffer.from("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n") });
     await page.waitForSelector("#error:not([hidden])");
