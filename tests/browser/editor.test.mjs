@@ -10,6 +10,7 @@ import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 import validator from "gltf-validator";
 
+import { BASE_FLAGS, CHROMIUM, WEBGL_FLAGS, WEBGPU_FLAGS } from "./chromium.mjs";
 import { writeFixtures } from "./fixtures.mjs";
 import { decodePng, pixel } from "./png.mjs";
 import { serve } from "./server.mjs";
@@ -17,12 +18,8 @@ import { serve } from "./server.mjs";
 const ROOT = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
 const DIST = join(ROOT, "dist");
 const OUT = join(ROOT, "tests", "out");
-const CHROMIUM = process.env.CHROMIUM ?? "/usr/bin/chromium";
-const BASE_FLAGS = [
-  "--headless=new", "--no-sandbox", "--disable-background-networking", "--disable-component-update",
-  "--disable-sync", "--no-first-run", "--disable-quic", "--use-angle=swiftshader",
-];
-const WEBGPU_FLAGS = ["--enable-unsafe-webgpu", "--enable-features=Vulkan", "--use-vulkan=swiftshader", "--enable-unsafe-swiftshader"];
+/** WebGL2 alone (no WebGPU flags): what a browser without WebGPU offers. */
+const GL_FLAGS = [...BASE_FLAGS, ...WEBGL_FLAGS];
 const RUNS = [
   { name: "WebGPU", flags: [...BASE_FLAGS, ...WEBGPU_FLAGS], query: "" },
   { name: "WebGL2", flags: [...BASE_FLAGS, ...WEBGPU_FLAGS], query: "?backend=webgl2" },
@@ -390,7 +387,7 @@ for (const run of RUNS) {
 }
 
 test("reference panel: choosing an expression shows its distance, auto-pose lowers it in one undo step", async () => {
-  const { context, page, messages } = await open([...BASE_FLAGS]);
+  const { context, page, messages } = await open(GL_FLAGS);
   try {
     await page.goto(`${server.url}?backend=webgl2`);
     await page.evaluate(() => window.fatpad.ready);
@@ -466,7 +463,7 @@ test("reference panel: choosing an expression shows its distance, auto-pose lowe
 });
 
 test("a panic in the wasm shows a message and the autosaved pose survives it", async () => {
-  const { context, page, messages } = await open([...BASE_FLAGS]);
+  const { context, page, messages } = await open(GL_FLAGS);
   try {
     await page.goto(`${server.url}?backend=webgl2`);
     await page.evaluate(() => window.fatpad.ready);
@@ -497,7 +494,7 @@ test("a panic in the wasm shows a message and the autosaved pose survives it", a
 });
 
 test("phone layout: large controls along the top, the face clear of them", async () => {
-  const { context, page, messages } = await open([...BASE_FLAGS], { width: 390, height: 844 });
+  const { context, page, messages } = await open(GL_FLAGS, { width: 390, height: 844 });
   try {
     await page.goto(`${server.url}?backend=webgl2`);
     await page.evaluate(() => window.fatpad.ready);

@@ -8,6 +8,7 @@ import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 
+import { BASE_FLAGS, CHROMIUM, WEBGL_FLAGS, WEBGPU_FLAGS } from "./chromium.mjs";
 import { writeFixtures } from "./fixtures.mjs";
 import { coverage, decodePng, pixel } from "./png.mjs";
 import { serve } from "./server.mjs";
@@ -15,29 +16,6 @@ import { serve } from "./server.mjs";
 const ROOT = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
 const DIST = join(ROOT, "dist");
 const OUT = join(ROOT, "tests", "out");
-const CHROMIUM = process.env.CHROMIUM ?? "/usr/bin/chromium";
-
-const BASE_FLAGS = [
-  "--headless=new",
-  "--no-sandbox",
-  "--disable-background-networking",
-  "--disable-component-update",
-  "--disable-sync",
-  "--no-first-run",
-  "--disable-quic",
-];
-// Without all of these, requestAdapter() returns null or the WebGPU canvas stays black.
-// ANGLE on SwiftShader explicitly: with the default GL path, headless Chromium reads every
-// WebGL frame back for its software compositor and warns "GPU stall due to ReadPixels" even for
-// a page that only clears a canvas.
-const WEBGL_FLAGS = ["--use-angle=swiftshader"];
-const WEBGPU_FLAGS = [
-  "--enable-unsafe-webgpu",
-  "--enable-features=Vulkan",
-  "--use-vulkan=swiftshader",
-  "--use-angle=swiftshader",
-  "--enable-unsafe-swiftshader",
-];
 
 let server;
 let fixtures;

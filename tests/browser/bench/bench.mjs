@@ -20,6 +20,7 @@ import { fileURLToPath } from "node:url";
 import { gzipSync } from "node:zlib";
 import { chromium } from "playwright-core";
 
+import { BASE_FLAGS, CHROMIUM, WEBGPU_FLAGS } from "../chromium.mjs";
 import { coverage, decodePng } from "../png.mjs";
 import { serve } from "../server.mjs";
 
@@ -29,7 +30,6 @@ const DIST = join(ROOT, "dist");
 const MV_DIR = join(ROOT, "node_modules", "@google", "model-viewer");
 const TARGET = join(ROOT, "target");
 const SHOTS = join(TARGET, "bench-web");
-const CHROMIUM = process.env.CHROMIUM ?? "/usr/bin/chromium";
 
 const TARGETS = { firstFrameRatio: 1, deformMs: 1.5, gzipBytes: 1_200_000 };
 
@@ -52,21 +52,8 @@ for (let i = 0; i < args.length; i++) {
   } else throw new Error(`unknown argument ${a}`);
 }
 
-// ---- the Chromium flags of tests/browser/viewer.test.mjs (WebGPU and WebGL2 on SwiftShader) ----
-const FLAGS = [
-  "--headless=new",
-  "--no-sandbox",
-  "--disable-background-networking",
-  "--disable-component-update",
-  "--disable-sync",
-  "--no-first-run",
-  "--disable-quic",
-  "--enable-unsafe-webgpu",
-  "--enable-features=Vulkan",
-  "--use-vulkan=swiftshader",
-  "--use-angle=swiftshader",
-  "--enable-unsafe-swiftshader",
-];
+// ---- the Chromium flags of the browser tests (WebGPU and WebGL2 on SwiftShader) ----
+const FLAGS = [...BASE_FLAGS, ...WEBGPU_FLAGS];
 const VIEWPORT = { width: 960, height: 600 };
 
 /** Cross-origin isolation gives both pages 5 µs `performance.now()` instead of 100 µs. */
