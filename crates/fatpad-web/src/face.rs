@@ -210,23 +210,43 @@ impl OpenFace {
         self.render_to_welded.iter().map(|&w| welded.get(w as usize).copied().unwrap_or(0.0)).collect()
     }
 
-    /// The cage(s) of the deformation in use, posed: vertex positions and unique edges.
-    /// Fat Pad: the rig's cages (upper and lower face), each handle's cage vertex moved by its
-    /// offset; plain GC: the one baseline cage.
-    pub fn cage_lines(&self) -> (Vec<[f32; 3]>, Vec<[u32; 2]>) {
+    /// The cage(s) of the deformation in use: the rig's (upper and lower face) for Fat Pad,
+    /// the one baseline cage for plain GC.
+    fn shown_cages(&self) -> Vec<&fatpad_core::green::Cage> {
+        match (&self.gc, self.mode) {
+            (Some(gc), Mode::Gc) => vec![&gc.cage.cage],
+            _ => self.doc.rig().cages.iter().map(|c| &c.cage).collect(),
+        }
+    }
+
+    /// The shown cages' vertices, posed (each handle's cage vertex moved by its offset), the
+    /// cages one after the other: the points of [`OpenFace::cage_edges`]. Per drag event.
+    pub fn cage_positions(&self) -> Vec<[f32; 3]> {
         let rig = self.doc.rig();
-        let offsets: Vec<DVec3> = rig
-            .handles
-            .iter()
-            .map(|h| self.doc.pose().offsets.get(&h.name).copied().unwrap_or(DVec3::ZERO))
-            .collect();
-        let mut positions = Vec::new();
-        let mut edges = Vec::new();
-        let mut add = |cage: &fatpad_core::green::Cage, moved: &dyn Fn(usize) -> DVec3| {
-            let base = positions.len() as u32;
-            for (i, v) in cage.vertices().iter().enumerate() {
-                positions.push((*v + moved(i)).as_vec3().to_array());
+        let offset = |h: &fatpad_core::rig::Handle| {
+            self.doc.pose().offsets.get(&h.name).copied().unwrap_or(DVec3::ZERO)
+        };
+        let mut cages: Vec<Vec<DVec3>> = self.shown_cages().iter().map(|c| c.vertices().to_vec()).collect();
+        let moved = match (&self.gc, self.mode) {
+            (Some(gc), Mode::Gc) => {
+                rig.handles.iter().zip(&gc.handle_vertex).map(|(h, &v)| (0, v, h)).collect()
             }
+            _ => rig.handles.iter().map(|h| (h.cage as usize, h.cage_vertex, h)).collect::<Vec<_>>(),
+        };
+        for (cage, vertex, h) in moved {
+            if let Some(p) = cages.get_mut(cage).and_then(|c| c.get_mut(vertex as usize)) {
+                *p += offset(h);
+            }
+        }
+        cages.iter().flatten().map(|p| p.as_vec3().to_array()).collect()
+    }
+
+    /// The shown cages' unique edges, indexing [`OpenFace::cage_positions`]. Changes only with
+    /// the mode (or the face).
+    pub fn cage_edges(&self) -> Vec<[u32; 2]> {
+        let mut edges = Vec::new();
+        let mut base = 0u32;
+        for cage in self.shown_cages() {
             let mut unique: Vec<[u32; 2]> = cage
                 .triangles()
                 .iter()
@@ -236,34 +256,9 @@ impl OpenFace {
             unique.sort_unstable();
             unique.dedup();
             edges.extend(unique);
-        };
-        match (&self.gc, self.mode) {
-            (Some(gc), Mode::Gc) => {
-                let moved = |i: usize| {
-                    gc.handle_vertex
-                        .iter()
-                        .zip(&offsets)
-                        .filter(|(&v, _)| v as usize == i)
-                        .map(|(_, d)| *d)
-                        .sum()
-                };
-                add(&gc.cage.cage, &moved);
-            }
-            _ => {
-                for (c, cage) in rig.cages.iter().enumerate() {
-                    let moved = |i: usize| {
-                        rig.handles
-                            .iter()
-                            .zip(&offsets)
-                            .filter(|(h, _)| h.cage as usize == c && h.cage_vertex as usize == i)
-                            .map(|(_, d)| *d)
-                            .sum()
-                    };
-                    add(&cage.cage, &moved);
-                }
-            }
+            base += cage.vertex_count() as u32;
         }
-        (positions, edges)
+        edges
     }
 
     /// The posed face as a plain `.glb` (render vertices in file order, normals of the posed
@@ -381,9 +376,9 @@ mod tests {
     }
 
     #[test]
-    fn cage_lines_follow_the_pose_and_gc_mode_needs_its_baseline() {
+    fn the_cages_follow_the_pose_and_gc_mode_needs_its_baseline() {
         let mut face = face();
-        let (rest, edges) = face.cage_lines();
+        let (rest, edges) = (face.cage_positions(), face.cage_edges());
         assert!(!edges.is_empty());
         assert!(edges.iter().flatten().all(|&i| (i as usize) < rest.len()));
         let h = face.doc.rig().handle_index("brow.L.outer").expect("handle");
@@ -391,7 +386,7 @@ mod tests {
         face.doc.begin_drag(h).expect("handle");
         face.doc.drag_to(h, start + DVec3::new(0.0, 0.004, 0.0)).expect("finite");
         face.doc.end_drag(h);
-        let (posed, posed_edges) = face.cage_lines();
+        let (posed, posed_edges) = (face.cage_positions(), face.cage_edges());
         assert_eq!(posed_edges, edges);
         let moved = rest.iter().zip(&posed).filter(|(a, b)| a != b).count();
         assert_eq!(moved, 1, "exactly the handle's cage vertex moves");

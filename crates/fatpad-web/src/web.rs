@@ -414,7 +414,7 @@ impl App {
         }
         self.renderer.set_color_mode(colored);
         if self.cage_visible {
-            let (positions, edges) = face.cage_lines();
+            let (positions, edges) = (face.cage_positions(), face.cage_edges());
             if let Err(e) = self.renderer.set_lines(&self.gpu.device, &positions, &edges) {
                 show_error(&format!("Could not draw the cage: {e}"));
             }
@@ -499,7 +499,7 @@ impl App {
         face.refresh();
         let mut uploaded = self.renderer.update_positions(&self.gpu.queue, face.positions());
         if self.cage_visible {
-            let (positions, _) = face.cage_lines();
+            let positions = face.cage_positions();
             uploaded = uploaded.and(self.renderer.update_line_positions(&self.gpu.queue, &positions));
         }
         if let Some(storage) = storage() {

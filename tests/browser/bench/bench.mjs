@@ -159,15 +159,18 @@ async function loadFatpad(backend, { shot } = {}) {
       isolated: r.isolated,
       triangles: r.stats.triangles,
     };
-    if (shot) {
-      const png = await page.screenshot();
-      writeFileSync(join(SHOTS, `${shot}.png`), png);
-      out.coverage = coverage(decodePng(png));
-    }
+    if (shot) out.coverage = await screenshot(page, shot);
     return out;
   } finally {
     await close();
   }
+}
+
+/** Saves a screenshot as SHOTS/`name`.png; returns the share of the central box drawn. */
+async function screenshot(page, name) {
+  const png = await page.screenshot();
+  writeFileSync(join(SHOTS, `${name}.png`), png);
+  return coverage(decodePng(png));
 }
 
 /** One cold load of model-viewer on public/`model`: page-time and wall-clock ms to its first frame. */
@@ -192,9 +195,7 @@ async function loadModelViewer(model, { shot } = {}) {
     };
     if (shot) {
       await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
-      const png = await page.screenshot();
-      writeFileSync(join(SHOTS, `${shot}.png`), png);
-      out.coverage = coverage(decodePng(png));
+      out.coverage = await screenshot(page, shot);
     }
     return out;
   } finally {
