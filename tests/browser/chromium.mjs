@@ -1,4 +1,4 @@
-// The Chromium the browser tests and the benchmark drive, and its flags (../shared/TOOLCHAIN.md):
+// The Chromium the browser tests and the benchmark drive, and its flags:
 // headless, no network chatter, WebGL2 and WebGPU both rendering through SwiftShader.
 
 export const CHROMIUM = process.env.CHROMIUM ?? "/usr/bin/chromium";

@@ -537,7 +537,7 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
             "min_angle_deg": r.min_angle_deg,
         }));
     }
-    // DESIGN.md: flag handles whose skin point follows little of the cage move.
+    // docs/design.md: flag handles whose skin point follows little of the cage move.
     let weak: Vec<&str> =
         rig.handles.iter().filter(|h| h.skin_factor < 0.05).map(|h| h.name.as_str()).collect();
     if !weak.is_empty() {

@@ -114,7 +114,7 @@ fn green_matches_the_cube_test_vector() {
         stdout(&o).lines().map(|l| l.split(' ').map(|x| x.parse().expect("number")).collect()).collect();
     assert_eq!(rows.len(), 2);
     assert_eq!(rows[0].len(), 8 + 12, "φ of 8 vertices then ψ of 12 faces");
-    // DESIGN.md's vector; 1e-12 leaves room for a different but exact summation order.
+    // docs/design.md's vector; 1e-12 leaves room for a different but exact summation order.
     let expect = [
         (0, 0.20686562876883288),
         (4, 0.2894817554903007),

@@ -8,7 +8,7 @@
 //! with `d` the exact geodesic distance inside the pad and `i` the point where the
 //! pad border meets the plane P through `h` spanned by the line h→v and the handle
 //! normal N. Movable borders (lip, nostril, eyelid openings) carry a scalar
-//! `m ∈ [0, 1]` that ramps along the border, and DESIGN.md's blend applies:
+//! `m ∈ [0, 1]` that ramps along the border, and docs/design.md's blend applies:
 //! `w = m(i) + (1 − m(i))·(d(v,h) − d(i,h))²/d(i,h)²`.
 //!
 //! The fall-off from the handle to the border is a [`Falloff`] of `r = d(v,h)/d(i,h)`:
@@ -185,7 +185,7 @@ impl PadSurface {
     }
 }
 
-/// Weights of one handle over its pad (paper eq. 1, DESIGN.md's movable-border blend).
+/// Weights of one handle over its pad (paper eq. 1, docs/design.md's movable-border blend).
 ///
 /// `normal` is the handle normal N that spans the cutting plane P with h→v.
 pub fn attenuation(
@@ -292,7 +292,7 @@ pub fn attenuation_on(
 }
 
 /// The movable-border scalar `m` along the pad border: 1 on `movable` vertices,
-/// ramping linearly to 0 over `ramp_edges` border edges away from them (DESIGN.md:
+/// ramping linearly to 0 over `ramp_edges` border edges away from them (docs/design.md:
 /// a hard switch tears the skin where movable and fixed borders meet).
 pub fn movable_ramp(surface: &PadSurface, movable: &[u32], ramp_edges: usize) -> HashMap<u32, f64> {
     let nv = surface.mesh.positions.len();

@@ -1,5 +1,5 @@
 //! Fat Pad cages built automatically from handle positions (paper, section 3,
-//! "Cage Construction"; DESIGN.md, "Cages").
+//! "Cage Construction"; docs/design.md, "Cages").
 //!
 //! The paper takes the convex hull of a 3D Delaunay tetrahedralisation of the
 //! handles. A 3D hull drops every handle that sits in a concave place (beside the
@@ -91,7 +91,7 @@ pub enum OffsetRule {
     /// on steep sides. The handle's x and y do not change.
     DepthOnly,
     /// Along the view direction +Z by exactly `k'`, ignoring the normal: for lip,
-    /// nostril and eyelid borders, whose vertex normals point along the hole (DESIGN.md,
+    /// nostril and eyelid borders, whose vertex normals point along the hole (docs/design.md,
     /// prototype notes). [`smoothed_normals`] with [`OffsetRule::Normal`] is the alternative.
     ViewDirection,
 }
@@ -304,7 +304,7 @@ pub fn handle_offset(handle: &CageHandle, region: CageRegion, params: &CageParam
 }
 
 /// Builds the cage of one face region from its handles (paper, section 3, "Cage
-/// Construction"; topology per DESIGN.md "Cages" and the module documentation).
+/// Construction"; topology per docs/design.md "Cages" and the module documentation).
 ///
 /// Every handle becomes a movable cage vertex, whatever the shape of the face; rim
 /// and back vertices are fixed. If `skin` is given, vertices are pushed until no cage
@@ -531,7 +531,7 @@ fn build_with_helpers(
     Ok(cage)
 }
 
-/// What [`check_cage`] found: the properties DESIGN.md says matter.
+/// What [`check_cage`] found: the properties docs/design.md says matter.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CageReport {
     /// Every edge has exactly two triangles.
@@ -561,7 +561,7 @@ pub struct CageReport {
     pub min_front_angle_deg: f64,
 }
 
-/// Checks a cage against what DESIGN.md says matters: closed, 2-manifold,
+/// Checks a cage against what docs/design.md says matters: closed, 2-manifold,
 /// consistently outward, every handle present and inside, no cage triangle crossing
 /// the skin. Works on any [`BuiltCage`] (also one read back from a rig).
 pub fn check_cage(cage: &BuiltCage, handles: &[CageHandle], skin: Option<&TriMesh>) -> CageReport {
@@ -644,7 +644,7 @@ pub fn check_cage(cage: &BuiltCage, handles: &[CageHandle], skin: Option<&TriMes
 
 /// Area-weighted vertex normals averaged over every vertex within `radius`
 /// (Euclidean, metres) of each vertex, unit length. For handles on lip, nostril and
-/// eyelid borders, whose own vertex normals point along the hole (DESIGN.md: use
+/// eyelid borders, whose own vertex normals point along the hole (docs/design.md: use
 /// ~1.5 cm); averaging across the hole is intended. A `radius` that is not positive
 /// and finite gives the plain area-weighted vertex normals.
 pub fn smoothed_normals(mesh: &TriMesh, radius: f64) -> Vec<DVec3> {

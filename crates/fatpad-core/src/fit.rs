@@ -1,7 +1,7 @@
 //! Fitting a pose to a reference expression: the handle offsets whose deformed face
 //! is closest to a target of the same topology (the objective side of the paper's
 //! "Evaluation": the best pose reachable with Fat Pad cages vs with one plain GC
-//! cage; DESIGN.md, "Measuring").
+//! cage; docs/design.md, "Measuring").
 //!
 //! Vertex correspondence is known (same topology), so the fit minimises
 //!
@@ -345,7 +345,7 @@ fn cholesky_solve(a: &[f64], b: &[f64], m: usize) -> Option<Vec<f64>> {
 }
 
 /// `s_j n'_j` of a cage face whose rest corners are `rest` and deformed corners
-/// `moved` (Lipman et al. 2008, eq. of the stretch factor; DESIGN.md, "Green coordinates").
+/// `moved` (Lipman et al. 2008, eq. of the stretch factor; docs/design.md, "Green coordinates").
 fn scaled_normal(rest: [DVec3; 3], area: f64, moved: [DVec3; 3]) -> DVec3 {
     let (u, v) = (rest[1] - rest[0], rest[2] - rest[0]);
     let (u2, v2) = (moved[1] - moved[0], moved[2] - moved[0]);

@@ -1237,7 +1237,7 @@ mod tests {
     use std::f64::consts::{PI, TAU};
 
     /// Round-off of window propagation on unit-size meshes is ~1e-13; 1e-9 is the
-    /// project's requirement for flat meshes (DESIGN.md) with a wide margin.
+    /// project's requirement for flat meshes (docs/design.md) with a wide margin.
     const FLAT_TOL: f64 = 1e-9;
 
     fn solve(mesh: &TriMesh, sources: &[u32]) -> Vec<f64> {

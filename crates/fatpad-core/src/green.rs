@@ -722,7 +722,7 @@ fn edge_integral(a: DVec3, b: DVec3, la: f64, lb: f64, len: f64) -> f64 {
 }
 
 /// Stretch factor of each face, Lipman et al. 2008 §4 (eq. 13 in the form of
-/// DESIGN.md): `s_j = sqrt(|u'|²|v|² − 2(u'·v')(u·v) + |v'|²|u|²) / (√8 · area(t_j))`,
+/// docs/design.md): `s_j = sqrt(|u'|²|v|² − 2(u'·v')(u·v) + |v'|²|u|²) / (√8 · area(t_j))`,
 /// u, v the edges from the first corner of the rest face, u', v' of the deformed
 /// face. 1 at rest, σ under a uniform scale by σ, `sqrt((a² + b²)/2)` under a
 /// stretch by a and b in the face's plane; finite for a collapsed face.
@@ -994,7 +994,7 @@ mod tests {
 
     #[test]
     fn cube_test_vector() {
-        // DESIGN.md's oracle; 1e-12 leaves room for summation order only.
+        // docs/design.md's oracle; 1e-12 leaves room for summation order only.
         let c = cube().coordinates(DVec3::new(0.3, 0.2, 0.7)).expect("finite point");
         assert!((c.phi[0] - 0.20686562876883288).abs() < 1e-12, "{}", c.phi[0]);
         assert!((c.phi[4] - 0.2894817554903007).abs() < 1e-12, "{}", c.phi[4]);

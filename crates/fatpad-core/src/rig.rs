@@ -1,5 +1,5 @@
 //! The rig and its poses: fat pads, handles, the two cages and, per handle, the
-//! sparse coordinates a pose needs (Colas et al., "Fat Pad Cages"; DESIGN.md,
+//! sparse coordinates a pose needs (Colas et al., "Fat Pad Cages"; docs/design.md,
 //! "Deformation with several handles").
 //!
 //! A pose is a pure function of the handle offsets δ_h (offsets of the handles'
@@ -98,7 +98,7 @@ pub struct BakeParams {
     /// Cage construction distances.
     pub cage: CageParams,
     /// Radius of the normal smoothing used on opening borders and for handle normals, metres.
-    /// DESIGN.md: hole-border vertex normals are useless; ~1.5 cm works.
+    /// docs/design.md: hole-border vertex normals are useless; ~1.5 cm works.
     pub normal_radius: f64,
     /// Border edges over which the movable-border scalar ramps from 1 to 0.
     pub movable_ramp_edges: usize,
@@ -147,7 +147,7 @@ pub struct Handle {
     /// Its vertex in that cage.
     pub cage_vertex: u32,
     /// φ_h at its own skin vertex: how much of a cage move the skin point follows.
-    /// Small or negative values make direct manipulation hard (DESIGN.md prototype notes).
+    /// Small or negative values make direct manipulation hard (docs/design.md, "The pose rule").
     pub skin_factor: f64,
 }
 
@@ -492,7 +492,7 @@ impl Rig {
 
     /// Direct manipulation: the offset of handle `h` that puts its skin point at
     /// `target`, the other offsets of `pose` unchanged (a 3×3 Newton solve with a
-    /// finite-difference Jacobian; DESIGN.md: the skin moves a fraction of the cage
+    /// finite-difference Jacobian; docs/design.md: the skin moves a fraction of the cage
     /// move, so the solve is required). Returns the offset and the residual distance.
     pub fn solve_handle(&self, pose: &Pose, h: usize, target: DVec3) -> Result<(DVec3, f64), RigError> {
         if !target.is_finite() {

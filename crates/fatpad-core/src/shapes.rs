@@ -190,7 +190,7 @@ pub fn cone_frustum(around: usize, rings: usize, r0: f64, r1: f64, height: f64) 
     TriMesh { positions, triangles }
 }
 
-/// The unit cube of DESIGN.md's Green-coordinate test vector: `[0,1]³`, 12 outward triangles.
+/// The unit cube of docs/design.md's Green-coordinate test vector: `[0,1]³`, 12 outward triangles.
 pub fn unit_cube() -> TriMesh {
     let positions = [
         [0.0, 0.0, 0.0],

@@ -1,5 +1,4 @@
-//! The rig inside glTF (DESIGN.md, "Data: the rig inside glTF"; the schema is
-//! documented in `docs/rig-format.md`).
+//! The rig inside glTF; the schema is documented in `docs/rig-format.md`.
 //!
 //! A rig file is an ordinary glTF 2.0 asset of one mesh (the face, its render
 //! vertices, optional morph targets) whose `mesh.extras.fatpad` holds the baked
