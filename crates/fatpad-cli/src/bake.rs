@@ -1,120 +1,58 @@
 //! `fatpad bake`: a face of the HM08 topology plus a fat pad template → a rigged face.
 //!
-//! The face must carry its base.obj vertex map (`mesh.extras.fatpad.baseVertexAccessor`,
-//! written by `fatpad face`), which is how a template keyed by base.obj indices
-//! finds its vertices on any face of the topology.
+//! The face must carry its base.obj vertex map: the vertex attribute
+//! `_FATPAD_BASE_VERTEX` (rig files of schema 2, and what survives Blender with
+//! `export_attributes=True`) or `mesh.extras.fatpad.baseVertexAccessor` (written by
+//! `fatpad face`). That map is how a template keyed by base.obj indices finds its
+//! vertices on any face of the topology. The rig is written into the face's own
+//! document (materials, names, morph targets and the rest kept).
 
 use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use fatpad_core::cage::CageRegion;
 use fatpad_core::rig::{bake, BakeParams, BakeStage, HandleSpec, PadSpec, Rig};
-use fatpad_core::{DVec3, TriMesh};
-use fatpad_gltf::ImportedMesh;
+use fatpad_core::TriMesh;
+use fatpad_gltf::{ImportedMesh, SourceDocument};
 
 use crate::template::{CageSide, Template};
 
 /// A face ready to bake: its file, its topological mesh, its base.obj map.
 pub struct FaceInput {
-    /// The imported file.
+    /// The imported file (its first mesh).
     pub mesh: ImportedMesh,
     /// For each render (file) vertex, its HM08 base.obj vertex.
     pub base_vertex: Vec<u32>,
-    /// The face's morph targets (the reference expressions `fatpad face` stores):
-    /// a name (`mesh.extras.targetNames`) and an offset per render vertex, metres.
-    /// The bake carries them into the rig file unchanged.
-    pub targets: Vec<(String, Vec<DVec3>)>,
+    /// The whole source document, which the rig file keeps.
+    pub document: SourceDocument,
 }
 
-/// Reads a face file, its base.obj vertex map and its morph targets.
+/// Reads a face file (.glb or .gltf), its base.obj vertex map and its document.
 pub fn load_face(path: &Path) -> Result<FaceInput> {
     let mesh = fatpad_gltf::load_mesh(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let base_vertex = base_vertex_map(path, &mesh)?;
-    let targets = morph_targets(path, &mesh)?;
-    Ok(FaceInput { mesh, base_vertex, targets })
-}
-
-/// The morph targets of the face's (single) primitive, mapped to render vertices,
-/// named by `mesh.extras.targetNames` (else `target <i>`). Sparse accessors are
-/// applied by the reader.
-fn morph_targets(path: &Path, mesh: &ImportedMesh) -> Result<Vec<(String, Vec<DVec3>)>> {
     if mesh.format == fatpad_gltf::MeshFormat::Obj {
-        return Ok(Vec::new());
+        anyhow::bail!(
+            "{}: an OBJ has no base.obj vertex map: bake a face made by `fatpad face`",
+            path.display()
+        );
     }
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let resolve = move |uri: &str| fatpad_gltf::file_resolver(&base, uri);
     let asset = fatpad_gltf::GltfAsset::parse(&bytes, &resolve)?;
-    let Some(gltf_mesh) = asset.root().meshes.first() else { return Ok(Vec::new()) };
-    let with_targets: Vec<_> =
-        gltf_mesh.primitives.iter().filter_map(|p| p.targets.as_ref().filter(|t| !t.is_empty())).collect();
-    let Some(targets) = with_targets.first() else { return Ok(Vec::new()) };
-    if gltf_mesh.primitives.len() != 1 {
-        bail!("{}: morph targets are read from single-primitive faces only", path.display());
-    }
-    let names = mesh.extras.as_ref().and_then(|e| e.get("targetNames")).and_then(|n| n.as_array());
-    let files = mesh.file_positions.len();
-    let mut out = Vec::with_capacity(targets.len());
-    for (t, target) in targets.iter().enumerate() {
-        let name = names
-            .and_then(|n| n.get(t))
-            .and_then(|n| n.as_str())
-            .map_or_else(|| format!("target {t}"), str::to_string);
-        let per_file = match target.positions {
-            None => vec![DVec3::ZERO; files],
-            Some(index) => {
-                let data = asset
-                    .read_accessor(index.value())
-                    .with_context(|| format!("{}: morph target `{name}`", path.display()))?;
-                if data.count != files || data.components != 3 {
-                    bail!(
-                        "{}: morph target `{name}` has {}×{} values for {files} vertices",
-                        path.display(),
-                        data.count,
-                        data.components
-                    );
-                }
-                data.values.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()
-            }
-        };
-        if per_file.iter().any(|d| !d.is_finite()) {
-            bail!("{}: morph target `{name}` has a non-finite offset", path.display());
-        }
-        let per_render = mesh.render.file_vertex.iter().map(|&f| per_file[f as usize]).collect();
-        out.push((name, per_render));
-    }
-    Ok(out)
-}
-
-fn base_vertex_map(path: &Path, mesh: &ImportedMesh) -> Result<Vec<u32>> {
-    let accessor = mesh
-        .extras
-        .as_ref()
-        .and_then(|e| e.pointer("/fatpad/baseVertexAccessor"))
-        .and_then(|v| v.as_u64())
+    let base_vertex = fatpad_gltf::rig::read_base_vertex_map(&asset, &mesh, 0)
+        .with_context(|| format!("{}: the base.obj vertex map", path.display()))?
         .with_context(|| {
             format!(
-                "{} has no base.obj vertex map (mesh.extras.fatpad.baseVertexAccessor): make faces with `fatpad face`",
+                "{} has no base.obj vertex map (attribute _FATPAD_BASE_VERTEX or mesh.extras.fatpad.baseVertexAccessor): make faces with `fatpad face`",
                 path.display()
             )
         })?;
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let resolve = move |uri: &str| fatpad_gltf::file_resolver(&base, uri);
-    let asset = fatpad_gltf::GltfAsset::parse(&bytes, &resolve)?;
-    let data = asset.read_accessor(accessor as usize)?;
-    if data.count != mesh.file_positions.len() || data.components != 1 {
-        bail!(
-            "{}: base vertex accessor {accessor} has {}×{} values for {} vertices",
-            path.display(),
-            data.count,
-            data.components,
-            mesh.file_positions.len()
-        );
-    }
-    Ok(data.values.iter().map(|&v| v as u32).collect())
+    let document =
+        SourceDocument::parse(&bytes, &resolve).with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(FaceInput { mesh, base_vertex, document })
 }
 
 /// The template mapped onto the face's welded vertices, as the core's pad specification.

@@ -3,8 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
-use fatpad_core::{DVec3, TriMesh};
+use anyhow::{bail, Result};
+use fatpad_core::DVec3;
 use fatpad_gltf::rig::RiggedFace;
 
 /// Arguments of `fatpad expression`.
@@ -15,7 +15,8 @@ pub struct ExpressionArgs {
     /// An expression unit and its weight, `NAME=WEIGHT` (e.g. `mouthSmileLeft=1`); repeatable, summed.
     #[arg(long = "unit", value_name = "NAME=WEIGHT", required = true, value_parser = parse_unit_arg)]
     pub units: Vec<(String, f64)>,
-    /// Output mesh (.obj or .glb), in the rig face's file vertex order.
+    /// Output (.glb, .gltf or .obj), in the rig face's file vertex order; glTF keeps all
+    /// of the rig file (materials, names, the units as morph targets).
     #[arg(short, long, value_name = "TARGET.(obj|glb)")]
     pub output: PathBuf,
 }
@@ -28,13 +29,6 @@ pub fn parse_unit_arg(arg: &str) -> Result<(String, f64), String> {
         return Err(format!("expected NAME=WEIGHT with a finite weight, got {arg:?}"));
     }
     Ok((name.to_string(), weight))
-}
-
-/// Reads a rig file: its face and rig.
-pub fn read_rig(path: &Path) -> Result<(RiggedFace, fatpad_core::rig::Rig)> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    fatpad_gltf::rig::read_rig_glb(&bytes)
-        .with_context(|| format!("cannot read the rig of {}", path.display()))
 }
 
 /// The face's render positions with `Σ weight × unit` added.
@@ -65,14 +59,11 @@ pub fn mix(face: &RiggedFace, units: &[(String, f64)], rig_path: &Path) -> Resul
 
 /// Runs `fatpad expression`.
 pub fn run(args: &ExpressionArgs) -> Result<()> {
-    let (face, rig) = read_rig(&args.rig)?;
-    let positions = mix(&face, &args.units, &args.rig)?;
-    // Smooth normals on the welded surface (seams stay invisible), as `fatpad pose` does.
-    let mut welded = rig.rest.clone();
-    for (r, &w) in face.render_to_welded.iter().enumerate() {
+    let input = crate::output::read_rig_input(&args.rig)?;
+    let positions = mix(&input.face, &args.units, &args.rig)?;
+    let mut welded = input.rig.rest.clone();
+    for (r, &w) in input.face.render_to_welded.iter().enumerate() {
         welded[w as usize] = positions[r];
     }
-    let welded_normals = TriMesh::new(welded, rig.triangles.clone()).vertex_normals();
-    let normals = face.render_to_welded.iter().map(|&w| welded_normals[w as usize]).collect();
-    crate::write_mesh(&args.output, &positions, &face.triangles, Some(normals), face.uvs.clone())
+    crate::output::write_posed(&args.output, &input, &welded, None)
 }

@@ -6,10 +6,10 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use fatpad_core::fit::{fit_pose, Deformer, FitParams};
 use fatpad_core::rig::{BakeParams, GcBaseline, Rig};
-use fatpad_core::{DVec3, TriMesh};
+use fatpad_core::DVec3;
 use fatpad_gltf::rig::RiggedFace;
 
 use crate::PoseMode;
@@ -30,7 +30,7 @@ pub struct FitArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Also write the fitted face (.obj or .glb, the rig face's file vertex order).
+    /// Also write the fitted face (.glb, .gltf or .obj, the rig face's file vertex order).
     #[arg(short, long, value_name = "FIT.(obj|glb)")]
     pub output: Option<PathBuf>,
     /// Tikhonov weight on the offsets (larger keeps cage moves small; see `FitParams`).
@@ -40,7 +40,8 @@ pub struct FitArgs {
 
 /// The target's vertices in the rig's welded order.
 fn target_welded(face: &RiggedFace, rig: &Rig, path: &Path) -> Result<Vec<DVec3>> {
-    let target = crate::load(path)?;
+    let target =
+        fatpad_gltf::load_mesh_weighted(path).with_context(|| format!("cannot read {}", path.display()))?;
     let file = &target.file_positions;
     if file.len() == face.render_to_welded.len() {
         let mut welded = rig.rest.clone();
@@ -65,12 +66,13 @@ fn target_welded(face: &RiggedFace, rig: &Rig, path: &Path) -> Result<Vec<DVec3>
 
 /// Runs `fatpad fit`.
 pub fn run(args: &FitArgs, out: &mut impl std::io::Write) -> Result<()> {
-    let (face, rig) = crate::expression::read_rig(&args.rig)?;
-    let target = target_welded(&face, &rig, &args.target)?;
+    let input = crate::output::read_rig_input(&args.rig)?;
+    let (face, rig) = (&input.face, &input.rig);
+    let target = target_welded(face, rig, &args.target)?;
     let setup = Instant::now();
     let gc = match args.mode {
         PoseMode::Fatpad => None,
-        PoseMode::Gc => Some(GcBaseline::new(&rig, &BakeParams::default())?),
+        PoseMode::Gc => Some(GcBaseline::new(rig, &BakeParams::default())?),
     };
     let setup_seconds = setup.elapsed().as_secs_f64();
     let deformer = gc.as_ref().map_or(Deformer::FatPad, Deformer::Gc);
@@ -79,18 +81,14 @@ pub fn run(args: &FitArgs, out: &mut impl std::io::Write) -> Result<()> {
         anyhow::bail!("--tikhonov must be a non-negative number, got {}", args.tikhonov);
     }
     let params = FitParams { tikhonov: args.tikhonov, ..FitParams::default() };
-    let fit = fit_pose(&rig, &target, deformer, &params)?;
+    let fit = fit_pose(rig, &target, deformer, &params)?;
     let seconds = started.elapsed().as_secs_f64();
     let mode = match args.mode {
         PoseMode::Fatpad => "fatpad",
         PoseMode::Gc => "gc",
     };
     if let Some(output) = &args.output {
-        let normals = TriMesh::new(fit.positions.clone(), rig.triangles.clone()).vertex_normals();
-        let positions: Vec<DVec3> =
-            face.render_to_welded.iter().map(|&w| fit.positions[w as usize]).collect();
-        let normals = face.render_to_welded.iter().map(|&w| normals[w as usize]).collect();
-        crate::write_mesh(output, &positions, &face.triangles, Some(normals), face.uvs.clone())?;
+        crate::output::write_posed(output, &input, &fit.positions, None)?;
     }
     let handles: serde_json::Map<String, serde_json::Value> =
         fit.pose.offsets.iter().map(|(name, d)| (name.clone(), serde_json::json!(d.to_array()))).collect();

@@ -16,10 +16,13 @@ use fatpad_core::green::Cage;
 use fatpad_core::{DVec3, Topology, TriMesh};
 use fatpad_gltf::ImportedMesh;
 
+mod arkit;
 mod bake;
 mod expression;
 mod face;
 mod fit;
+mod library;
+mod output;
 mod template;
 
 #[derive(Parser)]
@@ -106,12 +109,18 @@ enum Command {
         /// Pose JSON: `{"handles": {"NAME": [dx, dy, dz], ...}}` (metres, cage-vertex offsets).
         #[arg(long)]
         pose: PathBuf,
-        /// Output mesh (.glb or .obj), in the rig file's vertex order.
+        /// Output (.glb, .gltf or .obj), in the rig file's vertex order. glTF keeps all of the
+        /// rig file (materials, names, expression units as morph targets); the pose is baked
+        /// into the base mesh unless --as-target names it.
         #[arg(short, long)]
         output: PathBuf,
         /// `fatpad`: Fat Pad cages; `gc`: the paper's baseline, one plain Green-coordinate cage.
         #[arg(long, value_enum, default_value_t = PoseMode::Fatpad)]
         mode: PoseMode,
+        /// Keep the rest face (and the rig) and add the pose as a morph target of this name,
+        /// weight 1 in `mesh.weights`.
+        #[arg(long, value_name = "NAME")]
+        as_target: Option<String>,
     },
     /// Converts a mesh between .obj and .glb (positions, triangles; normals and UVs for .glb).
     Convert {
@@ -129,6 +138,10 @@ enum Command {
     Expression(expression::ExpressionArgs),
     /// Fits handle offsets to a target face of the same topology (Fat Pad or plain GC).
     Fit(fit::FitArgs),
+    /// Exports a pose library (JSON) as one .glb: each expression a morph target and an animation.
+    Library(library::LibraryArgs),
+    /// The closest mix of a rig's expression units (ARKit weights in [0, 1]) to a pose.
+    Arkit(arkit::ArkitArgs),
 }
 
 fn main() -> ExitCode {
@@ -184,7 +197,11 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Face(args) => face::run(&args),
         Command::Expression(args) => expression::run(&args),
         Command::Fit(args) => fit::run(&args, out),
-        Command::Pose { rig, pose, output, mode } => pose_command(&rig, &pose, &output, mode),
+        Command::Pose { rig, pose, output, mode, as_target } => {
+            pose_command(&rig, &pose, &output, mode, as_target.as_deref())
+        }
+        Command::Library(args) => library::run(&args, out),
+        Command::Arkit(args) => arkit::run(&args, out),
         Command::Convert { input, output, weld } => convert(&input, &output, weld),
         Command::Bake { face, template, output, falloff } => {
             let params = fatpad_core::rig::BakeParams { falloff: falloff.into(), ..Default::default() };
@@ -288,8 +305,11 @@ fn parse_points(text: &str) -> Result<Vec<DVec3>> {
 }
 
 fn hausdorff(a_path: &Path, b_path: &Path, json: bool, out: &mut impl Write) -> Result<()> {
-    let a = load(a_path)?;
-    let b = load(b_path)?;
+    // Each mesh as its file shows it: default morph weights applied.
+    let weighted =
+        |p: &Path| fatpad_gltf::load_mesh_weighted(p).with_context(|| format!("cannot read {}", p.display()));
+    let a = weighted(a_path)?;
+    let b = weighted(b_path)?;
     let r = fatpad_core::hausdorff::hausdorff(&a.welded.mesh, &b.welded.mesh)?;
     if json {
         let one = |w: &fatpad_core::hausdorff::OneWayDistance| serde_json::json!({"rms": w.rms, "max": w.max, "mean": w.mean, "max_vertex": w.max_vertex});
@@ -373,11 +393,14 @@ fn bake_command(
     };
     let face = bake::load_face(face_path)?;
     let rig = bake::bake_face(&face, &template, params)?;
-    let rigged = fatpad_gltf::rig::RiggedFace {
-        targets: face.targets.clone(),
-        ..fatpad_gltf::rig::RiggedFace::from_imported(&face.mesh, Some(face.base_vertex.clone()))
+    let rigged = fatpad_gltf::rig::RiggedFace::from_imported(&face.mesh, Some(face.base_vertex.clone()));
+    let edit = fatpad_gltf::MeshEdit {
+        default_name: Some(fatpad_gltf::posed::DEFAULT_MESH_NAME.into()),
+        ..Default::default()
     };
-    let bytes = fatpad_gltf::rig::write_rig_glb(&rigged, &rig)?;
+    let written = fatpad_gltf::write_rig_document(&face.document, &edit, &rigged, &rig)?;
+    output::warn_dropped(&written.dropped_extensions);
+    let bytes = written.glb;
     std::fs::write(output, &bytes).with_context(|| format!("cannot write {}", output.display()))?;
     let pairs: usize = rig.coordinates.iter().map(|c| c.vertices.len()).sum();
     writeln!(
@@ -393,47 +416,31 @@ fn bake_command(
     Ok(())
 }
 
-/// Reads `{"handles": {"NAME": [dx, dy, dz]}}`.
+/// Reads a pose file `{"handles": {"NAME": [dx, dy, dz]}}` (the one parser of
+/// `fatpad_gltf::pose`; exact `f64`s).
 fn read_pose(path: &Path) -> Result<fatpad_core::rig::Pose> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    parse_pose(&text).with_context(|| format!("in {}", path.display()))
+    fatpad_gltf::parse_pose(&text, None).with_context(|| format!("in {}", path.display()))
 }
 
-fn parse_pose(text: &str) -> Result<fatpad_core::rig::Pose> {
-    let v: serde_json::Value = serde_json::from_str(text).context("not JSON")?;
-    let handles = v
-        .get("handles")
-        .and_then(|h| h.as_object())
-        .context(r#"expected {"handles": {"NAME": [dx, dy, dz], ...}}"#)?;
-    let mut pose = fatpad_core::rig::Pose::default();
-    for (name, offset) in handles {
-        let xyz = offset
-            .as_array()
-            .filter(|a| a.len() == 3)
-            .and_then(|a| a.iter().map(|x| x.as_f64()).collect::<Option<Vec<f64>>>())
-            .with_context(|| format!("handle `{name}`: expected [dx, dy, dz] numbers"))?;
-        pose.offsets.insert(name.clone(), DVec3::new(xyz[0], xyz[1], xyz[2]));
-    }
-    Ok(pose)
-}
-
-fn pose_command(rig_path: &Path, pose_path: &Path, output: &Path, mode: PoseMode) -> Result<()> {
-    let bytes = std::fs::read(rig_path).with_context(|| format!("cannot read {}", rig_path.display()))?;
-    let (face, rig) = fatpad_gltf::rig::read_rig_glb(&bytes)
-        .with_context(|| format!("cannot read the rig of {}", rig_path.display()))?;
+fn pose_command(
+    rig_path: &Path,
+    pose_path: &Path,
+    output: &Path,
+    mode: PoseMode,
+    as_target: Option<&str>,
+) -> Result<()> {
+    let input = output::read_rig_input(rig_path)?;
+    let rig = &input.rig;
     let pose = read_pose(pose_path)?;
     let welded = match mode {
         PoseMode::Fatpad => rig.deform(&pose)?,
         PoseMode::Gc => {
-            let gc = fatpad_core::rig::GcBaseline::new(&rig, &fatpad_core::rig::BakeParams::default())?;
-            gc.deform(&rig, &pose)?
+            let gc = fatpad_core::rig::GcBaseline::new(rig, &fatpad_core::rig::BakeParams::default())?;
+            gc.deform(rig, &pose)?
         }
     };
-    // Smooth normals on the welded surface, so seams stay invisible.
-    let welded_normals = TriMesh::new(welded.clone(), rig.triangles.clone()).vertex_normals();
-    let positions: Vec<DVec3> = face.render_to_welded.iter().map(|&w| welded[w as usize]).collect();
-    let normals: Vec<DVec3> = face.render_to_welded.iter().map(|&w| welded_normals[w as usize]).collect();
-    write_mesh(output, &positions, &face.triangles, Some(normals), face.uvs.clone())
+    output::write_posed(output, &input, &welded, as_target)
 }
 
 /// Writes a mesh as .obj or .glb (normals computed if not given) by the output's extension.
@@ -469,16 +476,27 @@ struct RigReport {
     lines: Vec<String>,
 }
 
-/// The rig of a file, if it has one (`mesh.extras.fatpad.pads`); an error if it has
-/// one that cannot be read.
+/// The rig of a file, if it has one; an error if it has one that cannot be read. A stale
+/// rig (an editor renumbered its accessors or dropped its extras) is reported, not an error.
 fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
-    let has_rig = m.extras.as_ref().and_then(|e| e.pointer("/fatpad/pads")).is_some();
-    if !has_rig {
+    if m.format == fatpad_gltf::MeshFormat::Obj {
         return Ok(None);
     }
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let (_, rig) = fatpad_gltf::rig::read_rig_glb(&bytes)
-        .with_context(|| format!("cannot read the rig of {}", path.display()))?;
+    let base = path.parent().map(Path::to_owned).unwrap_or_default();
+    let resolve = |uri: &str| fatpad_gltf::file_resolver(&base, uri);
+    let rig = match fatpad_gltf::rig::read_rig(&bytes, &resolve) {
+        Ok((_, rig)) => rig,
+        Err(fatpad_gltf::RigFileError::NoRig) => return Ok(None),
+        Err(e @ fatpad_gltf::RigFileError::Stale { .. }) => {
+            let text = e.to_string();
+            return Ok(Some(RigReport {
+                json: serde_json::json!({"stale": text}),
+                lines: vec![format!("rig         {text}")],
+            }));
+        }
+        Err(e) => return Err(e).with_context(|| format!("cannot read the rig of {}", path.display())),
+    };
     let skin = TriMesh::new(rig.rest.clone(), rig.triangles.clone());
     let mut cages = Vec::new();
     let mut lines = vec![format!("rig         {} pads, {} handles", rig.pads.len(), rig.handles.len())];

@@ -8,6 +8,7 @@
 //! This crate does no I/O, reads no clock, spawns no thread and knows no platform:
 //! the same code runs natively and in WebAssembly.
 
+pub mod arkit;
 pub mod attenuation;
 pub mod cage;
 pub mod fit;

@@ -143,7 +143,7 @@ pub(crate) struct Buffers {
 impl Buffers {
     /// Appends `data` as a buffer view (with `target` if it feeds the GPU) and
     /// returns the view's index.
-    fn view(&mut self, data: &[u8], target: Option<u32>) -> usize {
+    pub(crate) fn view(&mut self, data: &[u8], target: Option<u32>) -> usize {
         let mut view = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": data.len()});
         if let Some(target) = target {
             view["target"] = json!(target);
@@ -175,6 +175,64 @@ impl Buffers {
         self.accessors.len() - 1
     }
 
+    /// A morph target's `POSITION` accessor of f32 offsets (three per vertex, finite),
+    /// with `min`/`max` and an optional name. An expression moves a small part of the
+    /// face: only the moved vertices are stored (a sparse accessor: u32 indices + f32
+    /// offsets) when that is smaller than the dense array. Returns its index.
+    pub(crate) fn position_target(&mut self, deltas: &[f32], name: Option<&str>) -> usize {
+        let n = deltas.len() / 3;
+        let mut fields = bounds(deltas);
+        if let Some(name) = name {
+            fields["name"] = json!(name);
+        }
+        let moved: Vec<usize> =
+            (0..n).filter(|&v| deltas[3 * v..3 * v + 3].iter().any(|&x| x != 0.0)).collect();
+        if moved.len() * 16 >= n * 12 {
+            let data: Vec<u8> = deltas.iter().flat_map(|x| x.to_le_bytes()).collect();
+            return self.accessor(&data, FLOAT, n, "VEC3", Some(ARRAY_BUFFER), fields);
+        }
+        let mut accessor = json!({"componentType": FLOAT, "count": n, "type": "VEC3"});
+        if !moved.is_empty() {
+            let indices: Vec<u8> = moved.iter().flat_map(|&v| (v as u32).to_le_bytes()).collect();
+            let values: Vec<u8> = moved
+                .iter()
+                .flat_map(|&v| deltas[3 * v..3 * v + 3].iter().flat_map(|x| x.to_le_bytes()))
+                .collect();
+            let (vi, vv) = (self.view(&indices, None), self.view(&values, None));
+            accessor["sparse"] = json!({
+                "count": moved.len(),
+                "indices": {"bufferView": vi, "componentType": UNSIGNED_INT},
+                "values": {"bufferView": vv},
+            });
+        }
+        if let (Some(a), Value::Object(extra)) = (accessor.as_object_mut(), fields) {
+            a.extend(extra);
+        }
+        self.accessors.push(accessor);
+        self.accessors.len() - 1
+    }
+
+    /// A vertex attribute accessor (`ARRAY_BUFFER`) of f32 values, `ty` `SCALAR`,
+    /// `VEC2` or `VEC3` (`components` per element); `fields` merged in (e.g. min/max).
+    pub(crate) fn f32_attribute(
+        &mut self,
+        values: &[f32],
+        components: usize,
+        ty: &str,
+        fields: Value,
+    ) -> usize {
+        let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        self.accessor(&data, FLOAT, values.len() / components.max(1), ty, Some(ARRAY_BUFFER), fields)
+    }
+
+    /// An f32 accessor (`SCALAR` or `VEC3` by `components`; no target) with `fields`
+    /// merged in (e.g. min/max of animation times).
+    pub(crate) fn f32_elements_with(&mut self, values: &[f32], components: usize, fields: Value) -> usize {
+        let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let ty = if components == 3 { "VEC3" } else { "SCALAR" };
+        self.accessor(&data, FLOAT, values.len() / components.max(1), ty, None, fields)
+    }
+
     /// A `SCALAR` accessor of u32 values (not a vertex attribute, no target).
     pub(crate) fn u32_scalars(&mut self, values: &[u32], name: &str) -> usize {
         let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
@@ -198,7 +256,11 @@ impl Buffers {
 
 /// `values` as f32, or [`ExportError::NonFinite`] naming the first element
 /// (`values.len() / components` elements) that is not finite in f32.
-fn to_f32(attribute: &'static str, values: &[f64], components: usize) -> Result<Vec<f32>, ExportError> {
+pub(crate) fn to_f32(
+    attribute: &'static str,
+    values: &[f64],
+    components: usize,
+) -> Result<Vec<f32>, ExportError> {
     let v: Vec<f32> = values.iter().map(|&x| x as f32).collect();
     match v.iter().position(|x| !x.is_finite()) {
         None => Ok(v),
@@ -208,7 +270,7 @@ fn to_f32(attribute: &'static str, values: &[f64], components: usize) -> Result<
 
 /// Per-component min and max of f32 VEC3 data, as the exact f64 value of each
 /// f32 bound so that a validator's check holds.
-fn bounds(data: &[f32]) -> Value {
+pub(crate) fn bounds(data: &[f32]) -> Value {
     let mut lo = [f32::INFINITY; 3];
     let mut hi = [f32::NEG_INFINITY; 3];
     for p in data.chunks_exact(3) {
@@ -220,7 +282,7 @@ fn bounds(data: &[f32]) -> Value {
     json!({"min": lo.map(f64::from), "max": hi.map(f64::from)})
 }
 
-fn flatten(v: &[DVec3]) -> Vec<f64> {
+pub(crate) fn flatten(v: &[DVec3]) -> Vec<f64> {
     v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
 }
 
@@ -286,38 +348,7 @@ pub(crate) fn document_with<E: From<ExportError>>(
     let mut targets = Vec::with_capacity(mesh.targets.len());
     for (name, deltas) in &mesh.targets {
         let deltas = to_f32("morph target", &flatten(deltas), 3)?;
-        let mut fields = bounds(&deltas);
-        fields["name"] = json!(name);
-        // An expression moves a small part of the face: store the moved vertices
-        // only (a sparse accessor: u32 indices + f32 offsets) when that is smaller.
-        let moved: Vec<usize> =
-            (0..n).filter(|&v| deltas[3 * v..3 * v + 3].iter().any(|&x| x != 0.0)).collect();
-        if moved.len() * 16 < n * 12 {
-            let indices: Vec<u8> = moved.iter().flat_map(|&v| (v as u32).to_le_bytes()).collect();
-            let values: Vec<u8> = moved
-                .iter()
-                .flat_map(|&v| deltas[3 * v..3 * v + 3].iter().flat_map(|x| x.to_le_bytes()))
-                .collect();
-            let mut accessor = json!({"componentType": FLOAT, "count": n, "type": "VEC3"});
-            if !moved.is_empty() {
-                let (vi, vv) = (buffers.view(&indices, None), buffers.view(&values, None));
-                accessor["sparse"] = json!({
-                    "count": moved.len(),
-                    "indices": {"bufferView": vi, "componentType": UNSIGNED_INT},
-                    "values": {"bufferView": vv},
-                });
-            }
-            if let (Some(a), Value::Object(extra)) = (accessor.as_object_mut(), fields) {
-                a.extend(extra);
-            }
-            buffers.accessors.push(accessor);
-            targets.push(json!({"POSITION": buffers.accessors.len() - 1}));
-        } else {
-            let data: Vec<u8> = deltas.iter().flat_map(|x| x.to_le_bytes()).collect();
-            targets.push(
-                json!({"POSITION": buffers.accessor(&data, FLOAT, n, "VEC3", Some(ARRAY_BUFFER), fields)}),
-            );
-        }
+        targets.push(json!({"POSITION": buffers.position_target(&deltas, Some(name))}));
     }
 
     let mut primitive = json!({"attributes": attributes, "indices": indices, "mode": 4});

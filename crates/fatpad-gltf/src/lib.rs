@@ -69,19 +69,36 @@
 //!   morph targets ([`GlbMesh::targets`], named in `mesh.extras.targetNames`). glTF stores
 //!   positions as f32, so a glTF round trip is exact only for f32 values; OBJ is
 //!   written with full f64 precision.
-//! - **Rig files** ([`rig`]: [`write_rig_glb`], [`read_rig_glb`]): the face plus
-//!   the baked rig in `mesh.extras.fatpad`, every array an accessor referenced by
-//!   index from the extras; the schema is `docs/rig-format.md`.
+//! - **Rig files** ([`rig`]: [`write_rig_glb`], [`write_rig_document`],
+//!   [`read_rig_glb`]): the face plus the baked rig in `mesh.extras.fatpad`, every
+//!   rig array an accessor referenced by index from the extras, the vertex maps as
+//!   `_FATPAD_*` vertex attributes, fingerprints that tell a stale rig; the schema
+//!   is `docs/rig-format.md`.
+//! - **Lossless output** ([`document`]: [`SourceDocument`], [`MeshEdit`]): every file
+//!   written from a face (rig, posed face, pose library) is its source document with
+//!   one mesh's vertex data, targets and rig replaced or added; materials, textures,
+//!   names, other meshes, `asset.copyright` are kept ([`write_posed_glb`],
+//!   [`library::write_library_glb`]).
+//! - **Pose files and pose libraries** ([`pose`], [`library`]): one pose parser
+//!   (serde_json with `float_roundtrip`, so every number reads back to the same
+//!   `f64`) for `fatpad pose --pose`, the editor and the libraries of saved
+//!   expressions (`docs/library-format.md`), which carry the face's [`RigIdentity`].
 //! - **Platforms**: the readers take byte slices and a resolver for external
 //!   buffers, so they run in WebAssembly; [`load_mesh`] (files, native only)
 //!   resolves external buffers relative to the file's directory.
 
 mod accessor;
+pub mod document;
 mod export;
 mod glb;
+pub mod identity;
 mod import;
+pub mod library;
 mod obj;
+pub mod pose;
+pub mod posed;
 pub mod rig;
+mod weights;
 
 use std::ops::Range;
 #[cfg(not(target_arch = "wasm32"))]
@@ -91,17 +108,27 @@ use std::path::PathBuf;
 use fatpad_core::{weld_by_position, DVec3, MeshError, MeshWarning, TriMesh, WeldedMesh};
 
 pub use accessor::{AccessorData, MAX_ZERO_FILLED_ELEMENTS};
+pub use document::{DocumentError, MeshEdit, SourceDocument, TargetEdit, Written};
 pub use export::{
     assemble_glb, encode_data_uri, write_glb, write_gltf_embedded, write_gltf_external, write_obj,
     ExportError, GlbMesh,
 };
 pub use glb::percent_decode;
+pub use identity::{face_fingerprint, RigIdentity};
 pub use import::{no_external, read_gltf, GltfAsset, MeshSelector};
-pub use obj::read_obj;
-pub use rig::{
-    read_rig, read_rig_glb, write_rig_glb, write_rig_gltf_embedded, RigFileError, RiggedFace, RIG_SCHEMA,
-    RIG_UNITS,
+pub use library::{
+    write_library_glb, LibraryError, LibraryGlb, NamedPose, PoseLibrary, RigMatch, LIBRARY_VERSION,
 };
+pub use obj::read_obj;
+pub use pose::{parse_pose, pose_from_json, pose_to_json, PoseFileError};
+pub use posed::{write_posed_glb, PosedAs};
+pub use rig::{
+    read_rig, read_rig_glb, write_rig_document, write_rig_glb, write_rig_gltf_embedded, RigFileError,
+    RiggedFace, BASE_VERTEX_ATTRIBUTE, RIG_SCHEMA, RIG_UNITS, WELDED_ATTRIBUTE,
+};
+pub use weights::apply_default_weights;
+#[cfg(not(target_arch = "wasm32"))]
+pub use weights::load_mesh_weighted;
 
 /// The file format a mesh was read from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

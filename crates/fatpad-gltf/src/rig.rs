@@ -1,13 +1,18 @@
-//! The rig inside glTF (DESIGN.md, "Data: the rig inside glTF"; the schema is
-//! documented in `docs/rig-format.md`).
+//! The rig inside glTF (the schema is documented in `docs/rig-format.md`).
 //!
-//! A rig file is an ordinary glTF 2.0 asset of one mesh (the face, its render
-//! vertices, optional morph targets) whose `mesh.extras.fatpad` holds the baked
-//! [`Rig`]: pads, handles, cages and, per handle, the sparse attenuation weights and
-//! Green coordinates a pose needs. Small per-item values are JSON; every per-vertex
-//! array is a binary accessor referenced by index. Values are computed in f64 and
-//! stored as f32, so reading a rig back needs no geodesic or Green-coordinate
-//! computation, only [`Cage::new`] (normals and areas) per cage.
+//! A rig file is an ordinary glTF 2.0 asset whose face mesh (its render vertices,
+//! optional morph targets) holds the baked [`Rig`] in `mesh.extras.fatpad`: pads,
+//! handles, cages and, per handle, the sparse attenuation weights and Green
+//! coordinates a pose needs. Small per-item values are JSON; every rig array is a
+//! binary accessor referenced by index. The two per-vertex maps (render → welded,
+//! render → HM08 base vertex) are vertex attributes (`_FATPAD_WELDED`,
+//! `_FATPAD_BASE_VERTEX`), which editors keep; fingerprints in the extras tell a rig
+//! whose accessors an editor renumbered ([`RigFileError::Stale`]). Values are
+//! computed in f64 and stored as f32, so reading a rig back needs no geodesic or
+//! Green-coordinate computation, only [`Cage::new`] (normals and areas) per cage.
+//!
+//! Writing goes through the lossless document writer ([`crate::document`]): a rig
+//! written into a source file keeps its materials, textures, other meshes and names.
 //!
 //! Reading validates every index and count and returns a [`RigFileError`] naming
 //! the field; no input makes it panic. Writing runs the same checks, so a file that
@@ -19,19 +24,29 @@ use fatpad_core::green::{Cage, GreenError};
 use fatpad_core::rig::{Handle, HandleCoordinates, Pad, Rig, RigCage};
 use fatpad_core::{DVec3, TriMesh};
 use gltf::json::accessor::{ComponentType, Type};
-use gltf::json::mesh::Mode;
+use gltf::json::mesh::{Mode, Semantic};
 use gltf::json::validation::Checked;
 use serde_json::{json, Map, Value};
 
 use crate::accessor::type_name;
+use crate::document::{DocumentError, MeshEdit, SourceDocument, Written};
 use crate::export::{document_with, Buffers};
-use crate::{
-    assemble_glb, encode_data_uri, no_external, ExportError, GlbMesh, GltfAsset, ImportError, ImportedMesh,
-    MeshSelector,
-};
+use crate::identity::{data_fingerprint, face_fingerprint, rig_data_fingerprint, CageArrays};
+use crate::{no_external, ExportError, GlbMesh, GltfAsset, ImportError, ImportedMesh, MeshSelector};
 
-/// The schema version this crate writes and reads (`mesh.extras.fatpad.schema`).
-pub const RIG_SCHEMA: u32 = 1;
+/// The schema version this crate writes (`mesh.extras.fatpad.schema`); it reads
+/// this one and schema 1 (per-vertex maps as accessor indices in the extras).
+pub const RIG_SCHEMA: u32 = 2;
+
+/// The vertex attribute of the render → welded map (one f32 per render vertex, an
+/// exact integer), schema 2.
+pub const WELDED_ATTRIBUTE: &str = "_FATPAD_WELDED";
+
+/// The vertex attribute of the render → HM08 base.obj vertex map (f32, exact integers).
+pub const BASE_VERTEX_ATTRIBUTE: &str = "_FATPAD_BASE_VERTEX";
+
+/// Integers up to this are exact in f32 (the vertex-map attributes).
+const F32_EXACT: u32 = 1 << 24;
 
 /// The only length unit of rig files (`mesh.extras.fatpad.units`), as `fatpad face` writes it.
 pub const RIG_UNITS: &str = "metres";
@@ -101,8 +116,15 @@ pub enum RigFileError {
     /// A plain glTF (or a face from `fatpad face`): no `mesh.extras.fatpad.schema`.
     #[error("this glTF has no fatpad rig (mesh.extras.fatpad missing)")]
     NoRig,
+    /// A rig that no longer fits its file: an editor renumbered or dropped its
+    /// accessors or attributes, or moved the face's vertices after rigging.
+    #[error("the rig is stale: re-rig with `fatpad rig` (`fatpad bake` for an HM08 face): {reason}")]
+    Stale {
+        /// What no longer fits.
+        reason: String,
+    },
     /// A rig of another schema version.
-    #[error("rig schema {found} is not supported (this version reads schema {expected})")]
+    #[error("rig schema {found} is not supported (this version reads schemas 1 to {expected})")]
     Schema {
         /// `mesh.extras.fatpad.schema` as found.
         found: u64,
@@ -149,6 +171,9 @@ pub enum RigFileError {
     /// The face cannot be written as glTF.
     #[error(transparent)]
     Export(#[from] ExportError),
+    /// The source document cannot be rewritten.
+    #[error(transparent)]
+    Document(#[from] DocumentError),
 }
 
 fn field(path: impl Into<String>, reason: impl Into<String>) -> RigFileError {
@@ -310,10 +335,16 @@ fn check_face(face: &RiggedFace, rig: &Rig) -> Result<(), RigFileError> {
     if let Some(base) = &face.base_vertex {
         if base.len() != r {
             return Err(field(
-                "baseVertexAccessor",
+                BASE_VERTEX_ATTRIBUTE,
                 format!("{} entries for {r} render vertices", base.len()),
             ));
         }
+        if let Some(i) = base.iter().position(|&b| b > F32_EXACT) {
+            return Err(field(format!("{BASE_VERTEX_ATTRIBUTE}[{i}]"), "not exact in f32 (above 2^24)"));
+        }
+    }
+    if n > F32_EXACT as usize {
+        return Err(field("weldedVertexCount", format!("{n} is above 2^24 (not exact in f32)")));
     }
     let welded = face.welded_triangles();
     if welded != rig.triangles {
@@ -365,15 +396,18 @@ fn f32_field(b: &mut Buffers, path: &str, values: &[f64], components: usize) -> 
 }
 
 /// `mesh.extras` of a rig file; the accessors go into `b`.
-fn rig_extras(face: &RiggedFace, rig: &Rig, b: &mut Buffers) -> Result<Value, RigFileError> {
+fn rig_extras(rig: &Rig, b: &mut Buffers) -> Result<Value, RigFileError> {
     let mut fatpad = Map::new();
     fatpad.insert("schema".into(), json!(RIG_SCHEMA));
     fatpad.insert("units".into(), json!(RIG_UNITS));
     fatpad.insert("weldedVertexCount".into(), json!(rig.rest.len()));
-    fatpad.insert("renderToWelded".into(), u32_field(b, "renderToWelded", &face.render_to_welded));
-    if let Some(base) = &face.base_vertex {
-        fatpad.insert("baseVertexAccessor".into(), u32_field(b, "baseVertex", base));
-    }
+    fatpad.insert(
+        "fingerprint".into(),
+        json!({
+            "face": face_fingerprint(&rig.rest, &rig.triangles),
+            "data": rig_data_fingerprint(rig),
+        }),
+    );
     let mut pads = Vec::with_capacity(rig.pads.len());
     for (p, pad) in rig.pads.iter().enumerate() {
         let mut o = json!({
@@ -439,10 +473,51 @@ fn rig_extras(face: &RiggedFace, rig: &Rig, b: &mut Buffers) -> Result<Value, Ri
     Ok(json!({ "fatpad": fatpad }))
 }
 
-/// The glTF document of a rig file and its binary buffer.
-fn rig_document(face: &RiggedFace, rig: &Rig) -> Result<(Value, Vec<u8>), RigFileError> {
+/// Writes `rig` into mesh `edit.mesh` of `source` (losslessly, see
+/// [`crate::document`]): the face's vertex maps as the attributes
+/// [`WELDED_ATTRIBUTE`] and [`BASE_VERTEX_ATTRIBUTE`], the rig in `extras.fatpad`,
+/// and whatever else `edit` asks (new positions, targets, clips, names). `face` is
+/// the mesh's render vertices as the importer reads them (its positions, triangles
+/// and render → welded map are checked against the rig); its `uvs`, `normals` and
+/// `targets` are not written (the source's are kept unless `edit` replaces them).
+pub fn write_rig_document(
+    source: &SourceDocument,
+    edit: &MeshEdit,
+    face: &RiggedFace,
+    rig: &Rig,
+) -> Result<Written, RigFileError> {
     check_face(face, rig)?;
     check_rig(rig)?;
+    let mut edit = edit.clone();
+    let as_f32 = |v: &[u32]| v.iter().map(|&i| i as f32).collect::<Vec<f32>>();
+    edit.scalar_attributes.retain(|(n, _)| n != WELDED_ATTRIBUTE && n != BASE_VERTEX_ATTRIBUTE);
+    edit.scalar_attributes.push((WELDED_ATTRIBUTE.into(), as_f32(&face.render_to_welded)));
+    match &face.base_vertex {
+        Some(base) => edit.scalar_attributes.push((BASE_VERTEX_ATTRIBUTE.into(), as_f32(base))),
+        None => edit.remove_attributes.push(BASE_VERTEX_ATTRIBUTE.into()),
+    }
+    // A face's own keys (`source`) survive; the rig's are written anew.
+    let kept: Map<String, Value> = source
+        .json()
+        .pointer(&format!("/meshes/{}/extras/fatpad", edit.mesh))
+        .and_then(Value::as_object)
+        .map(|f| {
+            f.iter().filter(|(k, _)| k.as_str() == "source").map(|(k, v)| (k.clone(), v.clone())).collect()
+        })
+        .unwrap_or_default();
+    source.write_glb_with(&edit, |b| {
+        let mut extras = rig_extras(rig, b)?;
+        if let Some(Value::Object(f)) = extras.get_mut("fatpad") {
+            for (k, v) in kept {
+                f.entry(k).or_insert(v);
+            }
+        }
+        Ok::<_, RigFileError>(extras.get("fatpad").cloned())
+    })
+}
+
+/// The face alone as a source document (one mesh, one primitive).
+fn face_source(face: &RiggedFace) -> Result<SourceDocument, RigFileError> {
     let mesh = GlbMesh {
         positions: face.positions.clone(),
         triangles: face.triangles.clone(),
@@ -452,23 +527,24 @@ fn rig_document(face: &RiggedFace, rig: &Rig) -> Result<(Value, Vec<u8>), RigFil
         extras: None,
         targets: face.targets.clone(),
     };
-    document_with(&mesh, |b| rig_extras(face, rig, b).map(Some))
+    let (json, bin) = document_with(&mesh, |_| Ok::<_, ExportError>(None))?;
+    Ok(SourceDocument::from_parts(json, bin))
 }
 
-/// A rig file as binary glTF (`.glb`): the face as one mesh with one primitive
-/// (`POSITION`, optional `NORMAL`, `TEXCOORD_0`, morph targets) and the rig in
-/// `mesh.extras.fatpad` (see `docs/rig-format.md`). Checks that the face fits the
-/// rig and that every index of the rig is in range, so the file reads back.
+/// A rig file as binary glTF (`.glb`) of the face alone: one mesh with one
+/// primitive (`POSITION`, optional `NORMAL`, `TEXCOORD_0`, morph targets, the vertex
+/// maps) and the rig in `mesh.extras.fatpad` (see `docs/rig-format.md`). Checks
+/// that the face fits the rig and that every index of the rig is in range, so the
+/// file reads back. To keep a source file's materials and other content, use
+/// [`write_rig_document`].
 pub fn write_rig_glb(face: &RiggedFace, rig: &Rig) -> Result<Vec<u8>, RigFileError> {
-    let (doc, bin) = rig_document(face, rig)?;
-    Ok(assemble_glb(doc.to_string().as_bytes(), Some(&bin))?)
+    Ok(write_rig_document(&face_source(face)?, &MeshEdit::default(), face, rig)?.glb)
 }
 
 /// The same rig file as [`write_rig_glb`] as `.gltf` JSON with the buffer in a data URI.
 pub fn write_rig_gltf_embedded(face: &RiggedFace, rig: &Rig) -> Result<String, RigFileError> {
-    let (mut doc, bin) = rig_document(face, rig)?;
-    doc["buffers"][0]["uri"] = json!(encode_data_uri(&bin));
-    Ok(doc.to_string())
+    let glb = write_rig_glb(face, rig)?;
+    Ok(crate::document::glb_to_embedded_gltf(&glb)?)
 }
 
 // ---------------------------------------------------------------------------
@@ -576,28 +652,133 @@ impl Reader<'_, '_> {
     }
 }
 
+/// The values of vertex attribute `name` (an application attribute, `_NAME`) of
+/// mesh `mesh`'s triangle primitives, concatenated in the importer's order, as exact
+/// non-negative integers; `None` if no primitive has it.
+fn index_attribute(
+    asset: &GltfAsset<'_>,
+    mesh: usize,
+    name: &str,
+    count: usize,
+) -> Result<Option<Vec<u32>>, RigFileError> {
+    let Some(m) = asset.root().meshes.get(mesh) else { return Ok(None) };
+    let semantic = Checked::Valid(Semantic::Extras(name.trim_start_matches('_').to_string()));
+    let kept: Vec<_> = m
+        .primitives
+        .iter()
+        .filter(|p| {
+            matches!(p.mode, Checked::Valid(Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan))
+        })
+        .collect();
+    if kept.iter().all(|p| p.attributes.get(&semantic).is_none()) {
+        return Ok(None);
+    }
+    let mut out = Vec::with_capacity(count);
+    for (p, prim) in kept.iter().enumerate() {
+        let Some(index) = prim.attributes.get(&semantic) else {
+            return Err(field(name, format!("triangle primitive {p} lacks it")));
+        };
+        let index = index.value();
+        let err = |reason: String| RigFileError::Accessor { path: name.to_string(), accessor: index, reason };
+        let data = asset.read_accessor_from(index, name).map_err(|e| err(e.to_string()))?;
+        if data.components != 1 {
+            return Err(err(format!("{} components per vertex, expected 1", data.components)));
+        }
+        for (i, &v) in data.values.iter().enumerate() {
+            if !(v >= 0.0 && v.fract() == 0.0 && v <= f64::from(F32_EXACT)) {
+                return Err(err(format!("value {i} ({v}) is not a vertex index")));
+            }
+            out.push(v as u32);
+        }
+    }
+    if out.len() != count {
+        return Err(field(name, format!("{} values for {count} render vertices", out.len())));
+    }
+    Ok(Some(out))
+}
+
+/// The HM08 base-vertex map of a face or rig file's mesh `mesh`: the attribute
+/// [`BASE_VERTEX_ATTRIBUTE`] (schema 2, and what survives an editor), else the
+/// accessor `extras.fatpad.baseVertexAccessor` (`fatpad face`, schema 1 rigs);
+/// `None` if it has neither. One value per render vertex.
+pub fn read_base_vertex_map(
+    asset: &GltfAsset<'_>,
+    mesh: &ImportedMesh,
+    index: usize,
+) -> Result<Option<Vec<u32>>, RigFileError> {
+    let count = mesh.render.file_vertex.len();
+    if let Some(map) = index_attribute(asset, index, BASE_VERTEX_ATTRIBUTE, count)? {
+        return Ok(Some(map));
+    }
+    match mesh.extras.as_ref().and_then(|e| e.pointer("/fatpad/baseVertexAccessor")) {
+        Some(v) => Ok(Some(Reader { asset }.indices(v, "baseVertexAccessor", Some(count))?)),
+        None => Ok(None),
+    }
+}
+
 /// Reads a rig file: `.glb` or `.gltf`, its buffers in the glb BIN chunk, data URIs
-/// or external files that `external` loads by URI. The rig is in the first mesh.
-/// Every index and count is checked; only the cages' normals and areas are computed.
+/// or external files that `external` loads by URI. The rig is in the first mesh
+/// with `extras.fatpad.schema` (else the first mesh). Every index and count is
+/// checked; only the cages' normals and areas are computed. A schema 2 rig whose
+/// accessors or vertex maps an editor changed is [`RigFileError::Stale`], and so is
+/// a file that kept fatpad's vertex attributes but lost the rig (its extras).
 pub fn read_rig(
     bytes: &[u8],
     external: &dyn Fn(&str) -> Option<Vec<u8>>,
 ) -> Result<(RiggedFace, Rig), RigFileError> {
     let asset = GltfAsset::parse(bytes, external)?;
-    let mesh = asset.import_mesh(&MeshSelector::First)?;
-    let fatpad = mesh.extras.as_ref().and_then(|e| e.get("fatpad")).ok_or(RigFileError::NoRig)?;
-    // `fatpad face` writes extras.fatpad without a schema: a face, not yet a rig.
-    let schema = fatpad.get("schema").ok_or(RigFileError::NoRig)?;
+    let meshes = &asset.root().meshes;
+    let index = meshes
+        .iter()
+        .position(|m| {
+            m.extras.as_ref().is_some_and(|e| {
+                serde_json::from_str::<Value>(e.get()).is_ok_and(|v| v.pointer("/fatpad/schema").is_some())
+            })
+        })
+        .unwrap_or(0);
+    let mesh = asset.import_mesh(&MeshSelector::Index(index))?;
+    let count = mesh.render.file_vertex.len();
+    let schema = mesh.extras.as_ref().and_then(|e| e.get("fatpad")).and_then(|f| f.get("schema"));
+    let Some(schema) = schema else {
+        // `fatpad face` writes extras.fatpad without a schema: a face, not yet a rig.
+        // The vertex maps without the rig: an editor dropped the extras.
+        if index_attribute(&asset, index, WELDED_ATTRIBUTE, count).ok().flatten().is_some() {
+            return Err(RigFileError::Stale {
+                reason: format!("the file keeps fatpad's vertex attribute {WELDED_ATTRIBUTE} but not the rig in mesh.extras.fatpad (an editor dropped the extras)"),
+            });
+        }
+        return Err(RigFileError::NoRig);
+    };
     let found =
         schema.as_u64().ok_or_else(|| field("schema", format!("{schema} is not a version number")))?;
-    if found != u64::from(RIG_SCHEMA) {
+    if found == 0 || found > u64::from(RIG_SCHEMA) {
         return Err(RigFileError::Schema { found, expected: RIG_SCHEMA });
     }
+    let fatpad = mesh.extras.as_ref().and_then(|e| e.get("fatpad")).cloned().ok_or(RigFileError::NoRig)?;
+    // Schema 2: an accessor that no longer holds what the extras expect means an
+    // editor renumbered them.
+    let stale = |e: RigFileError| match e {
+        RigFileError::Accessor { .. } if found >= 2 => RigFileError::Stale {
+            reason: format!("{e}; an editor renumbered or dropped the rig's accessors"),
+        },
+        other => other,
+    };
+    read_rig_mesh(&asset, index, mesh, found, fatpad).map_err(stale)
+}
+
+fn read_rig_mesh(
+    asset: &GltfAsset<'_>,
+    index: usize,
+    mesh: ImportedMesh,
+    schema: u64,
+    fatpad: Value,
+) -> Result<(RiggedFace, Rig), RigFileError> {
+    let fatpad = &fatpad;
     let units = as_str(get(fatpad, "units", "")?, "units")?;
     if units != RIG_UNITS {
         return Err(field("units", format!("\"{units}\", expected \"{RIG_UNITS}\"")));
     }
-    let r = Reader { asset: &asset };
+    let r = Reader { asset };
     let positions = mesh.render_positions();
     let count = positions.len();
 
@@ -606,16 +787,30 @@ pub fn read_rig(
     if n == 0 || n > count {
         return Err(field("weldedVertexCount", format!("{n}, but there are {count} render vertices")));
     }
-    let render_to_welded = r.indices(get(fatpad, "renderToWelded", "")?, "renderToWelded", Some(count))?;
+    let (render_to_welded, base_vertex) = if schema == 1 {
+        let map = r.indices(get(fatpad, "renderToWelded", "")?, "renderToWelded", Some(count))?;
+        let base = match fatpad.get("baseVertexAccessor") {
+            Some(v) => Some(r.indices(v, "baseVertexAccessor", Some(count))?),
+            None => None,
+        };
+        (map, base)
+    } else {
+        let map =
+            index_attribute(asset, index, WELDED_ATTRIBUTE, count)?.ok_or_else(|| RigFileError::Stale {
+                reason: format!("the vertex attribute {WELDED_ATTRIBUTE} is missing (an editor dropped it)"),
+            })?;
+        (map, index_attribute(asset, index, BASE_VERTEX_ATTRIBUTE, count)?)
+    };
+    let path = if schema == 1 { "renderToWelded" } else { WELDED_ATTRIBUTE };
     let mut rest: Vec<Option<DVec3>> = vec![None; n];
     for (i, &w) in render_to_welded.iter().enumerate() {
-        in_range(|| format!("renderToWelded[{i}]"), w, n, "welded vertices")?;
+        in_range(|| format!("{path}[{i}]"), w, n, "welded vertices")?;
         match rest[w as usize] {
             None => rest[w as usize] = Some(positions[i]),
             Some(p) if p == positions[i] => {}
             Some(p) => {
                 return Err(field(
-                    format!("renderToWelded[{i}]"),
+                    format!("{path}[{i}]"),
                     format!(
                         "render vertex {i} at {} and an earlier one at {p} map to welded vertex {w}",
                         positions[i]
@@ -627,14 +822,8 @@ pub fn read_rig(
     let rest = rest
         .into_iter()
         .enumerate()
-        .map(|(w, p)| {
-            p.ok_or_else(|| field("renderToWelded", format!("no render vertex maps to welded vertex {w}")))
-        })
+        .map(|(w, p)| p.ok_or_else(|| field(path, format!("no render vertex maps to welded vertex {w}"))))
         .collect::<Result<Vec<_>, _>>()?;
-    let base_vertex = match fatpad.get("baseVertexAccessor") {
-        Some(v) => Some(r.indices(v, "baseVertexAccessor", Some(count))?),
-        None => None,
-    };
 
     let mut pads = Vec::new();
     for (p, v) in as_array(get(fatpad, "pads", "")?, "pads")?.iter().enumerate() {
@@ -676,7 +865,7 @@ pub fn read_rig(
         });
     }
 
-    let mut cages = Vec::new();
+    let mut raw_cages = Vec::new();
     for (c, v) in as_array(get(fatpad, "cages", "")?, "cages")?.iter().enumerate() {
         let at = format!("cages[{c}]");
         let name = as_str(get(v, "name", &at)?, &join(&at, "name"))?.to_string();
@@ -700,9 +889,7 @@ pub fn read_rig(
                 _ => Err(field(format!("{at}.fixed[{i}]"), format!("{f} is not 0 or 1"))),
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let cage = Cage::new(TriMesh::new(vertices, triangles))
-            .map_err(|source| RigFileError::Green { cage: name.clone(), source })?;
-        cages.push(RigCage { name, cage, fixed });
+        raw_cages.push((name, vertices, triangles, fixed));
     }
 
     let mut coordinates = Vec::new();
@@ -727,7 +914,7 @@ pub fn read_rig(
     }
 
     let face = RiggedFace {
-        targets: read_targets(&asset, mesh.extras.as_ref(), count)?,
+        targets: read_targets(asset, index, mesh.extras.as_ref(), count)?,
         positions,
         normals: mesh.render.normals,
         uvs: mesh.render.uvs,
@@ -736,7 +923,33 @@ pub fn read_rig(
         base_vertex,
         name: mesh.name,
     };
-    let rig = Rig { triangles: face.welded_triangles(), rest, pads, handles, cages, coordinates };
+    let triangles = face.welded_triangles();
+    // The fingerprints, before anything is built from the arrays: a renumbered
+    // accessor is reported as such, not as the odd cage it happens to make.
+    if let Some(fp) = fatpad.get("fingerprint") {
+        let stored = |key: &str| fp.get(key).and_then(Value::as_str);
+        if stored("face").is_some_and(|f| f != face_fingerprint(&rest, &triangles)) {
+            return Err(RigFileError::Stale {
+                reason: "the face's vertices or triangles changed after rigging".into(),
+            });
+        }
+        let arrays: Vec<CageArrays<'_>> = raw_cages
+            .iter()
+            .map(|(_, vertices, triangles, fixed)| CageArrays { vertices, triangles, fixed })
+            .collect();
+        if stored("data").is_some_and(|f| f != data_fingerprint(&pads, &arrays, &coordinates)) {
+            return Err(RigFileError::Stale {
+                reason: "the rig's accessors no longer hold the arrays written for it (an editor renumbered or changed them)".into(),
+            });
+        }
+    }
+    let mut cages = Vec::with_capacity(raw_cages.len());
+    for (name, vertices, triangles, fixed) in raw_cages {
+        let cage = Cage::new(TriMesh::new(vertices, triangles))
+            .map_err(|source| RigFileError::Green { cage: name.clone(), source })?;
+        cages.push(RigCage { name, cage, fixed });
+    }
+    let rig = Rig { triangles, rest, pads, handles, cages, coordinates };
     check_rig(&rig)?;
     Ok((face, rig))
 }
@@ -746,15 +959,16 @@ pub fn read_rig_glb(bytes: &[u8]) -> Result<(RiggedFace, Rig), RigFileError> {
     read_rig(bytes, &no_external)
 }
 
-/// The first mesh's morph targets, concatenated over its triangle primitives in
+/// Mesh `mesh`'s morph targets, concatenated over its triangle primitives in
 /// the importer's order; names from `mesh.extras.targetNames` (else `target <i>`).
 /// A target without `POSITION` offsets nothing.
-fn read_targets(
+pub(crate) fn read_targets(
     asset: &GltfAsset<'_>,
+    mesh: usize,
     extras: Option<&Value>,
     count: usize,
 ) -> Result<Vec<(String, Vec<DVec3>)>, RigFileError> {
-    let Some(mesh) = asset.root().meshes.first() else { return Ok(Vec::new()) };
+    let Some(mesh) = asset.root().meshes.get(mesh) else { return Ok(Vec::new()) };
     let kept: Vec<_> = mesh
         .primitives
         .iter()

@@ -207,8 +207,16 @@ fn large_arrays_are_accessors_not_json_lists() {
     let fatpad = &doc["meshes"][0]["extras"]["fatpad"];
     assert_eq!(fatpad["schema"], json!(RIG_SCHEMA));
     assert_eq!(fatpad["units"], json!("metres"));
-    assert!(fatpad["renderToWelded"].is_u64());
-    assert!(fatpad["baseVertexAccessor"].is_u64());
+    // Schema 2: the vertex maps are vertex attributes (editors keep them), not extras.
+    assert!(fatpad.get("renderToWelded").is_none() && fatpad.get("baseVertexAccessor").is_none());
+    let attributes = &doc["meshes"][0]["primitives"][0]["attributes"];
+    for name in ["_FATPAD_WELDED", "_FATPAD_BASE_VERTEX"] {
+        let a = &doc["accessors"][attributes[name].as_u64().expect(name) as usize];
+        assert_eq!((a["componentType"].clone(), a["type"].clone()), (json!(5126), json!("SCALAR")), "{name}");
+    }
+    for key in ["face", "data"] {
+        assert!(fatpad["fingerprint"][key].as_str().is_some_and(|f| f.starts_with("fnv1a64:")), "{key}");
+    }
     for key in ["vertices", "triangles", "fixed"] {
         assert!(fatpad["cages"][0][key].is_u64(), "cages[0].{key}");
     }
@@ -277,10 +285,12 @@ fn plain_gltf_and_faces_have_no_rig() {
     // What `fatpad face` writes: extras.fatpad without a schema.
     let face = edited(&fixture().glb, |d| {
         d["meshes"][0]["extras"] = json!({"fatpad": {"units": "metres", "baseVertexAccessor": 4}});
+        let a = d["meshes"][0]["primitives"][0]["attributes"].as_object_mut().expect("attributes");
+        a.remove("_FATPAD_WELDED");
     });
     assert!(matches!(read_rig_glb(&face), Err(RigFileError::NoRig)));
-    let newer = edited(&fixture().glb, |d| d["meshes"][0]["extras"]["fatpad"]["schema"] = json!(2));
-    assert!(matches!(read_rig_glb(&newer), Err(RigFileError::Schema { found: 2, expected: 1 })));
+    let newer = edited(&fixture().glb, |d| d["meshes"][0]["extras"]["fatpad"]["schema"] = json!(3));
+    assert!(matches!(read_rig_glb(&newer), Err(RigFileError::Schema { found: 3, expected: 2 })));
     // Not glTF at all.
     assert!(matches!(read_rig_glb(b"hello"), Err(RigFileError::Import(_))));
 }
@@ -308,17 +318,18 @@ fn broken_references_name_the_field() {
     assert_eq!(path, "coordinates[4].faces[0]");
     let short = case(&|f| f["coordinates"][4]["faces"] = json!([0]));
     assert!(
-        matches!(&short, Err(RigFileError::Accessor { path, .. }) if path == "coordinates[4].psi"),
+        matches!(&short, Err(RigFileError::Stale { reason }) if reason.contains("coordinates[4].psi")),
         "ψ no longer has vertices × faces values: {:?}",
         short.map(|_| ())
     );
-    let (path, _) = field_error(case(&|f| {
+    // One coordinates entry fewer: the stored arrays are no longer those written.
+    let dropped = case(&|f| {
         let last = f["coordinates"].as_array_mut().expect("array").pop();
         assert!(last.is_some());
-    }));
-    assert_eq!(path, "coordinates");
+    });
+    assert!(matches!(dropped, Err(RigFileError::Stale { .. })), "{:?}", dropped.map(|_| ()));
     let (path, _) = field_error(case(&|f| f["weldedVertexCount"] = json!(5)));
-    assert_eq!(path, "renderToWelded[5]");
+    assert_eq!(path, "_FATPAD_WELDED[5]");
     let (path, _) = field_error(case(&|f| f["weldedVertexCount"] = json!(1_000_000_000)));
     assert_eq!(path, "weldedVertexCount");
     let (path, reason) = field_error(case(&|f| {
@@ -327,34 +338,74 @@ fn broken_references_name_the_field() {
     assert_eq!((path.as_str(), reason.as_str()), ("pads", "missing"));
     let (path, _) = field_error(case(&|f| f["units"] = json!("cm")));
     assert_eq!(path, "units");
-    // The pad vertices of a lower pad, swapped with an upper one: coordinates fall outside.
-    let (path, reason) = field_error(case(&|f| f["pads"][2]["vertices"] = f["pads"][0]["vertices"].clone()));
+    // Accessor references that no longer hold what was written (an editor renumbered
+    // them): the rig is stale, whatever the array happens to look like.
+    let stale = |r: Result<(RiggedFace, Rig), RigFileError>| match r {
+        Err(RigFileError::Stale { reason }) => reason,
+        other => panic!("expected a stale rig, got {:?}", other.map(|_| ())),
+    };
+    let reason = stale(case(&|f| f["pads"][2]["vertices"] = f["pads"][0]["vertices"].clone()));
+    assert!(reason.contains("renumbered"), "{reason}");
+    let reason = stale(case(&|f| f["pads"][0]["vertices"] = json!(99_999)));
+    assert!(reason.contains("pads[0].vertices"), "{reason}");
+    let reason = stale(case(&|f| f["coordinates"][0]["phi"] = f["coordinates"][0]["vertices"].clone()));
+    assert!(reason.contains("coordinates[0].phi") && reason.contains("SCALAR FLOAT"), "{reason}");
+    let err = case(&|f| f["cages"][0]["vertices"] = f["cages"][1]["vertices"].clone())
+        .map(|_| ())
+        .expect_err("stale");
+    assert!(err.to_string().starts_with("the rig is stale: re-rig with `fatpad rig`"), "{err}");
+    // The vertex map attribute dropped, or the face edited after rigging.
+    let reason = stale(read_rig_glb(&edited(glb, |d| {
+        d["meshes"][0]["primitives"][0]["attributes"].as_object_mut().expect("a").remove("_FATPAD_WELDED");
+    })));
+    assert!(reason.contains("_FATPAD_WELDED"), "{reason}");
+    let reason = stale(read_rig_glb(&edited(glb, |d| {
+        d["meshes"][0]["extras"].as_object_mut().expect("extras").remove("fatpad");
+    })));
+    assert!(reason.contains("dropped the extras"), "{reason}");
+    let reason = stale(read_rig_glb(&edited(glb, |d| {
+        let t = d["meshes"][0]["primitives"][0]["indices"].as_u64().expect("indices") as usize;
+        let count = d["accessors"][t]["count"].as_u64().expect("count");
+        d["accessors"][t]["count"] = json!(count - 3);
+    })));
+    assert!(reason.contains("vertices or triangles changed"), "{reason}");
+
+    // Without fingerprints (a hand-made file), the same damage names the field.
+    let unprinted = |edit: &dyn Fn(&mut Value)| {
+        read_rig_glb(&edited(glb, |d| {
+            let f = &mut d["meshes"][0]["extras"]["fatpad"];
+            f.as_object_mut().expect("object").remove("fingerprint");
+            edit(d);
+        }))
+    };
+    let accessor = |r: Result<(RiggedFace, Rig), RigFileError>| match r {
+        Err(RigFileError::Accessor { path, accessor, reason }) => (path, accessor, reason),
+        Err(RigFileError::Stale { reason }) => (String::from("stale"), 0, reason),
+        other => panic!("expected an accessor error, got {:?}", other.map(|_| ())),
+    };
+    let (_, _, reason) =
+        accessor(unprinted(&|d| d["meshes"][0]["extras"]["fatpad"]["pads"][0]["vertices"] = json!(99_999)));
+    assert!(reason.contains("99999"), "{reason}");
+    let (path, _) = field_error(unprinted(&|d| {
+        let last = d["meshes"][0]["extras"]["fatpad"]["coordinates"].as_array_mut().expect("array").pop();
+        assert!(last.is_some());
+    }));
+    assert_eq!(path, "coordinates");
+    let (path, reason) = field_error(unprinted(&|d| {
+        let f = &mut d["meshes"][0]["extras"]["fatpad"];
+        f["pads"][2]["vertices"] = f["pads"][0]["vertices"].clone();
+    }));
     assert!(
         path.starts_with("pads[2].movable.vertices") || path.starts_with("coordinates[4].vertices"),
         "{path}: {reason}"
     );
-
-    // Accessors of the wrong kind or count, or missing.
-    let accessor = |r: Result<(RiggedFace, Rig), RigFileError>| match r {
-        Err(RigFileError::Accessor { path, accessor, reason }) => (path, accessor, reason),
-        other => panic!("expected an accessor error, got {:?}", other.map(|_| ())),
-    };
-    let (path, accessor_index, _) = accessor(case(&|f| f["pads"][0]["vertices"] = json!(99_999)));
-    assert_eq!((path.as_str(), accessor_index), ("pads[0].vertices", 99_999));
-    let (path, _, reason) =
-        accessor(case(&|f| f["coordinates"][0]["phi"] = f["coordinates"][0]["vertices"].clone()));
-    assert_eq!(path, "coordinates[0].phi");
-    assert!(reason.contains("SCALAR FLOAT"), "{reason}");
-    let (path, _, reason) = accessor(case(&|f| f["renderToWelded"] = f["pads"][0]["vertices"].clone()));
-    assert_eq!(path, "renderToWelded");
-    assert!(reason.contains("expected"), "{reason}");
     // A cage that is not closed: its triangles cut short.
-    let cut = edited(glb, |d| {
+    let cut = unprinted(&|d| {
         let i = d["meshes"][0]["extras"]["fatpad"]["cages"][1]["triangles"].as_u64().expect("index") as usize;
         let count = d["accessors"][i]["count"].as_u64().expect("count");
         d["accessors"][i]["count"] = json!(count - 3);
     });
-    assert!(matches!(read_rig_glb(&cut), Err(RigFileError::Green { cage, .. }) if cage == "lower"));
+    assert!(matches!(cut, Err(RigFileError::Green { cage, .. }) if cage == "lower"));
 }
 
 #[test]
@@ -388,7 +439,7 @@ fn the_writer_refuses_what_would_not_read_back() {
     assert_eq!(field(write(&flipped, rig)), "triangles");
     let mut short = face.clone();
     short.base_vertex = Some(vec![0; 3]);
-    assert_eq!(field(write(&short, rig)), "baseVertexAccessor");
+    assert_eq!(field(write(&short, rig)), "_FATPAD_BASE_VERTEX");
     let mut targets = face.clone();
     targets.targets = vec![("t".into(), vec![DVec3::ZERO; 3])];
     assert!(matches!(write(&targets, rig), Err(RigFileError::Export(_))));
@@ -485,4 +536,54 @@ fn edited_rig_numbers_never_panic() {
     assert!((50..1450).contains(&ok), "{ok} of 1500 edited files read");
     // The asset machinery itself still parses the original.
     assert!(GltfAsset::parse(glb, &no_external).is_ok());
+}
+
+/// The fixture as a schema 1 file: the vertex maps as u32 accessors named from the
+/// extras (`renderToWelded`, `baseVertexAccessor`), no attributes, no fingerprint.
+fn schema_1(glb: &[u8]) -> Vec<u8> {
+    let Fixture { face, .. } = fixture();
+    let len = u32::from_le_bytes([glb[12], glb[13], glb[14], glb[15]]) as usize;
+    let mut doc = json_of(glb);
+    let declared = doc["buffers"][0]["byteLength"].as_u64().expect("length") as usize;
+    let mut bin = glb[20 + len + 8..20 + len + 8 + declared].to_vec();
+    let mut push = |doc: &mut Value, values: &[u32]| {
+        bin.resize(bin.len().next_multiple_of(4), 0);
+        let view = doc["bufferViews"].as_array().expect("views").len();
+        doc["bufferViews"]
+            .as_array_mut()
+            .expect("views")
+            .push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": 4 * values.len()}));
+        bin.extend(values.iter().flat_map(|v| v.to_le_bytes()));
+        let accessors = doc["accessors"].as_array_mut().expect("accessors");
+        accessors.push(
+            json!({"bufferView": view, "componentType": 5125, "count": values.len(), "type": "SCALAR"}),
+        );
+        accessors.len() - 1
+    };
+    let welded = push(&mut doc, &face.render_to_welded);
+    let base = push(&mut doc, face.base_vertex.as_ref().expect("base"));
+    let f = &mut doc["meshes"][0]["extras"]["fatpad"];
+    f["schema"] = json!(1);
+    f["renderToWelded"] = json!(welded);
+    f["baseVertexAccessor"] = json!(base);
+    f.as_object_mut().expect("object").remove("fingerprint");
+    let a = doc["meshes"][0]["primitives"][0]["attributes"].as_object_mut().expect("attributes");
+    a.remove("_FATPAD_WELDED");
+    a.remove("_FATPAD_BASE_VERTEX");
+    doc["buffers"][0]["byteLength"] = json!(bin.len());
+    assemble_glb(doc.to_string().as_bytes(), Some(&bin)).expect("glb")
+}
+
+#[test]
+fn schema_1_files_still_read() {
+    let glb = &fixture().glb;
+    let old = schema_1(glb);
+    let (face1, rig1) = read_rig_glb(&old).expect("a schema 1 rig reads");
+    let (face2, rig2) = read_rig_glb(glb).expect("schema 2");
+    assert_eq!(face1, face2);
+    assert_eq!(rig1.rest, rig2.rest);
+    assert_eq!(rig1.coordinates, rig2.coordinates);
+    assert_eq!(json_of(&old)["meshes"][0]["extras"]["fatpad"]["schema"], json!(1));
+    // Writing it again gives schema 2, the same file as the fixture.
+    assert_eq!(write_rig_glb(&face1, &rig1).expect("rewrite"), *glb);
 }

@@ -8,7 +8,7 @@
 use fatpad_core::rig::GcBaseline;
 use fatpad_editor::Document;
 use fatpad_gltf::rig::{read_rig_glb, RigFileError, RiggedFace};
-use fatpad_gltf::GlbMesh;
+use fatpad_gltf::{PosedAs, SourceDocument};
 use glam::{DVec3, Vec3};
 
 /// Which deformation draws the pose: the paper's Fat Pad cages, or its baseline, one plain
@@ -47,6 +47,8 @@ pub struct OpenFace {
     gc: Option<GcBaseline>,
     /// The deformation in use.
     mode: Mode,
+    /// The whole rig file, which exports keep (material, names, expression units).
+    document: SourceDocument,
 }
 
 impl OpenFace {
@@ -54,6 +56,7 @@ impl OpenFace {
     /// everything is baked into the file.
     pub fn from_glb(bytes: &[u8]) -> Result<Self, RigFileError> {
         let (mut face, rig) = read_rig_glb(bytes)?;
+        let document = SourceDocument::parse(bytes, &fatpad_gltf::no_external)?;
         let rest: Vec<f32> = face.positions.iter().flat_map(|p| p.as_vec3().to_array()).collect();
         let mut welded_to_render: Vec<Vec<u32>> = vec![Vec::new(); rig.rest.len()];
         for (r, &w) in face.render_to_welded.iter().enumerate() {
@@ -97,6 +100,7 @@ impl OpenFace {
             source: face,
             gc: None,
             mode: Mode::FatPad,
+            document,
         })
     }
 
@@ -261,21 +265,27 @@ impl OpenFace {
         edges
     }
 
-    /// The posed face as a plain `.glb` (render vertices in file order, normals of the posed
-    /// surface, the file's UVs and name; no rig, no morph targets).
-    pub fn export_glb(&self) -> Result<Vec<u8>, fatpad_gltf::ExportError> {
-        let points = self.points();
-        let normals = fatpad_render::smooth_normals(&points, &self.triangles);
-        let mesh = GlbMesh {
-            positions: points.iter().map(|p| Vec3::from_array(*p).as_dvec3()).collect(),
-            triangles: self.triangles.clone(),
-            normals: Some(normals.iter().map(|n| Vec3::from_array(*n).as_dvec3()).collect()),
-            uvs: self.source.uvs.clone(),
-            name: Some(format!("{} (posed)", self.source.name.as_deref().unwrap_or("face"))),
-            extras: None,
-            targets: Vec::new(),
-        };
-        fatpad_gltf::write_glb(&mesh)
+    /// The posed face as `.glb`: the rig file's document (material, names, the expression
+    /// units as morph targets) with the pose baked into the base mesh; not a rig.
+    pub fn export_glb(&self) -> Result<Vec<u8>, RigFileError> {
+        self.export_glb_as(&PosedAs::Baked)
+    }
+
+    /// The posed face as `.glb`, baked or as a morph target named by `how` (rest base, the
+    /// rig kept, the pose a target of weight 1).
+    pub fn export_glb_as(&self, how: &PosedAs) -> Result<Vec<u8>, RigFileError> {
+        let face = RiggedFace { triangles: self.triangles.clone(), ..self.source.clone() };
+        Ok(fatpad_gltf::write_posed_glb(&self.document, &face, self.doc.rig(), &self.welded, how)?.glb)
+    }
+
+    /// A pose library as one `.glb` (`fatpad_gltf::write_library_glb`): this face with each
+    /// expression a named morph target and a named animation.
+    pub fn export_library_glb(
+        &self,
+        library: &fatpad_gltf::PoseLibrary,
+    ) -> Result<Vec<u8>, fatpad_gltf::LibraryError> {
+        let face = RiggedFace { triangles: self.triangles.clone(), ..self.source.clone() };
+        Ok(fatpad_gltf::library::write_library_document(&self.document, &face, self.doc.rig(), library)?.glb)
     }
 
     /// The posed face as OBJ text (render vertices in file order: `fatpad fit --target` reads it).
