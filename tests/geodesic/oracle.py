@@ -9,6 +9,7 @@ pygeodesic and with fatpad, then prints a table. Exits 1 if any distance differs
 by more than 1e-4 relative (absolute floor 1e-9 x mesh size).
 
     python3 tests/geodesic/oracle.py [--fatpad CMD] [--bench] [--repeat N] [--keep DIR] [MESH.obj ...]
+    python3 tests/geodesic/oracle.py --self-test   # the comparison alone (numpy only)
 
 --fatpad CMD   command printing one distance per line for `CMD MESH.obj --source V`
                (default: target/release/fatpad geodesic). Until the CLI exists:
@@ -134,7 +135,38 @@ def bench_fatpad(cmd, path, src, repeat):
     raise RuntimeError(f"no median_ms line in:\n{out}")
 
 
+def compare(got, ref, size):
+    """Per vertex: (bad mask, relative error). A vertex is bad unless its distance is
+    within tolerance of the reference or both are infinite; NaN anywhere is bad
+    (NaN compares false with everything, so "not within tolerance", never "not too
+    far off")."""
+    both_inf = np.isinf(ref) & np.isinf(got) & (np.sign(ref) == np.sign(got))
+    diff = np.where(both_inf, 0.0, np.abs(got - ref))
+    allowed = REL_TOL * np.where(np.isfinite(ref), ref, 0.0) + ABS_FLOOR * size
+    bad = ~(diff <= allowed) | np.isnan(got) | np.isnan(ref)
+    rel = np.where(both_inf, 0.0, diff / np.maximum(np.where(np.isfinite(ref), ref, 1.0), ABS_FLOOR * size))
+    rel = np.where(np.isnan(rel), np.inf, rel)
+    return bad, rel
+
+
+def self_test():
+    """The comparison itself: exact values pass, NaN, a lost inf and a far value fail."""
+    ref = np.array([0.0, 1.0, 2.0, np.inf])
+    ok, _ = compare(ref.copy(), ref, 1.0)
+    assert not ok.any(), ok
+    for k, v in [(1, np.nan), (3, np.nan), (3, 5.0), (2, np.inf), (1, 1.1), (0, -np.inf)]:
+        got = ref.copy()
+        got[k] = v
+        bad, rel = compare(got, ref, 1.0)
+        assert bad[k] and bad.sum() == 1, (k, v, bad)
+        assert rel.max() > REL_TOL, (k, v, rel)
+    print("oracle self-test: NaN, lost inf and far values are mismatches")
+
+
 def main():
+    if "--self-test" in sys.argv:
+        self_test()
+        return
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("meshes", nargs="*", help="extra OBJ files")
     ap.add_argument("--fatpad", default="target/release/fatpad geodesic")
@@ -180,12 +212,8 @@ def main():
             print(f"{name}: fatpad printed {got.shape[0]} distances, expected {ref.shape[0]}")
             failed = True
             continue
-        both_inf = np.isinf(ref) & np.isinf(got)
-        diff = np.where(both_inf, 0.0, np.abs(got - ref))
-        allowed = REL_TOL * np.where(np.isfinite(ref), ref, 0.0) + ABS_FLOOR * size
-        rel = np.where(both_inf, 0.0, diff / np.maximum(np.where(np.isfinite(ref), ref, 1.0), ABS_FLOOR * size))
-        bad = diff > allowed
-        worst = float(np.nanmax(rel)) if len(rel) else 0.0
+        bad, rel = compare(got, ref, size)
+        worst = float(np.max(rel)) if len(rel) else 0.0
         t_pg = t_fp = float("nan")
         if args.bench:
             runs = []

@@ -43,7 +43,7 @@ fn morph_targets(path: &Path, mesh: &ImportedMesh) -> Result<Vec<(String, Vec<DV
     if mesh.format == fatpad_gltf::MeshFormat::Obj {
         return Ok(Vec::new());
     }
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let bytes = fatpad_gltf::read_model_file(path)?;
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let resolve = move |uri: &str| fatpad_gltf::file_resolver(&base, uri);
     let asset = fatpad_gltf::GltfAsset::parse(&bytes, &resolve)?;
@@ -100,7 +100,7 @@ fn base_vertex_map(path: &Path, mesh: &ImportedMesh) -> Result<Vec<u32>> {
                 path.display()
             )
         })?;
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let bytes = fatpad_gltf::read_model_file(path)?;
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let resolve = move |uri: &str| fatpad_gltf::file_resolver(&base, uri);
     let asset = fatpad_gltf::GltfAsset::parse(&bytes, &resolve)?;
@@ -124,6 +124,7 @@ pub fn pad_specs(face: &FaceInput, template: &Template) -> Result<Vec<PadSpec>> 
         base_to_welded.insert(b, face.mesh.welded.original_to_welded[r]);
     }
     let mapped = template.to_face(&base_to_welded)?;
+    mapped.check_sides(&face.mesh.welded.mesh.positions)?;
     Ok(mapped
         .pads
         .iter()
@@ -149,10 +150,9 @@ pub fn bake_face(face: &FaceInput, template: &Template, params: &BakeParams) -> 
     let specs = pad_specs(face, template)?;
     let mesh: &TriMesh = &face.mesh.welded.mesh;
     let bar = Progress::new();
-    let started = Instant::now();
-    let rig = bake(mesh, &specs, params, &mut |stage, done, total| bar.update(stage, done, total))?;
-    bar.finish(started.elapsed().as_secs_f64());
-    Ok(rig)
+    let rig = bake(mesh, &specs, params, &mut |stage, done, total| bar.update(stage, done, total));
+    bar.finish();
+    Ok(rig?)
 }
 
 /// A terminal progress bar (indicatif), silent when stderr is not a terminal.
@@ -187,8 +187,16 @@ impl Progress {
         self.bar.set_position(done as u64);
     }
 
-    fn finish(&self, seconds: f64) {
+    fn finish(&self) {
         self.bar.finish_and_clear();
+    }
+}
+
+/// After the rig is written: the bake time on stderr, for a terminal only (a
+/// failure prints its one error line and nothing else).
+pub fn report_time(seconds: f64) {
+    use std::io::IsTerminal;
+    if std::io::stderr().is_terminal() {
         eprintln!("baked in {seconds:.2} s");
     }
 }

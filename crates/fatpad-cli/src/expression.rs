@@ -32,9 +32,7 @@ pub fn parse_unit_arg(arg: &str) -> Result<(String, f64), String> {
 
 /// Reads a rig file: its face and rig.
 pub fn read_rig(path: &Path) -> Result<(RiggedFace, fatpad_core::rig::Rig)> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    fatpad_gltf::rig::read_rig_glb(&bytes)
-        .with_context(|| format!("cannot read the rig of {}", path.display()))
+    crate::load_rig(path)
 }
 
 /// The face's render positions with `Σ weight × unit` added.

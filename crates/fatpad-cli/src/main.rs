@@ -4,6 +4,12 @@
 //! numbers are printed with Rust's shortest round-trip `f64` formatting (full
 //! precision), one record per line. Exit codes: 0 success, 2 bad input (one-line
 //! message on stderr), never a panic or a backtrace.
+//!
+//! Messages are a contract ([`report`]): on any failure exactly one line on
+//! stderr, `fatpad: error: …`, control characters escaped, echoed input cut to
+//! [`report::MAX_ECHO`] characters, each cause once; write errors (a full disk, `--help`
+//! into `/dev/full`) exit 2 like bad input. No command writes a non-finite number
+//! with exit 0 (`inf` beyond `geodesic --max-distance` is the one documented value).
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -18,6 +24,7 @@ use fatpad_gltf::ImportedMesh;
 
 mod bake;
 mod expression;
+mod report;
 mod face;
 mod fit;
 mod template;
@@ -25,6 +32,10 @@ mod template;
 #[derive(Parser)]
 #[command(name = "fatpad", version, about = "Fat Pad cages for facial posing: geometry tools")]
 struct Cli {
+    /// Decode budget per input file in MiB (default: max(64, 64 × the file's size in MiB),
+    /// at most 1024): what a file may make fatpad allocate for its decoded data.
+    #[arg(long, global = true, value_name = "MIB")]
+    decode_budget: Option<u64>,
     #[command(subcommand)]
     command: Command,
 }
@@ -134,33 +145,30 @@ enum Command {
 fn main() -> ExitCode {
     // A panic is a bug, not an answer: print one line, no backtrace.
     std::panic::set_hook(Box::new(|info| {
-        eprintln!("fatpad: internal error: {info}");
+        eprintln!("fatpad: internal error: {}", report::sanitize(&info.to_string()));
     }));
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) if !e.use_stderr() => {
-            // --help and --version: clap's own output, exit 0.
-            let _ = e.print();
-            return ExitCode::SUCCESS;
+            // --help and --version: clap's own text on stdout, exit 0 unless it cannot be written.
+            let mut stdout = std::io::stdout().lock();
+            let written = write!(stdout, "{}", e.render()).and_then(|()| stdout.flush());
+            return match written {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(err) if err.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+                Err(err) => report::fail(&format!("cannot write the help text: {err}")),
+            };
         }
-        Err(e) => {
-            // Usage errors get the same one-line form as every other bad input.
-            let text = e.render().to_string();
-            let first = text.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ");
-            eprintln!("fatpad: error: {first} (see `fatpad --help`)");
-            return ExitCode::from(2);
-        }
+        Err(e) => return report::fail(&format!("{} (see `fatpad --help`)", report::usage_line(&e))),
     };
+    fatpad_gltf::policy::set_decode_budget_override(cli.decode_budget.map(|m| m.saturating_mul(1 << 20)));
     let stdout = std::io::stdout();
     let mut out = BufWriter::new(stdout.lock());
     let result = run(cli.command, &mut out).and_then(|()| out.flush().map_err(anyhow::Error::from));
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("fatpad: error: {}", one_line(&e));
-            ExitCode::from(2)
-        }
+        Err(e) => report::fail(&report::one_line(&e)),
     }
 }
 
@@ -168,11 +176,6 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {
         c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
     })
-}
-
-/// The error and its causes on one line: "context: cause: cause".
-fn one_line(e: &anyhow::Error) -> String {
-    format!("{e:#}").replace('\n', " ")
 }
 
 fn run(command: Command, out: &mut impl Write) -> Result<()> {
@@ -215,6 +218,26 @@ fn load(path: &Path) -> Result<ImportedMesh> {
     fatpad_gltf::load_mesh(path).with_context(|| format!("cannot read {}", path.display()))
 }
 
+/// Reads a text input file (pose, points, template): regular files only, size-checked.
+pub(crate) fn read_text(path: &Path) -> Result<String> {
+    let bytes = fatpad_gltf::read_model_file(path)?;
+    String::from_utf8(bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))
+}
+
+/// Reads a rig file (`.glb`, `.gltf` with embedded or external buffers).
+pub(crate) fn load_rig(path: &Path) -> Result<(fatpad_gltf::RiggedFace, fatpad_core::rig::Rig)> {
+    fatpad_gltf::load_rig(path).with_context(|| format!("cannot read the rig of {}", path.display()))
+}
+
+/// Refuses a non-finite value, or a coordinate outside the supported range, before
+/// anything is written (`what` names it).
+fn check_finite(what: impl FnOnce() -> String, value: f64) -> Result<()> {
+    if !value.is_finite() {
+        bail!("{} is not finite ({value}): nothing written", what());
+    }
+    Ok(())
+}
+
 fn geodesic(path: &Path, sources: &[u32], max_distance: Option<f64>, out: &mut impl Write) -> Result<()> {
     if let Some(d) = max_distance {
         if d.is_nan() || d < 0.0 {
@@ -234,6 +257,13 @@ fn geodesic(path: &Path, sources: &[u32], max_distance: Option<f64>, out: &mut i
     let solver = GeodesicSolver::new(&mesh.welded.mesh)?;
     let field = solver.solve(&welded_sources, max_distance)?;
     let distances = field.distances();
+    for (v, &w) in map.iter().enumerate() {
+        let d = distances[w as usize];
+        // +inf is the documented "beyond --max-distance" (or unreachable); NaN never is.
+        if d.is_nan() || d < 0.0 {
+            bail!("the geodesic distance of vertex {v} came out as {d}: nothing written");
+        }
+    }
     for &w in map {
         writeln!(out, "{}", distances[w as usize])?;
     }
@@ -245,12 +275,14 @@ fn green(cage_path: &Path, points_path: &Path, out: &mut impl Write) -> Result<(
     let file = load(cage_path)?;
     let cage = Cage::new(TriMesh::new(file.file_positions.clone(), file.file_triangles.clone()))
         .with_context(|| format!("{} is not a usable cage", cage_path.display()))?;
-    let text = std::fs::read_to_string(points_path)
-        .with_context(|| format!("cannot read {}", points_path.display()))?;
+    let text = read_text(points_path)?;
     let points = parse_points(&text).with_context(|| format!("in {}", points_path.display()))?;
     let mut line = String::new();
-    for p in points {
+    for (i, p) in points.into_iter().enumerate() {
         let c = cage.coordinates(p)?;
+        for (k, v) in c.phi.iter().chain(c.psi.iter()).enumerate() {
+            check_finite(|| format!("coordinate {k} of point {}", i + 1), *v)?;
+        }
         line.clear();
         for (k, v) in c.phi.iter().chain(c.psi.iter()).enumerate() {
             if k > 0 {
@@ -281,6 +313,10 @@ fn parse_points(text: &str) -> Result<Vec<DVec3>> {
             if !xyz[k].is_finite() {
                 bail!("line {}: coordinate `{f}` is not finite", n + 1);
             }
+            let limit = fatpad_core::mesh::MAX_COORDINATE;
+            if xyz[k].abs() > limit {
+                bail!("line {}: coordinate `{f}` is beyond ±{limit:e}, the supported range", n + 1);
+            }
         }
         points.push(DVec3::from_array(xyz));
     }
@@ -291,6 +327,9 @@ fn hausdorff(a_path: &Path, b_path: &Path, json: bool, out: &mut impl Write) -> 
     let a = load(a_path)?;
     let b = load(b_path)?;
     let r = fatpad_core::hausdorff::hausdorff(&a.welded.mesh, &b.welded.mesh)?;
+    for (name, v) in [("rms", r.rms), ("max", r.max), ("a_to_b mean", r.a_to_b.mean), ("b_to_a mean", r.b_to_a.mean)] {
+        check_finite(|| format!("the Hausdorff {name}"), v)?;
+    }
     if json {
         let one = |w: &fatpad_core::hausdorff::OneWayDistance| serde_json::json!({"rms": w.rms, "max": w.max, "mean": w.mean, "max_vertex": w.max_vertex});
         let v = serde_json::json!({
@@ -367,18 +406,25 @@ fn bake_command(
     params: &fatpad_core::rig::BakeParams,
     out: &mut impl Write,
 ) -> Result<()> {
+    let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if ext != "glb" {
+        bail!("output {} must end in .glb: bake writes a binary glTF rig", output.display());
+    }
     let template = match template {
         Some(p) => template::Template::load(p)?,
         None => template::Template::hm08()?,
     };
     let face = bake::load_face(face_path)?;
+    let started = std::time::Instant::now();
     let rig = bake::bake_face(&face, &template, params)?;
+    let seconds = started.elapsed().as_secs_f64();
     let rigged = fatpad_gltf::rig::RiggedFace {
         targets: face.targets.clone(),
         ..fatpad_gltf::rig::RiggedFace::from_imported(&face.mesh, Some(face.base_vertex.clone()))
     };
     let bytes = fatpad_gltf::rig::write_rig_glb(&rigged, &rig)?;
     std::fs::write(output, &bytes).with_context(|| format!("cannot write {}", output.display()))?;
+    bake::report_time(seconds);
     let pairs: usize = rig.coordinates.iter().map(|c| c.vertices.len()).sum();
     writeln!(
         out,
@@ -395,7 +441,7 @@ fn bake_command(
 
 /// Reads `{"handles": {"NAME": [dx, dy, dz]}}`.
 fn read_pose(path: &Path) -> Result<fatpad_core::rig::Pose> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = read_text(path)?;
     parse_pose(&text).with_context(|| format!("in {}", path.display()))
 }
 
@@ -412,15 +458,17 @@ fn parse_pose(text: &str) -> Result<fatpad_core::rig::Pose> {
             .filter(|a| a.len() == 3)
             .and_then(|a| a.iter().map(|x| x.as_f64()).collect::<Option<Vec<f64>>>())
             .with_context(|| format!("handle `{name}`: expected [dx, dy, dz] numbers"))?;
+        let limit = fatpad_core::mesh::MAX_COORDINATE;
+        if let Some(d) = xyz.iter().find(|d| !d.is_finite() || d.abs() > limit) {
+            bail!("handle `{name}`: offset {d:e} is beyond ±{limit:e} model units, the supported range");
+        }
         pose.offsets.insert(name.clone(), DVec3::new(xyz[0], xyz[1], xyz[2]));
     }
     Ok(pose)
 }
 
 fn pose_command(rig_path: &Path, pose_path: &Path, output: &Path, mode: PoseMode) -> Result<()> {
-    let bytes = std::fs::read(rig_path).with_context(|| format!("cannot read {}", rig_path.display()))?;
-    let (face, rig) = fatpad_gltf::rig::read_rig_glb(&bytes)
-        .with_context(|| format!("cannot read the rig of {}", rig_path.display()))?;
+    let (face, rig) = load_rig(rig_path)?;
     let pose = read_pose(pose_path)?;
     let welded = match mode {
         PoseMode::Fatpad => rig.deform(&pose)?,
@@ -445,6 +493,19 @@ fn write_mesh(
     uvs: Option<Vec<[f64; 2]>>,
 ) -> Result<()> {
     let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if !matches!(ext.as_str(), "obj" | "glb") {
+        bail!("output {} must end in .obj or .glb", output.display());
+    }
+    let limit = fatpad_core::mesh::MAX_COORDINATE;
+    if let Some((v, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite() || p.abs().max_element() > limit) {
+        bail!(
+            "vertex {v} of the result is at ({}, {}, {}), outside ±{limit:e} model units: nothing written to {}",
+            p.x,
+            p.y,
+            p.z,
+            output.display()
+        );
+    }
     let bytes = match ext.as_str() {
         "obj" => fatpad_gltf::write_obj(positions, triangles).into_bytes(),
         "glb" => {
@@ -476,9 +537,7 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
     if !has_rig {
         return Ok(None);
     }
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let (_, rig) = fatpad_gltf::rig::read_rig_glb(&bytes)
-        .with_context(|| format!("cannot read the rig of {}", path.display()))?;
+    let (_, rig) = load_rig(path)?;
     let skin = TriMesh::new(rig.rest.clone(), rig.triangles.clone());
     let mut cages = Vec::new();
     let mut lines = vec![format!("rig         {} pads, {} handles", rig.pads.len(), rig.handles.len())];

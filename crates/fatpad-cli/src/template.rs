@@ -108,6 +108,13 @@ impl Template {
         let mut handles: HashMap<&str, (&HandleTemplate, &PadTemplate)> = HashMap::new();
         for pad in &self.pads {
             ensure!(pads.insert(pad.name.as_str()), "duplicate pad name {}", pad.name);
+            let named = name_side(&pad.name);
+            ensure!(
+                named == pad.side,
+                "pad {}: its name says side {named:?} but it is marked side {:?}",
+                pad.name,
+                pad.side
+            );
             ensure!(!pad.vertices.is_empty(), "pad {} has no vertices", pad.name);
             let set: HashSet<u32> = pad.vertices.iter().copied().collect();
             ensure!(set.len() == pad.vertices.len(), "pad {} lists a vertex twice", pad.name);
@@ -189,14 +196,45 @@ impl Template {
                 twin.name
             );
             for h in &pad.handles {
-                let tv = handles[h.twin.as_str()];
+                let tv = *handles.get(h.twin.as_str()).with_context(|| format!("handle {}: no twin", h.name))?;
                 ensure!(
-                    mirror[h.vertex as usize] == tv,
+                    mirror.get(h.vertex as usize) == Some(&tv),
                     "handle {}: vertex {} does not mirror onto its twin's {tv}",
                     h.name,
                     h.vertex
                 );
             }
+        }
+        Ok(())
+    }
+
+    /// Checks the sides against a face (welded indices, after [`Template::to_face`]):
+    /// every `L` pad lies on the face's +X half and every `R` pad on its −X half, the
+    /// halves split by the face's mirror plane (x = the middle of its bounding box).
+    /// A template with left and right swapped fails here, naming the first pad.
+    pub fn check_sides(&self, positions: &[fatpad_core::DVec3]) -> Result<()> {
+        let (lo, hi) = positions
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
+        let mid = 0.5 * (lo + hi);
+        for pad in &self.pads {
+            if pad.side == Side::M {
+                continue;
+            }
+            let xs: Vec<f64> = pad.vertices.iter().filter_map(|&v| positions.get(v as usize).map(|p| p.x)).collect();
+            ensure!(!xs.is_empty(), "pad {} has no vertex on the face", pad.name);
+            let mean = xs.iter().sum::<f64>() / xs.len() as f64 - mid;
+            let (want, ok) = match pad.side {
+                Side::L => ("+X (the face's left)", mean > 0.0),
+                _ => ("−X (the face's right)", mean < 0.0),
+            };
+            ensure!(
+                ok,
+                "pad {} (side {:?}) lies on the wrong half of the face: its mean x is {mean:+.4} from the mirror \
+                 plane, expected {want}; are left and right swapped?",
+                pad.name,
+                pad.side
+            );
         }
         Ok(())
     }
@@ -252,6 +290,36 @@ impl Template {
             indices: "welded face vertex indices".into(),
             pads,
         })
+    }
+}
+
+/// Fuzzing entry (`fuzz/`, target `template_json`, and the stable replay of
+/// `tests/fuzz-corpus/template_json/` below): parse and validate, then map onto an
+/// identity face and check sides and mirror symmetry. Never panics.
+pub fn fuzz_entry(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok(t) = Template::from_json(text) else { return };
+    let identity: HashMap<u32, u32> = (0..HM08_BASE_VERTICES).map(|v| (v, v)).collect();
+    if let Ok(face) = t.to_face(&identity) {
+        // A synthetic face: vertex v at x = v − half (left half is +X).
+        let half = f64::from(HM08_BASE_VERTICES / 2);
+        let positions: Vec<fatpad_core::DVec3> =
+            (0..HM08_BASE_VERTICES).map(|v| fatpad_core::DVec3::new(f64::from(v) - half, 0.0, 0.0)).collect();
+        let _ = face.check_sides(&positions);
+    }
+    let mirror: Vec<u32> = (0..HM08_BASE_VERTICES).collect();
+    let _ = t.check_mirror(&mirror);
+}
+
+/// The side a name says: an `L` part (`upperLip.L.corner`) is L, an `R` part R, else M.
+pub fn name_side(name: &str) -> Side {
+    let parts: Vec<&str> = name.split('.').collect();
+    if parts.contains(&"L") {
+        Side::L
+    } else if parts.contains(&"R") {
+        Side::R
+    } else {
+        Side::M
     }
 }
 
@@ -381,7 +449,12 @@ mod tests {
         let dir = crate::face::default_anny_dir(None);
         let path = dir.join("anny/data/mpfb2/mesh_metadata/hm08.mirror");
         let Ok(text) = std::fs::read_to_string(&path) else {
-            eprintln!("skipping the vertex mirror check: {} not found", path.display());
+            let msg = format!(
+                "SKIPPED: the template's vertex mirror check needs {} (scripts/face/fetch-anny.sh)",
+                path.display()
+            );
+            assert!(std::env::var("CI").as_deref() != Ok("true"), "{msg}; CI=true forbids skipping");
+            eprintln!("\n!!!!!!!! {msg} !!!!!!!!\n");
             return;
         };
         let mut mirror: Vec<u32> = (0..HM08_BASE_VERTICES).collect();
@@ -392,6 +465,22 @@ mod tests {
             }
         }
         t.check_mirror(&mirror).expect("mirror-symmetric");
+    }
+
+    #[test]
+    fn fuzz_corpus_replays() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fuzz-corpus/template_json");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).expect("tests/fuzz-corpus/template_json") {
+            let path = entry.expect("entry").path();
+            if path.file_name().is_some_and(|f| f == "README.md") {
+                continue;
+            }
+            let bytes = std::fs::read(&path).expect("corpus file");
+            assert!(std::panic::catch_unwind(|| fuzz_entry(&bytes)).is_ok(), "{} panics", path.display());
+            n += 1;
+        }
+        assert!(n > 0, "the template corpus is empty");
     }
 
     #[test]

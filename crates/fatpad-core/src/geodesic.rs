@@ -88,7 +88,21 @@ pub enum GeodesicError {
         /// What was expected.
         expected: &'static str,
     },
+    /// The propagation processed more events than its work bound
+    /// ([`GeodesicSolver::work_limit`]) without finishing: geometry the algorithm
+    /// cannot resolve (extreme scales), not a result.
+    #[error("the geodesic propagation did not finish within {limit} events (work bound)")]
+    WorkLimit {
+        /// The bound.
+        limit: u64,
+    },
 }
+
+/// Work bound per mesh edge: events a solve may process, per edge, on top of
+/// [`WORK_BASE`]. Real meshes need tens per edge (about 40 windows per vertex).
+pub const WORK_PER_EDGE: u64 = 1000;
+/// Events every solve may process whatever the mesh size.
+pub const WORK_BASE: u64 = 1_000_000;
 
 /// An undirected edge `v[0] < v[1]` and the first two triangles on it.
 #[derive(Clone, Copy, Debug)]
@@ -161,6 +175,8 @@ pub struct GeodesicSolver {
     emissions: Vec<Emission>,
     /// Key width of one bucket of the propagation queue.
     bucket_width: f64,
+    /// Events a solve may process before it gives up with [`GeodesicError::WorkLimit`].
+    work_limit: u64,
 }
 
 impl GeodesicSolver {
@@ -301,7 +317,20 @@ impl GeodesicSolver {
         }
         let mean_len = table.edges.iter().map(|e| e.len).sum::<f64>() / table.edges.len().max(1) as f64;
         let bucket_width = mean_len / 64.0;
-        Ok(Self { table: Arc::new(table), faces, pseudo, emit_offsets, emissions, bucket_width })
+        let work_limit = WORK_BASE.saturating_add(WORK_PER_EDGE.saturating_mul(table.edges.len() as u64));
+        Ok(Self { table: Arc::new(table), faces, pseudo, emit_offsets, emissions, bucket_width, work_limit })
+    }
+
+    /// The work bound of a solve: queue events processed before it stops with
+    /// [`GeodesicError::WorkLimit`] (default [`WORK_BASE`] + [`WORK_PER_EDGE`] × edges).
+    pub fn work_limit(&self) -> u64 {
+        self.work_limit
+    }
+
+    /// Sets the work bound (see [`GeodesicSolver::work_limit`]).
+    pub fn with_work_limit(mut self, events: u64) -> Self {
+        self.work_limit = events;
+        self
     }
 
     /// Number of vertices of the mesh.
@@ -339,7 +368,9 @@ impl GeodesicSolver {
             run.dist[s as usize] = 0.0;
             run.heap.push(Event { key: 0.0, id: s, gen: VERTEX_EVENT, win: Window::default() });
         }
-        run.run();
+        if !run.run(self.work_limit) {
+            return Err(GeodesicError::WorkLimit { limit: self.work_limit });
+        }
         Ok(run.into_field())
     }
 }
@@ -871,8 +902,14 @@ impl<'a> Propagation<'a> {
         }
     }
 
-    fn run(&mut self) {
+    /// Propagates until the queue is empty (true) or `limit` events were processed (false).
+    fn run(&mut self, limit: u64) -> bool {
+        let mut events = 0u64;
         while let Some(ev) = self.heap.pop() {
+            events += 1;
+            if events > limit {
+                return false;
+            }
             if ev.gen == VERTEX_EVENT {
                 let v = ev.id as usize;
                 // The queue may have raised the key by round-off, so read the
@@ -888,6 +925,7 @@ impl<'a> Propagation<'a> {
                 self.propagate(&ev.win);
             }
         }
+        true
     }
 
     /// Lowers the distance of vertex `v` to `d` if shorter; a pseudo-source then
@@ -1242,6 +1280,30 @@ mod tests {
 
     fn solve(mesh: &TriMesh, sources: &[u32]) -> Vec<f64> {
         geodesic_distances(mesh, sources, None).expect("solvable")
+    }
+
+    #[test]
+    fn the_work_bound_stops_a_solve_and_the_default_is_far_above_real_work() {
+        let mesh = shapes::grid(21, 21, 1.0, 0.3, 7);
+        let solver = GeodesicSolver::new(&mesh).expect("valid");
+        assert!(solver.work_limit() >= WORK_BASE);
+        assert!(solver.solve(&[0], None).is_ok());
+        let tight = solver.clone().with_work_limit(50);
+        assert!(matches!(tight.solve(&[0], None), Err(GeodesicError::WorkLimit { limit: 50 })));
+    }
+
+    #[test]
+    fn extreme_scales_are_refused_before_propagating() {
+        // The hostile inputs of issue 12: a 9-vertex grid at 1e78 never finished,
+        // at 1e200 printed inf, at 1e-100 printed 0.
+        for scale in [1e78, 1e200, 1e-100, 1e6] {
+            let mut mesh = shapes::grid(3, 3, 1.0, 0.0, 0);
+            for p in &mut mesh.positions {
+                *p *= scale;
+            }
+            let e = GeodesicSolver::new(&mesh).map(|_| ()).expect_err("refused");
+            assert!(matches!(e, GeodesicError::InvalidMesh(_)), "{scale}: {e}");
+        }
     }
 
     fn assert_euclidean(mesh: &TriMesh, source: u32) {

@@ -60,6 +60,27 @@ pub enum MeshError {
         /// The repeated vertex.
         vertex: u32,
     },
+    /// A coordinate beyond [`MAX_COORDINATE`]: no face is that large, and the
+    /// algorithms' squared distances would lose all precision or overflow.
+    #[error(
+        "vertex {vertex} has a coordinate {value:e} beyond ±{limit:e} model units (the supported range)"
+    )]
+    CoordinateOutOfRange {
+        /// Vertex number.
+        vertex: usize,
+        /// The coordinate.
+        value: f64,
+        /// [`MAX_COORDINATE`].
+        limit: f64,
+    },
+    /// The bounding box is (nearly) a point: its diagonal is below [`MIN_EXTENT`].
+    #[error("the mesh's bounding box is degenerate: its diagonal is {diagonal:e} model units (at least {min:e} needed)")]
+    DegenerateBounds {
+        /// The bounding box diagonal.
+        diagonal: f64,
+        /// [`MIN_EXTENT`].
+        min: f64,
+    },
     /// A vertex index does not exist (a query, not the mesh, is at fault).
     #[error("vertex {vertex} does not exist: the mesh has {vertex_count} vertices")]
     NoSuchVertex {
@@ -126,6 +147,15 @@ impl std::fmt::Display for MeshWarning {
 /// 1e-12 flags collinear and coincident points while a sliver of 1e-6 rad stays legal.
 pub const DEGENERATE_RELATIVE_AREA: f64 = 1e-12;
 
+/// The largest coordinate magnitude a mesh may have, in model units (metres for a
+/// face: 100 km). Beyond it squared distances lose their precision and geodesic
+/// windows, Green coordinates and Hausdorff distances stop being meaningful.
+pub const MAX_COORDINATE: f64 = 1e5;
+
+/// The smallest bounding-box diagonal a mesh may have, in model units (a micrometre
+/// for a face in metres): below it every triangle is numerically a point.
+pub const MIN_EXTENT: f64 = 1e-6;
+
 impl TriMesh {
     /// A mesh from positions and triangles, unchecked; call [`TriMesh::validate`].
     pub fn new(positions: Vec<DVec3>, triangles: Vec<[u32; 3]>) -> Self {
@@ -138,7 +168,9 @@ impl TriMesh {
     }
 
     /// Checks what would make the algorithms fail (typed errors) and collects
-    /// what they tolerate (warnings). Never panics.
+    /// what they tolerate (warnings). Never panics. Errors: empty, non-finite or
+    /// out-of-range coordinates (|x| > [`MAX_COORDINATE`]), a bounding box whose
+    /// diagonal is below [`MIN_EXTENT`], indices out of range, repeated corners.
     pub fn validate(&self) -> Result<Vec<MeshWarning>, MeshError> {
         if self.positions.is_empty() || self.triangles.is_empty() {
             return Err(MeshError::Empty { vertices: self.positions.len(), triangles: self.triangles.len() });
@@ -146,6 +178,15 @@ impl TriMesh {
         for (vertex, p) in self.positions.iter().enumerate() {
             if !p.is_finite() {
                 return Err(MeshError::NonFinitePosition { vertex, x: p.x, y: p.y, z: p.z });
+            }
+            if let Some(&value) = p.to_array().iter().find(|c| c.abs() > MAX_COORDINATE) {
+                return Err(MeshError::CoordinateOutOfRange { vertex, value, limit: MAX_COORDINATE });
+            }
+        }
+        if let Some((lo, hi)) = self.bounds() {
+            let diagonal = (hi - lo).length();
+            if !(diagonal >= MIN_EXTENT) {
+                return Err(MeshError::DegenerateBounds { diagonal, min: MIN_EXTENT });
             }
         }
         let n = self.positions.len();
@@ -338,6 +379,19 @@ impl Topology {
 mod tests {
     use super::*;
     use crate::shapes;
+
+    #[test]
+    fn coordinates_beyond_the_range_and_point_like_meshes_are_refused() {
+        let tri = |s: f64| TriMesh::new(vec![DVec3::ZERO, DVec3::X * s, DVec3::Y * s], vec![[0, 1, 2]]);
+        assert!(tri(1.0).validate().is_ok());
+        assert!(tri(MAX_COORDINATE).validate().is_ok());
+        assert!(matches!(
+            tri(2.0 * MAX_COORDINATE).validate(),
+            Err(MeshError::CoordinateOutOfRange { vertex: 1, .. })
+        ));
+        assert!(matches!(tri(1e-100).validate(), Err(MeshError::DegenerateBounds { .. })));
+        assert!(tri(10.0 * MIN_EXTENT).validate().is_ok());
+    }
 
     #[test]
     fn weld_merges_seam_duplicates_and_keeps_order() {

@@ -384,25 +384,29 @@ mod tests {
     }
 
     #[test]
-    fn history_keeps_at_least_two_hundred_steps_of_two_hundred_fifty_drags() {
+    fn history_keeps_exactly_the_last_256_drags_of_300() {
+        let drags: u32 = HISTORY_LIMIT as u32 + 44;
         let mut doc = Document::new(rig());
         let h = handle(&doc, "brow.L.outer");
         let start = doc.skin_point(h).expect("handle");
-        for i in 0..250 {
+        for i in 0..drags {
             doc.begin_drag(h).expect("handle");
             let y = 1e-5 * f64::from(i + 1);
             doc.drag_to(h, start + DVec3::new(0.0, y, 0.0)).expect("finite");
             doc.end_drag(h);
+            // The cap is reached and then held.
+            assert_eq!(doc.history().undo_len(), (i as usize + 1).min(HISTORY_LIMIT));
         }
-        assert_eq!(doc.history().undo_len(), 250.min(HISTORY_LIMIT));
+        assert_eq!(doc.history().undo_len(), HISTORY_LIMIT);
         let mut undone = 0;
         while doc.undo() {
             undone += 1;
         }
-        assert!(undone >= 200, "{undone} undo steps");
-        // The oldest steps were dropped: the pose is the one after drag 250 − undone.
-        let expected = start.y + 1e-5 * f64::from(250 - undone);
+        assert_eq!(undone, HISTORY_LIMIT, "exactly the cap can be undone");
+        // The oldest steps were dropped: the pose is the one after drag `drags − 256`.
+        let expected = start.y + 1e-5 * f64::from(drags - HISTORY_LIMIT as u32);
         assert!((doc.skin_point(h).expect("handle").y - expected).abs() < 1e-9);
+        assert_ne!(doc.deform(), doc.rig().rest, "the first 44 drags are not undoable");
     }
 
     #[test]

@@ -1,12 +1,28 @@
 //! Reading glTF accessors with checked arithmetic: every offset, stride and count
 //! is bounds-checked against its buffer view, so a malformed file gives an
-//! [`ImportError`] instead of a panic.
+//! [`ImportError`] instead of a panic. Each decode is charged to the file's
+//! decode budget ([`crate::policy`]) before anything is allocated.
+//!
+//! This module knows nothing of how buffers are found: the asset hands it bytes
+//! through [`Source`] (so `import.rs` depends on it, not the other way round).
 
 use gltf::json::accessor::{ComponentType, GenericComponentType, IndexComponentType, Type};
 use gltf::json::validation::Checked;
+use gltf::json::Root;
 
-use crate::import::GltfAsset;
 use crate::ImportError;
+
+/// What accessor decoding needs from an asset: its JSON, buffer view bytes, and
+/// the decode budget.
+pub(crate) trait Source {
+    /// The glTF document.
+    fn root(&self) -> &Root;
+    /// The bytes of buffer view `view` and its byte stride, checked against its
+    /// buffer; `accessor` names the referring accessor in errors.
+    fn view_bytes(&self, view: usize, accessor: usize) -> Result<(&[u8], Option<usize>), ImportError>;
+    /// Charges `bytes` of decoded data for accessor `accessor` (once per accessor).
+    fn charge_accessor(&self, accessor: usize, bytes: u64) -> Result<(), ImportError>;
+}
 
 /// Accessors without a buffer view are zero-filled (then patched by sparse data);
 /// their count comes from the JSON alone, so it is capped to keep a corrupt count
@@ -101,154 +117,120 @@ fn to_usize(v: u64) -> Option<usize> {
     usize::try_from(v).ok()
 }
 
-impl GltfAsset<'_> {
-    /// The bytes of buffer view `view` and its byte stride, checked against its buffer.
-    fn view_bytes(&self, view: usize, accessor: usize) -> Result<(&[u8], Option<usize>), ImportError> {
-        let root = self.root();
-        let v = root.buffer_views.get(view).ok_or_else(|| ImportError::BrokenReference {
-            from: format!("accessor {accessor}"),
-            kind: "buffer view",
-            index: view,
-            count: root.buffer_views.len(),
-        })?;
-        let buffer_index = v.buffer.value();
-        let buffer = self.buffer(buffer_index, &format!("buffer view {view}"))?;
-        let start = v.byte_offset.map_or(Some(0), |o| to_usize(o.0));
-        let end = start.zip(to_usize(v.byte_length.0)).and_then(|(s, l)| s.checked_add(l));
-        match (start, end) {
-            (Some(start), Some(end)) if end <= buffer.len() => {
-                Ok((&buffer[start..end], v.byte_stride.map(|s| s.0)))
-            }
-            _ => Err(ImportError::InvalidAccessor {
-                accessor,
-                reason: format!(
-                    "buffer view {view} (offset {}, length {}) runs past the end of buffer \
-                     {buffer_index} ({} bytes)",
-                    v.byte_offset.map_or(0, |o| o.0),
-                    v.byte_length.0,
-                    buffer.len()
-                ),
-            }),
-        }
+/// Reads accessor `index` of `src` as f64 values. `from` names the referring element
+/// for the error when the accessor does not exist.
+pub(crate) fn read_accessor(src: &impl Source, index: usize, from: &str) -> Result<AccessorData, ImportError> {
+    let root = src.root();
+    let a = root.accessors.get(index).ok_or_else(|| ImportError::BrokenReference {
+        from: from.to_string(),
+        kind: "accessor",
+        index,
+        count: root.accessors.len(),
+    })?;
+    let err = |reason: String| ImportError::InvalidAccessor { accessor: index, reason };
+    let Checked::Valid(ty) = a.type_ else {
+        return Err(err("unknown type".into()));
+    };
+    let Checked::Valid(GenericComponentType(ct)) = a.component_type else {
+        return Err(err("unknown componentType".into()));
+    };
+    if a.normalized && matches!(ct, ComponentType::F32 | ComponentType::U32) {
+        return Err(err("normalized is not allowed for FLOAT or UNSIGNED_INT".into()));
     }
-
-    /// Reads accessor `index` as f64 values. `from` names the referring element
-    /// for the error when the accessor does not exist.
-    pub(crate) fn read_accessor_from(&self, index: usize, from: &str) -> Result<AccessorData, ImportError> {
-        let root = self.root();
-        let a = root.accessors.get(index).ok_or_else(|| ImportError::BrokenReference {
-            from: from.to_string(),
-            kind: "accessor",
-            index,
-            count: root.accessors.len(),
-        })?;
-        let err = |reason: String| ImportError::InvalidAccessor { accessor: index, reason };
-        let Checked::Valid(ty) = a.type_ else {
-            return Err(err("unknown type".into()));
-        };
-        let Checked::Valid(GenericComponentType(ct)) = a.component_type else {
-            return Err(err("unknown componentType".into()));
-        };
-        if a.normalized && matches!(ct, ComponentType::F32 | ComponentType::U32) {
-            return Err(err("normalized is not allowed for FLOAT or UNSIGNED_INT".into()));
-        }
-        if matches!(ty, Type::Mat2 | Type::Mat3 | Type::Mat4) && ct.size() < 4 {
-            // Matrix columns of 1- and 2-byte components are padded to 4 bytes.
-            return Err(ImportError::Unsupported {
-                what: format!("accessor {index}: {} with {}-byte components", type_name(ty), ct.size()),
-            });
-        }
-        let components = ty.multiplicity();
-        let element = components * ct.size();
-        let count = to_usize(a.count.0).ok_or_else(|| err(format!("count {} is too large", a.count.0)))?;
-        let mut values = match a.buffer_view {
-            Some(view) => {
-                let (data, stride) = self.view_bytes(view.value(), index)?;
-                let stride = stride.unwrap_or(element);
-                if stride < element {
-                    return Err(err(format!(
-                        "byteStride {stride} is smaller than an element ({element} bytes)"
-                    )));
-                }
-                let offset = a.byte_offset.map_or(Some(0), |o| to_usize(o.0));
-                let end = offset.and_then(|o| span_end(o, stride, count, element));
-                let (Some(offset), Some(end)) = (offset, end) else {
-                    return Err(err("byteOffset and count overflow".into()));
-                };
-                if end > data.len() {
-                    return Err(err(format!(
-                        "{count} elements from byte {offset} (stride {stride}) need {end} bytes but \
-                         buffer view {} has {}",
-                        view.value(),
-                        data.len()
-                    )));
-                }
-                let mut values = Vec::with_capacity(count * components);
-                for i in 0..count {
-                    let base = offset + i * stride;
-                    for c in 0..components {
-                        values.push(component(data, base + c * ct.size(), ct, a.normalized));
-                    }
-                }
-                values
+    if matches!(ty, Type::Mat2 | Type::Mat3 | Type::Mat4) && ct.size() < 4 {
+        // Matrix columns of 1- and 2-byte components are padded to 4 bytes.
+        return Err(ImportError::Unsupported {
+            what: format!("accessor {index}: {} with {}-byte components", type_name(ty), ct.size()),
+        });
+    }
+    let components = ty.multiplicity();
+    let element = components * ct.size();
+    let count = to_usize(a.count.0).ok_or_else(|| err(format!("count {} is too large", a.count.0)))?;
+    // Decoded size, charged before anything is allocated (zero-filled ones too).
+    let decoded = (count as u64).checked_mul(components as u64 * 8);
+    let decoded = decoded.ok_or_else(|| err(format!("count {count} is too large")))?;
+    src.charge_accessor(index, decoded)?;
+    let mut values = match a.buffer_view {
+        Some(view) => {
+            let (data, stride) = src.view_bytes(view.value(), index)?;
+            let stride = stride.unwrap_or(element);
+            if stride < element {
+                return Err(err(format!(
+                    "byteStride {stride} is smaller than an element ({element} bytes)"
+                )));
             }
-            None => {
-                if count > MAX_ZERO_FILLED_ELEMENTS {
-                    return Err(err(format!(
-                        "count {count} without a buffer view exceeds {MAX_ZERO_FILLED_ELEMENTS}"
-                    )));
-                }
-                vec![0.0; count * components]
-            }
-        };
-        if let Some(sparse) = &a.sparse {
-            let n = to_usize(sparse.count.0).ok_or_else(|| err("sparse count is too large".into()))?;
-            let Checked::Valid(IndexComponentType(ict)) = sparse.indices.component_type else {
-                return Err(err("unknown sparse indices componentType".into()));
+            let offset = a.byte_offset.map_or(Some(0), |o| to_usize(o.0));
+            let end = offset.and_then(|o| span_end(o, stride, count, element));
+            let (Some(offset), Some(end)) = (offset, end) else {
+                return Err(err("byteOffset and count overflow".into()));
             };
-            if !matches!(ict, ComponentType::U8 | ComponentType::U16 | ComponentType::U32) {
-                return Err(err("sparse indices must be unsigned integers".into()));
+            if end > data.len() {
+                return Err(err(format!(
+                    "{count} elements from byte {offset} (stride {stride}) need {end} bytes but \
+                     buffer view {} has {}",
+                    view.value(),
+                    data.len()
+                )));
             }
-            let (idata, _) = self.view_bytes(sparse.indices.buffer_view.value(), index)?;
-            let (vdata, _) = self.view_bytes(sparse.values.buffer_view.value(), index)?;
-            let ioff = to_usize(sparse.indices.byte_offset.0);
-            let voff = to_usize(sparse.values.byte_offset.0);
-            let iend = ioff.and_then(|o| span_end(o, ict.size(), n, ict.size()));
-            let vend = voff.and_then(|o| span_end(o, element, n, element));
-            let (Some(ioff), Some(voff), Some(iend), Some(vend)) = (ioff, voff, iend, vend) else {
-                return Err(err("sparse offsets overflow".into()));
-            };
-            if iend > idata.len() || vend > vdata.len() {
-                return Err(err(format!("sparse data ({n} entries) runs past its buffer view")));
-            }
-            for k in 0..n {
-                let target = component(idata, ioff + k * ict.size(), ict, false) as usize;
-                if target >= count {
-                    return Err(err(format!("sparse index {target} (entry {k}) is past count {count}")));
-                }
+            let mut values = Vec::with_capacity(count * components);
+            for i in 0..count {
+                let base = offset + i * stride;
                 for c in 0..components {
-                    let v = component(vdata, voff + k * element + c * ct.size(), ct, a.normalized);
-                    if let Some(slot) = values.get_mut(target * components + c) {
-                        *slot = v;
-                    }
+                    values.push(component(data, base + c * ct.size(), ct, a.normalized));
+                }
+            }
+            values
+        }
+        None => {
+            if count > MAX_ZERO_FILLED_ELEMENTS {
+                return Err(err(format!(
+                    "count {count} without a buffer view exceeds {MAX_ZERO_FILLED_ELEMENTS}"
+                )));
+            }
+            vec![0.0; count * components]
+        }
+    };
+    if let Some(sparse) = &a.sparse {
+        let n = to_usize(sparse.count.0).ok_or_else(|| err("sparse count is too large".into()))?;
+        let Checked::Valid(IndexComponentType(ict)) = sparse.indices.component_type else {
+            return Err(err("unknown sparse indices componentType".into()));
+        };
+        if !matches!(ict, ComponentType::U8 | ComponentType::U16 | ComponentType::U32) {
+            return Err(err("sparse indices must be unsigned integers".into()));
+        }
+        let (idata, _) = src.view_bytes(sparse.indices.buffer_view.value(), index)?;
+        let (vdata, _) = src.view_bytes(sparse.values.buffer_view.value(), index)?;
+        let ioff = to_usize(sparse.indices.byte_offset.0);
+        let voff = to_usize(sparse.values.byte_offset.0);
+        let iend = ioff.and_then(|o| span_end(o, ict.size(), n, ict.size()));
+        let vend = voff.and_then(|o| span_end(o, element, n, element));
+        let (Some(ioff), Some(voff), Some(iend), Some(vend)) = (ioff, voff, iend, vend) else {
+            return Err(err("sparse offsets overflow".into()));
+        };
+        if iend > idata.len() || vend > vdata.len() {
+            return Err(err(format!("sparse data ({n} entries) runs past its buffer view")));
+        }
+        for k in 0..n {
+            let target = component(idata, ioff + k * ict.size(), ict, false) as usize;
+            if target >= count {
+                return Err(err(format!("sparse index {target} (entry {k}) is past count {count}")));
+            }
+            for c in 0..components {
+                let v = component(vdata, voff + k * element + c * ct.size(), ct, a.normalized);
+                if let Some(slot) = values.get_mut(target * components + c) {
+                    *slot = v;
                 }
             }
         }
-        Ok(AccessorData { count, components, values })
     }
+    Ok(AccessorData { count, components, values })
+}
 
-    /// Reads accessor `index` (see [`AccessorData`]): for attributes, indices, and the
-    /// rig's arrays referenced from extras.
-    pub fn read_accessor(&self, index: usize) -> Result<AccessorData, ImportError> {
-        self.read_accessor_from(index, "the caller")
-    }
-
-    /// The declared type of accessor `index`, if it exists and is valid.
-    pub(crate) fn accessor_type(&self, index: usize) -> Option<(Type, ComponentType, bool)> {
-        let a = self.root().accessors.get(index)?;
-        match (a.type_, a.component_type) {
-            (Checked::Valid(t), Checked::Valid(GenericComponentType(c))) => Some((t, c, a.normalized)),
-            _ => None,
-        }
+/// The declared type of accessor `index`, if it exists and is valid.
+pub(crate) fn accessor_type(root: &Root, index: usize) -> Option<(Type, ComponentType, bool)> {
+    let a = root.accessors.get(index)?;
+    match (a.type_, a.component_type) {
+        (Checked::Valid(t), Checked::Valid(GenericComponentType(c))) => Some((t, c, a.normalized)),
+        _ => None,
     }
 }

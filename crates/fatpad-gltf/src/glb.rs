@@ -1,5 +1,6 @@
 //! The glb container (header, JSON chunk, BIN chunk), base64 data URIs and
-//! percent-decoding: the byte-level plumbing under the glTF reader and writers.
+//! percent-decoding: the byte-level plumbing under the glTF reader and writers
+//! (base64 and percent-decoding from the `base64` and `percent-encoding` crates).
 
 use crate::ImportError;
 
@@ -89,52 +90,29 @@ pub(crate) fn split(bytes: &[u8]) -> Result<GlbChunks<'_>, ImportError> {
     }
 }
 
-const BASE64: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+use base64::engine::{DecodePaddingMode, GeneralPurpose, GeneralPurposeConfig};
+use base64::Engine as _;
+
+/// Standard alphabet, padding written, either accepted.
+const STANDARD: GeneralPurpose = GeneralPurpose::new(
+    &base64::alphabet::STANDARD,
+    GeneralPurposeConfig::new().with_decode_padding_mode(DecodePaddingMode::Indifferent),
+);
+/// URL-safe alphabet, padding optional.
+const URL_SAFE: GeneralPurpose = GeneralPurpose::new(
+    &base64::alphabet::URL_SAFE,
+    GeneralPurposeConfig::new().with_decode_padding_mode(DecodePaddingMode::Indifferent),
+);
 
 /// Standard base64 with padding.
 pub(crate) fn base64_encode(bytes: &[u8]) -> String {
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [chunk[0], chunk.get(1).copied().unwrap_or(0), chunk.get(2).copied().unwrap_or(0)];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for k in 0..4 {
-            if k <= chunk.len() {
-                out.push(BASE64[(n >> (18 - 6 * k) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
+    STANDARD.encode(bytes)
 }
 
 /// Standard or URL-safe base64; padding optional; no whitespace.
 pub(crate) fn base64_decode(text: &str) -> Result<Vec<u8>, String> {
-    let body = text.trim_end_matches('=');
-    let mut out = Vec::with_capacity(body.len() / 4 * 3 + 3);
-    let mut acc: u32 = 0;
-    let mut bits = 0;
-    for (i, c) in body.bytes().enumerate() {
-        let v = match c {
-            b'A'..=b'Z' => c - b'A',
-            b'a'..=b'z' => c - b'a' + 26,
-            b'0'..=b'9' => c - b'0' + 52,
-            b'+' | b'-' => 62,
-            b'/' | b'_' => 63,
-            _ => return Err(format!("character {:?} at position {i} is not base64", c as char)),
-        };
-        acc = (acc << 6) | u32::from(v);
-        bits += 6;
-        if bits >= 8 {
-            bits -= 8;
-            out.push((acc >> bits) as u8);
-            acc &= (1 << bits) - 1;
-        }
-    }
-    if bits >= 6 {
-        return Err("base64 length is not valid".into());
-    }
-    Ok(out)
+    let engine = if text.contains(['-', '_']) { &URL_SAFE } else { &STANDARD };
+    engine.decode(text).map_err(|e| e.to_string())
 }
 
 /// Decodes `data:[<mediatype>];base64,<data>`. `None` if `uri` is not a data URI.
@@ -151,26 +129,10 @@ pub(crate) fn decode_data_uri(uri: &str) -> Option<Result<Vec<u8>, String>> {
 
 /// Percent-decodes a glTF buffer URI into a file name (`my%20head.bin` →
 /// `my head.bin`), for resolvers that look files up by name; malformed escapes
-/// stay literal, invalid UTF-8 is replaced.
+/// stay literal, invalid UTF-8 is replaced. [`crate::policy::relative_uri_path`]
+/// is the checked form resolvers should use.
 pub fn percent_decode(uri: &str) -> String {
-    let b = uri.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        let hex = |c: u8| (c as char).to_digit(16);
-        if b[i] == b'%' {
-            if let (Some(h), Some(l)) =
-                (b.get(i + 1).and_then(|&c| hex(c)), b.get(i + 2).and_then(|&c| hex(c)))
-            {
-                out.push((h * 16 + l) as u8);
-                i += 3;
-                continue;
-            }
-        }
-        out.push(b[i]);
-        i += 1;
-    }
-    String::from_utf8_lossy(&out).into_owned()
+    percent_encoding::percent_decode_str(uri).decode_utf8_lossy().into_owned()
 }
 
 #[cfg(test)]

@@ -9,9 +9,15 @@ use gltf::json::mesh::{Mode, Semantic};
 use gltf::json::validation::Checked;
 use gltf::json::Root;
 
-use crate::accessor::type_name;
+use crate::accessor::{self, type_name, AccessorData};
+use crate::policy::{Budget, OverBudget, ResourceError};
 use crate::{finish, glb, FileMesh, Group, ImportError, ImportWarning, ImportedMesh, MeshFormat};
 use crate::{ImportError as E, RenderVertices};
+
+/// Loads an external buffer by its URI as written in the file (percent-encoded,
+/// relative to the document), or says why not: [`no_external`], or
+/// [`crate::FileResolver`]'s policy natively.
+pub type External = dyn Fn(&str) -> Result<Vec<u8>, ResourceError>;
 
 /// Which mesh of a glTF file to import.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -37,8 +43,9 @@ pub struct GltfAsset<'a> {
     root: Root,
     format: MeshFormat,
     bin: Option<&'a [u8]>,
-    external: &'a dyn Fn(&str) -> Option<Vec<u8>>,
+    external: &'a External,
     buffers: Vec<OnceCell<Cow<'a, [u8]>>>,
+    budget: Budget,
 }
 
 impl std::fmt::Debug for GltfAsset<'_> {
@@ -52,18 +59,24 @@ impl std::fmt::Debug for GltfAsset<'_> {
 }
 
 /// An external-buffer resolver that finds nothing: for `.glb` and data-URI files.
-pub fn no_external(_uri: &str) -> Option<Vec<u8>> {
-    None
+pub fn no_external(uri: &str) -> Result<Vec<u8>, ResourceError> {
+    Err(ResourceError::NotAvailable { uri: uri.to_string() })
+}
+
+impl OverBudget {
+    fn error(self, what: String) -> ImportError {
+        E::OverBudget { what, used: self.used, asked: self.asked, budget: self.budget }
+    }
 }
 
 impl<'a> GltfAsset<'a> {
     /// Parses a `.glb` (recognised by its magic) or a `.gltf` JSON document.
     /// `external` loads a buffer's URI as written in the file (percent-encoded,
     /// relative to the document); it is only called for buffers an accessor reads.
-    pub fn parse(
-        bytes: &'a [u8],
-        external: &'a dyn Fn(&str) -> Option<Vec<u8>>,
-    ) -> Result<Self, ImportError> {
+    ///
+    /// Everything decoded from it afterwards is charged to one decode budget
+    /// ([`crate::policy`]), sized by `bytes.len()` plus the external buffers loaded.
+    pub fn parse(bytes: &'a [u8], external: &'a External) -> Result<Self, ImportError> {
         let (format, json, bin) = if bytes.starts_with(glb::MAGIC) {
             let chunks = glb::split(bytes)?;
             (MeshFormat::Glb, chunks.json, chunks.bin)
@@ -82,7 +95,7 @@ impl<'a> GltfAsset<'a> {
             return Err(E::Unsupported { what: format!("required extension {ext}") });
         }
         let buffers = root.buffers.iter().map(|_| OnceCell::new()).collect();
-        Ok(Self { root, format, bin, external, buffers })
+        Ok(Self { root, format, bin, external, buffers, budget: Budget::new(bytes.len()) })
     }
 
     /// The glTF document (the `gltf` crate's JSON model), for readers of extras.
@@ -114,10 +127,11 @@ impl<'a> GltfAsset<'a> {
             Some(uri) => match glb::decode_data_uri(uri) {
                 Some(Ok(d)) => Cow::Owned(d),
                 Some(Err(reason)) => return Err(E::InvalidBufferUri { buffer: index, reason }),
-                None => Cow::Owned(
-                    (self.external)(uri)
-                        .ok_or_else(|| E::MissingBuffer { buffer: index, uri: Some(uri.clone()) })?,
-                ),
+                None => {
+                    let d = (self.external)(uri).map_err(|source| E::Resource { buffer: index, source })?;
+                    self.budget.add_input(d.len());
+                    Cow::Owned(d)
+                }
             },
         };
         let declared = b.byte_length.0;
@@ -133,6 +147,33 @@ impl<'a> GltfAsset<'a> {
             }
         };
         Ok(cell.get_or_init(|| data))
+    }
+
+    /// Reads accessor `index` as f64 values. `from` names the referring element
+    /// for the error when the accessor does not exist.
+    pub(crate) fn read_accessor_from(&self, index: usize, from: &str) -> Result<AccessorData, ImportError> {
+        accessor::read_accessor(self, index, from)
+    }
+
+    /// Reads accessor `index` (see [`AccessorData`]): for attributes, indices, and the
+    /// rig's arrays referenced from extras. Charged to the file's decode budget.
+    pub fn read_accessor(&self, index: usize) -> Result<AccessorData, ImportError> {
+        self.read_accessor_from(index, "the caller")
+    }
+
+    /// The declared type of accessor `index`, if it exists and is valid.
+    pub(crate) fn accessor_type(&self, index: usize) -> Option<(Type, ComponentType, bool)> {
+        accessor::accessor_type(&self.root, index)
+    }
+
+    /// Charges `bytes` of assembled data (`what` names it) to the decode budget.
+    pub(crate) fn charge(&self, bytes: u64, what: impl FnOnce() -> String) -> Result<(), ImportError> {
+        self.budget.charge(bytes).map_err(|o| o.error(what()))
+    }
+
+    /// Bytes charged to the decode budget so far.
+    pub fn decoded_bytes(&self) -> u64 {
+        self.budget.used()
     }
 
     /// The index of the mesh `selector` picks.
@@ -270,6 +311,11 @@ impl<'a> GltfAsset<'a> {
                 None => (0..n32).collect(),
             };
             let local = primitive_triangles(pi, mode, &indices, prim.indices.is_some())?;
+            // What this primitive adds to the mesh (an accessor shared by many
+            // primitives is decoded once but assembled once per primitive).
+            let corners = if nor.is_some() { 2 } else { 1 } + usize::from(uv.is_some());
+            let assembled = (n as u64 * 24).saturating_mul(corners as u64) + local.len() as u64 * 12;
+            self.charge(assembled, || format!("primitive {pi}: {n} vertices, {} triangles", local.len()))?;
             for (triangle, t) in local.iter().enumerate() {
                 if let Some(&index) = t.iter().find(|&&i| i >= n32) {
                     return Err(E::IndexOutOfRange { primitive: pi, triangle, index, vertex_count: n });
@@ -366,10 +412,45 @@ fn primitive_triangles(
 /// Reads one mesh from a `.glb` or `.gltf` (told apart by the glb magic).
 /// `external` loads external buffers by URI as written in the file; pass
 /// [`no_external`] for self-contained files.
-pub fn read_gltf(
-    bytes: &[u8],
-    external: &dyn Fn(&str) -> Option<Vec<u8>>,
-    mesh: MeshSelector,
-) -> Result<ImportedMesh, ImportError> {
+pub fn read_gltf(bytes: &[u8], external: &External, mesh: MeshSelector) -> Result<ImportedMesh, ImportError> {
     GltfAsset::parse(bytes, external)?.import_mesh(&mesh)
+}
+
+impl accessor::Source for GltfAsset<'_> {
+    fn root(&self) -> &Root {
+        &self.root
+    }
+
+    fn view_bytes(&self, view: usize, accessor: usize) -> Result<(&[u8], Option<usize>), ImportError> {
+        let root = &self.root;
+        let v = root.buffer_views.get(view).ok_or_else(|| ImportError::BrokenReference {
+            from: format!("accessor {accessor}"),
+            kind: "buffer view",
+            index: view,
+            count: root.buffer_views.len(),
+        })?;
+        let buffer_index = v.buffer.value();
+        let buffer = self.buffer(buffer_index, &format!("buffer view {view}"))?;
+        let start = v.byte_offset.map_or(Some(0), |o| usize::try_from(o.0).ok());
+        let end = start.zip(usize::try_from(v.byte_length.0).ok()).and_then(|(s, l)| s.checked_add(l));
+        match (start, end) {
+            (Some(start), Some(end)) if end <= buffer.len() => {
+                Ok((&buffer[start..end], v.byte_stride.map(|s| s.0)))
+            }
+            _ => Err(ImportError::InvalidAccessor {
+                accessor,
+                reason: format!(
+                    "buffer view {view} (offset {}, length {}) runs past the end of buffer \
+                     {buffer_index} ({} bytes)",
+                    v.byte_offset.map_or(0, |o| o.0),
+                    v.byte_length.0,
+                    buffer.len()
+                ),
+            }),
+        }
+    }
+
+    fn charge_accessor(&self, accessor: usize, bytes: u64) -> Result<(), ImportError> {
+        self.budget.charge_accessor(accessor, bytes).map_err(|o| o.error(format!("accessor {accessor}")))
+    }
 }

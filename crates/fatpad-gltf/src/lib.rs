@@ -73,14 +73,19 @@
 //!   the baked rig in `mesh.extras.fatpad`, every array an accessor referenced by
 //!   index from the extras; the schema is `docs/rig-format.md`.
 //! - **Platforms**: the readers take byte slices and a resolver for external
-//!   buffers, so they run in WebAssembly; [`load_mesh`] (files, native only)
-//!   resolves external buffers relative to the file's directory.
+//!   buffers, so they run in WebAssembly; [`load_mesh`] and [`load_rig`] (files,
+//!   native only) resolve external buffers relative to the file's directory.
+//! - **Resource policy** ([`policy`]): external buffers only inside the model's
+//!   folder, regular files only, size-checked; a decode budget per file
+//!   (`max(64 MiB, 64 × input)`, at most 1 GiB without an explicit override);
+//!   coordinates within ±1e5 model units ([`fatpad_core::mesh::MAX_COORDINATE`]).
 
 mod accessor;
 mod export;
 mod glb;
 mod import;
 mod obj;
+pub mod policy;
 pub mod rig;
 
 use std::ops::Range;
@@ -96,7 +101,10 @@ pub use export::{
     ExportError, GlbMesh,
 };
 pub use glb::percent_decode;
-pub use import::{no_external, read_gltf, GltfAsset, MeshSelector};
+pub use import::{no_external, read_gltf, External, GltfAsset, MeshSelector};
+#[cfg(not(target_arch = "wasm32"))]
+pub use policy::FileResolver;
+pub use policy::ResourceError;
 pub use obj::read_obj;
 pub use rig::{
     read_rig, read_rig_glb, write_rig_glb, write_rig_gltf_embedded, RigFileError, RiggedFace, RIG_SCHEMA,
@@ -365,6 +373,30 @@ pub enum ImportError {
         /// Its uri (`None`: it should have been the glb BIN chunk).
         uri: Option<String>,
     },
+    /// An external buffer the resource policy refuses, or that cannot be read.
+    #[error("buffer {buffer}: {source}")]
+    Resource {
+        /// Buffer index.
+        buffer: usize,
+        /// Why (the URI is named).
+        #[source]
+        source: ResourceError,
+    },
+    /// Decoding would pass the file's decode budget ([`policy`]).
+    #[error(
+        "{what}: decoding it would pass the decode budget ({used} of {budget} bytes used, {asked} more \
+         asked; `--decode-budget` raises it)"
+    )]
+    OverBudget {
+        /// The accessor or primitive that asked.
+        what: String,
+        /// Bytes already decoded.
+        used: u64,
+        /// Bytes it asked for.
+        asked: u64,
+        /// The budget.
+        budget: u64,
+    },
     /// A buffer shorter than its declared `byteLength`.
     #[error("buffer {buffer} declares {declared} bytes but only {actual} were found")]
     BufferTooShort {
@@ -466,6 +498,13 @@ pub(crate) fn finish(file: FileMesh) -> Result<ImportedMesh, ImportError> {
     if let Some((vertex, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
         return Err(ImportError::NonFinitePosition { vertex, x: p.x, y: p.y, z: p.z });
     }
+    // The documented range, reported in file numbering (validate checks it again, welded).
+    let limit = fatpad_core::mesh::MAX_COORDINATE;
+    for (vertex, p) in positions.iter().enumerate() {
+        if let Some(&value) = p.to_array().iter().find(|c| c.abs() > limit) {
+            return Err(ImportError::Mesh(MeshError::CoordinateOutOfRange { vertex, value, limit }));
+        }
+    }
     let file_mesh = TriMesh::new(positions, triangles);
     // The readers check indices with their own locations; this is the safety net
     // for weld_by_position, which maps out-of-range indices to u32::MAX.
@@ -508,27 +547,58 @@ pub(crate) fn finish(file: FileMesh) -> Result<ImportedMesh, ImportError> {
 
 /// Reads a mesh file: OBJ, `.gltf` or `.glb`, by extension, else by content
 /// (glb magic, a JSON object, else OBJ if the extension is `.obj`). glTF external
-/// buffers are resolved relative to the file's directory; the first mesh is read.
+/// buffers are resolved under the resource policy ([`FileResolver`]: inside the
+/// file's folder, regular files only); the first mesh is read.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn load_mesh(path: &Path) -> Result<ImportedMesh, ImportError> {
     load_mesh_with(path, MeshSelector::First)
 }
 
+/// Reads a model file whole, refusing what is not a regular file (a device, a FIFO)
+/// before opening it and anything over [`policy::MAX_EXTERNAL_BYTES`].
+#[cfg(not(target_arch = "wasm32"))]
+pub fn read_model_file(path: &Path) -> Result<Vec<u8>, ImportError> {
+    let io = |source| ImportError::Io { path: path.to_owned(), source };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        let kind = std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a regular file");
+        return Err(io(kind));
+    }
+    if meta.len() > policy::MAX_EXTERNAL_BYTES {
+        let e = std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{} bytes, more than the {}-byte limit", meta.len(), policy::MAX_EXTERNAL_BYTES),
+        );
+        return Err(io(e));
+    }
+    std::fs::read(path).map_err(io)
+}
+
 /// Like [`load_mesh`], choosing the glTF mesh (ignored for OBJ).
 #[cfg(not(target_arch = "wasm32"))]
 pub fn load_mesh_with(path: &Path, mesh: MeshSelector) -> Result<ImportedMesh, ImportError> {
-    let bytes = std::fs::read(path).map_err(|source| ImportError::Io { path: path.to_owned(), source })?;
+    let bytes = read_model_file(path)?;
     let ext = path.extension().and_then(|e| e.to_str());
     let Some(is_gltf) = is_gltf_file(&bytes, ext) else {
         return Err(ImportError::UnknownFormat { path: path.to_owned() });
     };
     if is_gltf {
-        let base = path.parent().map(Path::to_owned).unwrap_or_default();
-        let resolve = |uri: &str| file_resolver(&base, uri);
+        let resolver = FileResolver::new(path.parent().unwrap_or(Path::new("")));
+        let resolve = |uri: &str| resolver.load(uri);
         read_gltf(&bytes, &resolve, mesh)
     } else {
         read_obj(&String::from_utf8_lossy(&bytes))
     }
+}
+
+/// Reads a rig file (`.glb`, or `.gltf` with data-URI or external buffers, the latter
+/// under the resource policy).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn load_rig(path: &Path) -> Result<(RiggedFace, fatpad_core::rig::Rig), RigFileError> {
+    let bytes = read_model_file(path)?;
+    let resolver = FileResolver::new(path.parent().unwrap_or(Path::new("")));
+    let resolve = |uri: &str| resolver.load(uri);
+    read_rig(&bytes, &resolve)
 }
 
 /// Whether a mesh file is glTF (`Some(true)`) or OBJ (`Some(false)`): by its extension
@@ -545,12 +615,9 @@ pub fn is_gltf_file(bytes: &[u8], extension: Option<&str>) -> Option<bool> {
     }
 }
 
-/// Loads an external glTF buffer: `uri` (percent-encoded, relative) below `base`.
-/// URIs with a scheme (`http://`, `file://`) are not fetched.
+/// Loads an external glTF buffer: `uri` (percent-encoded, relative) below `base`,
+/// under the resource policy ([`FileResolver`]).
 #[cfg(not(target_arch = "wasm32"))]
-pub fn file_resolver(base: &Path, uri: &str) -> Option<Vec<u8>> {
-    if uri.contains("://") {
-        return None;
-    }
-    std::fs::read(base.join(glb::percent_decode(uri))).ok()
+pub fn file_resolver(base: &Path, uri: &str) -> Result<Vec<u8>, ResourceError> {
+    FileResolver::new(base).load(uri)
 }

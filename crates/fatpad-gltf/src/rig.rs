@@ -26,8 +26,8 @@ use serde_json::{json, Map, Value};
 use crate::accessor::type_name;
 use crate::export::{document_with, Buffers};
 use crate::{
-    assemble_glb, encode_data_uri, no_external, ExportError, GlbMesh, GltfAsset, ImportError, ImportedMesh,
-    MeshSelector,
+    assemble_glb, encode_data_uri, no_external, ExportError, External, GlbMesh, GltfAsset, ImportError,
+    ImportedMesh, MeshSelector,
 };
 
 /// The schema version this crate writes and reads (`mesh.extras.fatpad.schema`).
@@ -211,6 +211,15 @@ fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
         }
         pad_sets.push(set);
     }
+    let mut pad_names = HashSet::with_capacity(rig.pads.len());
+    for (p, pad) in rig.pads.iter().enumerate() {
+        if !pad_names.insert(pad.name.as_str()) {
+            return Err(field(format!("pads[{p}].name"), format!("`{}` is used by an earlier pad", pad.name)));
+        }
+    }
+    // (cage, cage vertex) → the handle that moves it: one handle per cage vertex.
+    let mut cage_vertices: std::collections::HashMap<(u32, u32), usize> =
+        std::collections::HashMap::with_capacity(rig.handles.len());
     let mut names = HashSet::with_capacity(rig.handles.len());
     for (h, handle) in rig.handles.iter().enumerate() {
         let at = |f: &str| format!("handles[{h}].{f}");
@@ -220,6 +229,17 @@ fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
         in_range(|| at("vertex"), handle.vertex, n, "welded vertices")?;
         if let Some(twin) = handle.twin {
             in_range(|| at("twin"), twin, rig.handles.len(), "handles")?;
+            let back = rig.handles[twin as usize].twin;
+            if back != Some(h as u32) {
+                let back = back.map_or_else(|| "none".to_string(), |b| format!("handle {b}"));
+                return Err(field(
+                    at("twin"),
+                    format!(
+                        "`{}` names handle {twin} (`{}`) as its twin, but that one's twin is {back}",
+                        handle.name, rig.handles[twin as usize].name
+                    ),
+                ));
+            }
         }
         in_range(|| at("pad"), handle.pad, rig.pads.len(), "pads")?;
         in_range(|| at("cage"), handle.cage, rig.cages.len(), "cages")?;
@@ -229,6 +249,16 @@ fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
         }
         let cage = &rig.cages[handle.cage as usize].cage;
         in_range(|| at("cageVertex"), handle.cage_vertex, cage.vertex_count(), "cage vertices")?;
+        if let Some(&other) = cage_vertices.get(&(handle.cage, handle.cage_vertex)) {
+            return Err(field(
+                at("cageVertex"),
+                format!(
+                    "`{}` moves cage {} vertex {}, which handle {other} (`{}`) already moves",
+                    handle.name, handle.cage, handle.cage_vertex, rig.handles[other].name
+                ),
+            ));
+        }
+        cage_vertices.insert((handle.cage, handle.cage_vertex), h);
         if !handle.skin_factor.is_finite() {
             return Err(field(at("skinFactor"), "not finite"));
         }
@@ -579,10 +609,7 @@ impl Reader<'_, '_> {
 /// Reads a rig file: `.glb` or `.gltf`, its buffers in the glb BIN chunk, data URIs
 /// or external files that `external` loads by URI. The rig is in the first mesh.
 /// Every index and count is checked; only the cages' normals and areas are computed.
-pub fn read_rig(
-    bytes: &[u8],
-    external: &dyn Fn(&str) -> Option<Vec<u8>>,
-) -> Result<(RiggedFace, Rig), RigFileError> {
+pub fn read_rig(bytes: &[u8], external: &External) -> Result<(RiggedFace, Rig), RigFileError> {
     let asset = GltfAsset::parse(bytes, external)?;
     let mesh = asset.import_mesh(&MeshSelector::First)?;
     let fatpad = mesh.extras.as_ref().and_then(|e| e.get("fatpad")).ok_or(RigFileError::NoRig)?;
@@ -774,9 +801,11 @@ fn read_targets(
         });
     }
     let names = extras.and_then(|e| e.get("targetNames")).and_then(Value::as_array);
-    let mut out = Vec::with_capacity(targets);
+    let mut out = Vec::with_capacity(targets.min(1024));
     for t in 0..targets {
         let err = |reason: String| RigFileError::Target { target: t, reason };
+        // Targets sharing one accessor decode it once but each assembles its offsets.
+        asset.charge(count as u64 * 24, || format!("morph target {t}: {count} offsets"))?;
         let mut deltas = Vec::with_capacity(count);
         for prim in &kept {
             let vertices = prim

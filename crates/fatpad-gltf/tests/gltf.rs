@@ -83,13 +83,17 @@ fn external_buffer_relative_to_base_dir() {
     assert_eq!(m.welded.mesh.positions.len(), 8);
 
     // The in-memory resolver gets the URI as written.
-    let resolve = |uri: &str| (uri == "cube%20data.bin").then(|| bin.clone());
+    let resolve = |uri: &str| {
+        (uri == "cube%20data.bin")
+            .then(|| bin.clone())
+            .ok_or(fatpad_gltf::ResourceError::NotAvailable { uri: uri.to_string() })
+    };
     assert!(read_gltf(json.as_bytes(), &resolve, MeshSelector::First).is_ok());
 
     std::fs::remove_file(dir.join("cube data.bin")).expect("remove");
     let e = fatpad_gltf::load_mesh(&dir.join("cube.gltf")).expect_err("missing");
-    assert!(matches!(&e, ImportError::MissingBuffer { buffer: 0, uri: Some(u) } if u == "cube%20data.bin"));
-    assert_eq!(e.to_string(), "buffer 0: external file \"cube%20data.bin\" could not be loaded");
+    assert!(matches!(&e, ImportError::Resource { buffer: 0, .. }), "{e}");
+    assert!(e.to_string().starts_with("buffer 0: \"cube%20data.bin\": "), "{e}");
 
     std::fs::write(dir.join("cube data.bin"), &bin[..bin.len() - 4]).expect("write");
     let e = fatpad_gltf::load_mesh(&dir.join("cube.gltf")).expect_err("short");

@@ -486,3 +486,66 @@ fn edited_rig_numbers_never_panic() {
     // The asset machinery itself still parses the original.
     assert!(GltfAsset::parse(glb, &no_external).is_ok());
 }
+
+#[test]
+fn duplicate_names_broken_twins_and_shared_cage_vertices_are_refused() {
+    let glb = &fixture().glb;
+    let case = |edit: &dyn Fn(&mut Value)| {
+        read_rig_glb(&edited(glb, |d| edit(&mut d["meshes"][0]["extras"]["fatpad"])))
+    };
+    // Two pads of one name.
+    let (path, reason) = field_error(case(&|f| {
+        let name = f["pads"][0]["name"].clone();
+        f["pads"][1]["name"] = name;
+    }));
+    assert_eq!(path, "pads[1].name");
+    assert!(reason.contains("earlier pad"), "{reason}");
+    // Two handles of one name.
+    let (path, _) = field_error(case(&|f| {
+        let name = f["handles"][0]["name"].clone();
+        f["handles"][2]["name"] = name;
+    }));
+    assert_eq!(path, "handles[2].name");
+    // A twin that does not name its twin back.
+    let rig = &fixture().rig;
+    let (a, b) = rig
+        .handles
+        .iter()
+        .enumerate()
+        .find_map(|(i, h)| h.twin.filter(|&t| t as usize != i).map(|t| (i, t as usize)))
+        .expect("the fixture has a twin pair");
+    let other = (0..rig.handles.len()).find(|&k| k != a && k != b).expect("a third handle");
+    let (path, reason) = field_error(case(&|f| f["handles"][a]["twin"] = json!(other)));
+    assert!(path == format!("handles[{a}].twin") || path == format!("handles[{other}].twin"), "{path}");
+    assert!(reason.contains("twin"), "{reason}");
+    // Two handles on one cage vertex (same cage).
+    let (h0, h1) = (0..rig.handles.len())
+        .flat_map(|i| (i + 1..rig.handles.len()).map(move |j| (i, j)))
+        .find(|&(i, j)| rig.handles[i].cage == rig.handles[j].cage)
+        .expect("two handles on one cage");
+    let (path, reason) = field_error(case(&|f| {
+        let v = f["handles"][h0]["cageVertex"].clone();
+        f["handles"][h1]["cageVertex"] = v;
+    }));
+    assert_eq!(path, format!("handles[{h1}].cageVertex"));
+    assert!(reason.contains("already moves"), "{reason}");
+}
+
+#[test]
+fn rig_fields_pointing_at_huge_zero_filled_accessors_hit_the_decode_budget() {
+    let glb = &fixture().glb;
+    // pads[0].vertices → a new accessor of 2^24 zero-filled scalars, no buffer view.
+    let bad = edited(glb, |d| {
+        let accessors = d["accessors"].as_array_mut().expect("accessors");
+        accessors.push(json!({"componentType": 5125, "count": 1u64 << 24, "type": "SCALAR"}));
+        let index = accessors.len() - 1;
+        d["meshes"][0]["extras"]["fatpad"]["pads"][0]["vertices"] = json!(index);
+    });
+    match read_rig_glb(&bad) {
+        Err(RigFileError::Accessor { path, reason, .. }) => {
+            assert_eq!(path, "pads[0].vertices");
+            assert!(reason.contains("decode budget"), "{reason}");
+        }
+        other => panic!("expected the budget to refuse it, got {:?}", other.map(|_| ())),
+    }
+}
