@@ -185,7 +185,7 @@ impl TriMesh {
         }
         if let Some((lo, hi)) = self.bounds() {
             let diagonal = (hi - lo).length();
-            if !(diagonal >= MIN_EXTENT) {
+            if diagonal.is_nan() || diagonal < MIN_EXTENT {
                 return Err(MeshError::DegenerateBounds { diagonal, min: MIN_EXTENT });
             }
         }

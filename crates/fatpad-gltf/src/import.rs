@@ -17,7 +17,7 @@ use crate::{ImportError as E, RenderVertices};
 /// Loads an external buffer by its URI as written in the file (percent-encoded,
 /// relative to the document), or says why not: [`no_external`], or
 /// [`crate::FileResolver`]'s policy natively.
-pub type External = dyn Fn(&str) -> Result<Vec<u8>, ResourceError>;
+pub type External<'a> = dyn Fn(&str) -> Result<Vec<u8>, ResourceError> + 'a;
 
 /// Which mesh of a glTF file to import.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -43,7 +43,7 @@ pub struct GltfAsset<'a> {
     root: Root,
     format: MeshFormat,
     bin: Option<&'a [u8]>,
-    external: &'a External,
+    external: &'a External<'a>,
     buffers: Vec<OnceCell<Cow<'a, [u8]>>>,
     budget: Budget,
 }
@@ -76,7 +76,7 @@ impl<'a> GltfAsset<'a> {
     ///
     /// Everything decoded from it afterwards is charged to one decode budget
     /// ([`crate::policy`]), sized by `bytes.len()` plus the external buffers loaded.
-    pub fn parse(bytes: &'a [u8], external: &'a External) -> Result<Self, ImportError> {
+    pub fn parse(bytes: &'a [u8], external: &'a External<'a>) -> Result<Self, ImportError> {
         let (format, json, bin) = if bytes.starts_with(glb::MAGIC) {
             let chunks = glb::split(bytes)?;
             (MeshFormat::Glb, chunks.json, chunks.bin)
@@ -313,7 +313,7 @@ impl<'a> GltfAsset<'a> {
             let local = primitive_triangles(pi, mode, &indices, prim.indices.is_some())?;
             // What this primitive adds to the mesh (an accessor shared by many
             // primitives is decoded once but assembled once per primitive).
-            let corners = if nor.is_some() { 2 } else { 1 } + usize::from(uv.is_some());
+            let corners = 1 + usize::from(nor.is_some()) + usize::from(uv.is_some());
             let assembled = (n as u64 * 24).saturating_mul(corners as u64) + local.len() as u64 * 12;
             self.charge(assembled, || format!("primitive {pi}: {n} vertices, {} triangles", local.len()))?;
             for (triangle, t) in local.iter().enumerate() {
@@ -412,7 +412,7 @@ fn primitive_triangles(
 /// Reads one mesh from a `.glb` or `.gltf` (told apart by the glb magic).
 /// `external` loads external buffers by URI as written in the file; pass
 /// [`no_external`] for self-contained files.
-pub fn read_gltf(bytes: &[u8], external: &External, mesh: MeshSelector) -> Result<ImportedMesh, ImportError> {
+pub fn read_gltf(bytes: &[u8], external: &External<'_>, mesh: MeshSelector) -> Result<ImportedMesh, ImportError> {
     GltfAsset::parse(bytes, external)?.import_mesh(&mesh)
 }
 

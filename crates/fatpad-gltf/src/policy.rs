@@ -202,7 +202,7 @@ impl FileResolver {
     pub fn load(&self, uri: &str) -> Result<Vec<u8>, ResourceError> {
         let parts = relative_uri_path(uri)?;
         let io = |source| ResourceError::Io { uri: uri.to_string(), source };
-        let base = if self.base.as_os_str().is_empty() { Path::new(".") } else { &self.base };
+        let base = if self.base.as_os_str().is_empty() { Path::new(".") } else { self.base.as_path() };
         let base = base.canonicalize().map_err(io)?;
         let joined = parts.iter().fold(base.clone(), |p, part| p.join(part));
         let real = joined.canonicalize().map_err(io)?;

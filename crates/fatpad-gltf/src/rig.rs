@@ -609,7 +609,7 @@ impl Reader<'_, '_> {
 /// Reads a rig file: `.glb` or `.gltf`, its buffers in the glb BIN chunk, data URIs
 /// or external files that `external` loads by URI. The rig is in the first mesh.
 /// Every index and count is checked; only the cages' normals and areas are computed.
-pub fn read_rig(bytes: &[u8], external: &External) -> Result<(RiggedFace, Rig), RigFileError> {
+pub fn read_rig(bytes: &[u8], external: &External<'_>) -> Result<(RiggedFace, Rig), RigFileError> {
     let asset = GltfAsset::parse(bytes, external)?;
     let mesh = asset.import_mesh(&MeshSelector::First)?;
     let fatpad = mesh.extras.as_ref().and_then(|e| e.get("fatpad")).ok_or(RigFileError::NoRig)?;

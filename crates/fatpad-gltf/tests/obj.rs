@@ -149,11 +149,15 @@ fn partial_uvs_are_dropped_with_a_warning() {
 fn write_obj_round_trips_full_precision() {
     let positions = vec![
         DVec3::new(0.1, -1e-7, 1.0 / 3.0),
-        DVec3::new(123456.789, 2f64.sqrt(), -0.0),
-        DVec3::new(5e-324, 1e300, std::f64::consts::PI),
+        DVec3::new(12345.678_912_345, 2f64.sqrt(), -0.0),
+        DVec3::new(5e-324, -1e5, std::f64::consts::PI),
     ];
     let text = write_obj(&positions, &[[0, 1, 2]]);
     assert!(text.contains("f 1 2 3\n"));
+    // Beyond the supported range (±1e5) the text is written but refused on import.
+    let far = write_obj(&[positions[0], positions[1], DVec3::new(0.0, 1e300, 0.0)], &[[0, 1, 2]]);
+    assert!(far.contains(&format!("{}", 1e300)), "{far}");
+    assert!(read_obj(&far).is_err());
     let m = read_obj(&text).expect("valid");
     assert_eq!(
         m.file_positions.iter().map(|p| p.to_array().map(f64::to_bits)).collect::<Vec<_>>(),

@@ -108,7 +108,7 @@ fn shared_zero_filled(primitives: usize, count: u64) -> Vec<u8> {
 
 #[test]
 fn small_files_cannot_allocate_gigabytes() {
-    for (primitives, count) in [(1, 1u64 << 24), (16, 1 << 21), (255, 1 << 20), (255, 1 << 24)] {
+    for (primitives, count) in [(1, 1u64 << 24), (16, 3 << 19), (255, 3 << 18), (255, 3 << 22)] {
         let glb = shared_zero_filled(primitives, count);
         assert!(glb.len() < 20_000, "{} bytes", glb.len());
         let e = read_gltf(&glb, &no_external, MeshSelector::First).map(|_| ()).expect_err("over budget");
