@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::rig::RiggedFace;
 

@@ -19,7 +19,7 @@
 //!   rig fields share it; plus the assembled vertices, triangles and morph target
 //!   offsets, which grow with each primitive that shares an accessor) is
 //!   [`default_decode_budget`] of the input size: `max(64 MiB, 64 × input bytes)`,
-//!   capped at 1 GiB. A real face decodes to about 6× its `.glb`. Input bytes are the
+//!   capped at 1 GiB. `public/rig.glb` decodes to 5× its size. Input bytes are the
 //!   document plus the external buffers it loaded. Only an explicit override lifts the
 //!   budget ([`set_decode_budget_override`]; `fatpad --decode-budget MIB`).
 //! - **Geometry range**: see [`fatpad_core::mesh::MAX_COORDINATE`] (|x| ≤ 1e5 model

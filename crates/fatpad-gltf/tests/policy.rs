@@ -128,10 +128,14 @@ fn the_default_face_decodes_well_within_its_budget() {
     let bytes = std::fs::read(&path).expect("public/rig.glb");
     let asset = fatpad_gltf::GltfAsset::parse(&bytes, &no_external).expect("parses");
     let _ = asset.import_mesh(&MeshSelector::First).expect("imports");
+    // Everything the file holds, each accessor decoded (what the rig reader reads at most).
+    for i in 0..asset.root().accessors.len() {
+        asset.read_accessor(i).expect("every accessor reads");
+    }
     let rig = fatpad_gltf::read_rig_glb(&bytes);
     assert!(rig.is_ok(), "{:?}", rig.map(|_| ()));
     let ratio = asset.decoded_bytes() as f64 / bytes.len() as f64;
-    eprintln!("public/rig.glb: {} bytes, mesh import decodes {} bytes ({ratio:.2}×)", bytes.len(), asset.decoded_bytes());
+    eprintln!("public/rig.glb: {} bytes, mesh and every accessor decode {} bytes ({ratio:.2}×)", bytes.len(), asset.decoded_bytes());
     assert!(ratio < fatpad_gltf::policy::DECODE_BUDGET_FACTOR as f64 / 4.0, "{ratio}");
 }
 
