@@ -32,7 +32,7 @@ use crate::accessor::type_name;
 use crate::document::{DocumentError, MeshEdit, SourceDocument, Written};
 use crate::export::{document_with, Buffers};
 use crate::identity::{data_fingerprint, face_fingerprint, rig_data_fingerprint, CageArrays};
-use crate::{no_external, ExportError, GlbMesh, GltfAsset, ImportError, ImportedMesh, MeshSelector};
+use crate::{no_external, ExportError, External, GlbMesh, GltfAsset, ImportError, ImportedMesh, MeshSelector};
 
 /// The schema version this crate writes (`mesh.extras.fatpad.schema`); it reads
 /// this one and schema 1 (per-vertex maps as accessor indices in the extras).
@@ -236,6 +236,15 @@ fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
         }
         pad_sets.push(set);
     }
+    let mut pad_names = HashSet::with_capacity(rig.pads.len());
+    for (p, pad) in rig.pads.iter().enumerate() {
+        if !pad_names.insert(pad.name.as_str()) {
+            return Err(field(format!("pads[{p}].name"), format!("`{}` is used by an earlier pad", pad.name)));
+        }
+    }
+    // (cage, cage vertex) → the handle that moves it: one handle per cage vertex.
+    let mut cage_vertices: std::collections::HashMap<(u32, u32), usize> =
+        std::collections::HashMap::with_capacity(rig.handles.len());
     let mut names = HashSet::with_capacity(rig.handles.len());
     for (h, handle) in rig.handles.iter().enumerate() {
         let at = |f: &str| format!("handles[{h}].{f}");
@@ -245,6 +254,17 @@ fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
         in_range(|| at("vertex"), handle.vertex, n, "welded vertices")?;
         if let Some(twin) = handle.twin {
             in_range(|| at("twin"), twin, rig.handles.len(), "handles")?;
+            let back = rig.handles[twin as usize].twin;
+            if back != Some(h as u32) {
+                let back = back.map_or_else(|| "none".to_string(), |b| format!("handle {b}"));
+                return Err(field(
+                    at("twin"),
+                    format!(
+                        "`{}` names handle {twin} (`{}`) as its twin, but that one's twin is {back}",
+                        handle.name, rig.handles[twin as usize].name
+                    ),
+                ));
+            }
         }
         in_range(|| at("pad"), handle.pad, rig.pads.len(), "pads")?;
         in_range(|| at("cage"), handle.cage, rig.cages.len(), "cages")?;
@@ -254,6 +274,16 @@ fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
         }
         let cage = &rig.cages[handle.cage as usize].cage;
         in_range(|| at("cageVertex"), handle.cage_vertex, cage.vertex_count(), "cage vertices")?;
+        if let Some(&other) = cage_vertices.get(&(handle.cage, handle.cage_vertex)) {
+            return Err(field(
+                at("cageVertex"),
+                format!(
+                    "`{}` moves cage {} vertex {}, which handle {other} (`{}`) already moves",
+                    handle.name, handle.cage, handle.cage_vertex, rig.handles[other].name
+                ),
+            ));
+        }
+        cage_vertices.insert((handle.cage, handle.cage_vertex), h);
         if !handle.skin_factor.is_finite() {
             return Err(field(at("skinFactor"), "not finite"));
         }
@@ -722,10 +752,7 @@ pub fn read_base_vertex_map(
 /// checked; only the cages' normals and areas are computed. A schema 2 rig whose
 /// accessors or vertex maps an editor changed is [`RigFileError::Stale`], and so is
 /// a file that kept fatpad's vertex attributes but lost the rig (its extras).
-pub fn read_rig(
-    bytes: &[u8],
-    external: &dyn Fn(&str) -> Option<Vec<u8>>,
-) -> Result<(RiggedFace, Rig), RigFileError> {
+pub fn read_rig(bytes: &[u8], external: &External<'_>) -> Result<(RiggedFace, Rig), RigFileError> {
     let asset = GltfAsset::parse(bytes, external)?;
     let meshes = &asset.root().meshes;
     let index = meshes
@@ -988,9 +1015,11 @@ pub(crate) fn read_targets(
         });
     }
     let names = extras.and_then(|e| e.get("targetNames")).and_then(Value::as_array);
-    let mut out = Vec::with_capacity(targets);
+    let mut out = Vec::with_capacity(targets.min(1024));
     for t in 0..targets {
         let err = |reason: String| RigFileError::Target { target: t, reason };
+        // Targets sharing one accessor decode it once but each assembles its offsets.
+        asset.charge(count as u64 * 24, || format!("morph target {t}: {count} offsets"))?;
         let mut deltas = Vec::with_capacity(count);
         for prim in &kept {
             let vertices = prim
