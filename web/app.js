@@ -9,6 +9,8 @@
 // (textContent), never as markup; file contents only ever reach the wasm as bytes or strings.
 
 import { ComputeClient } from "./compute.js";
+import { copyShareLink, shareLink } from "./share.js";
+import { watchLongPress } from "./tablet.js";
 
 const script = document.querySelector("script[data-fatpad-js]");
 const status = document.getElementById("status");
@@ -25,10 +27,32 @@ async function boot() {
   const jsUrl = script.dataset.fatpadJs;
   const wasmUrl = script.dataset.fatpadWasm;
   const bindings = await import(jsUrl);
-  await bindings.default({ module_or_path: fetch(wasmUrl, { mode: "cors", credentials: "same-origin" }) });
+  const exports = await bindings.default({ module_or_path: fetch(wasmUrl, { mode: "cors", credentials: "same-origin" }) });
+  wasmMemory = exports?.memory ?? null;
   const handle = new bindings.WebHandle();
+  handle.set_listener(changed);
   const canvas = document.getElementById("viewport");
   return { handle, started: handle.start(canvas, status, error) };
+}
+
+/** The wasm instance's memory (for `fatpad.memory()`). */
+let wasmMemory = null;
+/** `fatpad.events`: "change" events, `detail` the kinds ("pose", "history", "mode", "model", "gpu"). */
+const events = new EventTarget();
+
+/** The wasm says what changed (instead of the page polling): refresh what depends on it. */
+function changed(kinds) {
+  const list = Array.from(kinds);
+  refreshButtons();
+  if (list.includes("mode")) {
+    try {
+      $("mode").setAttribute("aria-pressed", String(window.fatpad.handle?.mode() === "gc"));
+    } catch {
+      // No face open.
+    }
+  }
+  if (list.includes("pose") || list.includes("mode")) measureSoon();
+  events.dispatchEvent(new CustomEvent("change", { detail: list }));
 }
 
 const booted = boot();
@@ -122,6 +146,22 @@ window.fatpad = {
   /** Fits the pose to the reference in the worker and applies it as one undo step; resolves
    * with the new [rms, max]. */
   autoPose: () => autoPose(),
+  /** "change" events from the wasm: `detail` lists what changed ("pose", "history", "mode",
+   * "model", "gpu"). */
+  events,
+  /** The address of this page showing the current pose (`#p1=…`, exact offsets). */
+  shareLink: () => shareLink(call((h) => h.share_fragment())),
+  /** Applies the pose of a share link (a URL or its fragment) as one undo step; throws, and
+   * shows why, on a damaged link or one made on another face. */
+  openShareLink: (link) => after(call((h) => h.apply_share_fragment(new URL(String(link), location.href).hash))),
+  /** The largest model file the page opens, bytes. */
+  maxModelBytes: () => call((h) => h.max_model_bytes()),
+  /** { wasmBytes, jsHeapBytes }: the wasm memory's size and (Chromium) the used JS heap. */
+  memory: () => ({ wasmBytes: wasmMemory?.buffer.byteLength ?? 0, jsHeapBytes: performance.memory?.usedJSHeapSize ?? null }),
+  /** Tests only: destroys the WebGPU device, as a driver reset would. */
+  loseDeviceForTests: () => call((h) => h.lose_device_for_tests()),
+  /** Tests only: the worker's next "gc" or "fit" job panics halfway. */
+  crashWorkerForTests: async (during) => (await worker()).crashForTests(during),
   /** Whether the Rust side panicked (the page then shows the message). */
   hasPanicked: () => window.fatpad.handle?.has_panicked() ?? false,
   handle: undefined,
@@ -166,8 +206,6 @@ const quietly = (f) => () => {
 };
 
 ready.then(refreshButtons, refreshButtons);
-// After the wasm's own listeners on the canvas (a drag ends in pointerup) and any setPose.
-for (const event of ["pointerup", "pointercancel", "touchend"]) document.addEventListener(event, refreshButtons);
 
 // ---- the worker: plain-GC coordinates, reference distance, auto-pose ----
 
@@ -175,11 +213,13 @@ let compute = null;
 /** The model the worker holds (stats().model), or -1. */
 let computeModel = -1;
 
-/** The worker, holding the open model (started, or restarted for another model, on demand). */
+/** The worker, holding the open model (started on demand; restarted for another model, or
+ * after it crashed, with the reference handed in again). */
 async function worker() {
   await ready;
   const model = window.fatpad.stats().model;
-  if (compute && computeModel === model) return compute;
+  if (compute?.running && computeModel === model) return compute;
+  const restart = compute !== null && computeModel === model;
   compute?.terminate();
   compute = new ComputeClient(new URL("worker.js", document.baseURI).href);
   computeModel = model;
@@ -188,6 +228,7 @@ async function worker() {
     new URL(script.dataset.fatpadWasm, document.baseURI).href,
     call((h) => h.model_bytes()),
   );
+  if (restart && reference.positions) await compute.setReference(reference.positions);
   return compute;
 }
 
@@ -238,7 +279,7 @@ async function setMode(mode) {
 }
 
 /** The chosen reference: `ready` once the worker has it (measuring before would fail). */
-const reference = { id: "", ready: false, distance: null, measuring: null, measuredAt: -1, generation: 0 };
+const reference = { id: "", ready: false, distance: null, measuring: null, measuredAt: -1, generation: 0, positions: null };
 
 function showDistance() {
   const text = $("reference-rms");
@@ -292,7 +333,6 @@ function measureSoon() {
   if (deforms === reference.measuredAt) return;
   measureNow().catch((e) => fail(`Could not measure the distance to the reference: ${e?.message ?? e}`));
 }
-setInterval(measureSoon, 120);
 
 async function useReference(id, positions) {
   reference.generation += 1;
@@ -300,6 +340,7 @@ async function useReference(id, positions) {
   reference.id = id;
   reference.ready = false;
   reference.distance = null;
+  reference.positions = Float64Array.from(positions);
   showDistance();
   const client = await worker();
   await client.setReference(positions);
@@ -375,6 +416,7 @@ function fillReferences() {
   }
   $("reference").querySelector("option[data-file]")?.remove();
   $("reference").value = "";
+  reference.positions = null;
   reference.generation += 1;
   reference.id = "";
   reference.ready = false;
@@ -430,9 +472,19 @@ document.addEventListener("keydown", (e) => {
   }
 });
 
+/** Refuses a file over the page's size limit before reading it; returns whether it may be read. */
+function sizeAllowed(file, what) {
+  const max = window.fatpad.handle?.max_model_bytes() ?? 64 * 2 ** 20;
+  if (file.size <= max) return true;
+  const mb = (n) => `${(n / 1e6).toFixed(1)} MB`;
+  fail(`Could not open ${what} “${file.name}”: it is ${mb(file.size)}, larger than the ${mb(max)} this page opens`);
+  return false;
+}
+
 async function openModelFile(file) {
-  const bytes = new Uint8Array(await file.arrayBuffer());
   await ready.catch(() => {});
+  if (!sizeAllowed(file, "the model")) return;
+  const bytes = new Uint8Array(await file.arrayBuffer());
   const before = window.fatpad.stats().model;
   quietly(() => call((h) => h.open_file(bytes, file.name)))();
   if (window.fatpad.stats().model !== before) modelOpened();
@@ -462,7 +514,7 @@ $("reference-load").addEventListener("click", () => $("reference-file").click())
 $("reference-file").addEventListener("change", async (e) => {
   const file = e.target.files?.[0];
   e.target.value = "";
-  if (!file) return;
+  if (!file || !sizeAllowed(file, "the reference")) return;
   const bytes = new Uint8Array(await file.arrayBuffer());
   chooseReferenceFile(bytes, file.name).catch(() => {
     $("reference").value = reference.id;
@@ -523,6 +575,15 @@ $("pose-file").addEventListener("change", async (e) => {
   const text = file.size > 1 << 20 ? "" : await file.text();
   quietly(() => window.fatpad.setPose(text))();
 });
+
+$("copy-link").addEventListener("click", () => {
+  quietly(() => copyShareLink(window.fatpad.shareLink()))();
+});
+// A link pasted into this tab's address bar changes only the fragment: apply it too.
+window.addEventListener("hashchange", () => {
+  if (location.hash.startsWith("#p1=")) quietly(() => window.fatpad.openShareLink(location.href))();
+});
+watchLongPress(document.querySelector("main"), $("handle-label"));
 
 $("export-pose").addEventListener("click", () => {
   const text = call((h) => h.pose_json());

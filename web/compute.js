@@ -91,6 +91,16 @@ export class ComputeClient {
     return this.#request({ type: "fit", mode: String(mode) }, [], onProgress);
   }
 
+  /** Whether the worker is up (false after a crash or `terminate`: call `init` again). */
+  get running() {
+    return this.#worker !== null;
+  }
+
+  /** Tests only: the next `gc` or `fit` job (`during`) panics in the wasm halfway. */
+  crashForTests(during) {
+    return this.#request({ type: "crashForTests", during: String(during) });
+  }
+
   /** Stops the worker; pending requests reject. A later `init` starts a new one. */
   terminate() {
     this.#stop(new Error("the compute worker was stopped"));

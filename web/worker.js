@@ -9,6 +9,8 @@
 //   { id, type: "setReference", positions: Float64Array }   welded x, y, z of the reference
 //   { id, type: "measure", positions: Float64Array }        welded x, y, z of the posed face
 //   { id, type: "fit", mode: "fatpad" | "gc" }              fit a pose to the reference
+//   { id, type: "crashForTests", during: "gc" | "fit" }     tests only: the next such job panics
+//                                                           in the wasm halfway (a real trap)
 // Messages out:
 //   { id, progress }                      a fraction in [0, 1] (gc, fit)
 //   { id, ok: true, value }               init: { vertexCount }; gc: the baseline's parts (typed
@@ -25,6 +27,7 @@ let glueUrl = null;
 let compute = null;
 let crashed = null; // the message of a fatal error, once there was one
 let queue = Promise.resolve();
+let crashDuring = null; // tests only: the job type whose next run panics halfway
 
 self.addEventListener("message", (event) => {
   const message = event.data;
@@ -37,10 +40,15 @@ function describe(e) {
 }
 
 /** Posts `{ id, progress }` at most every half percent, and always the end. */
-function progressOf(id) {
+function progressOf(id, type) {
   let last = -1;
   return (fraction) => {
     const f = Number(fraction);
+    if (crashDuring === type && f > 0) {
+      crashDuring = null;
+      // Re-enters the wasm and panics there: the trap unwinds through the running job.
+      glue.Compute.panic_for_tests();
+    }
     if (f >= 1 || f - last >= 0.005) {
       last = f;
       self.postMessage({ id, progress: f });
@@ -82,7 +90,7 @@ function run(message) {
     case "init":
       return init(message);
     case "gc": {
-      const parts = ready().gc_baseline(progressOf(message.id));
+      const parts = ready().gc_baseline(progressOf(message.id, "gc"));
       const transfer = ["cageVertices", "cageTriangles", "handleVertex", "phi", "psi"].map((k) => parts[k].buffer);
       return { value: parts, transfer };
     }
@@ -92,9 +100,21 @@ function run(message) {
     case "measure":
       return { value: Array.from(ready().measure(message.positions)) };
     case "fit":
-      return { value: ready().fit(String(message.mode), progressOf(message.id)) };
+      return { value: ready().fit(String(message.mode), progressOf(message.id, "fit")) };
+    case "crashForTests":
+      crashDuring = String(message.during);
+      return { value: undefined };
     default:
       throw new Error(`unknown request type ${JSON.stringify(message?.type)}`);
+  }
+}
+
+/** The panic message of the wasm instance, if it panicked (it is unusable then). */
+function panicked() {
+  try {
+    return glue?.Compute?.panic_message?.() ?? null;
+  } catch {
+    return "the wasm instance is broken";
   }
 }
 
@@ -102,18 +122,17 @@ async function handle(message) {
   const id = message?.id;
   try {
     const { value, transfer } = await run(message);
+    // A panic inside a callback (progress) may have been swallowed on its way out: the result
+    // of a job during which the instance panicked is not trusted.
+    const panic = panicked();
+    if (panic) throw new WebAssembly.RuntimeError(panic);
     self.postMessage({ id, ok: true, value }, transfer ?? []);
   } catch (e) {
     // A trap (a Rust panic aborts as `unreachable`) leaves the instance unusable.
-    const fatal = e instanceof WebAssembly.RuntimeError;
+    const panic = panicked();
+    const fatal = e instanceof WebAssembly.RuntimeError || panic !== null;
     let error = describe(e);
     if (fatal) {
-      let panic = null;
-      try {
-        panic = glue?.Compute?.panic_message?.() ?? null;
-      } catch {
-        // The instance is broken; the trap's own message will do.
-      }
       error = `the computation crashed: ${panic ?? error}`;
       crashed = error;
       compute = null;

@@ -24,6 +24,8 @@ const RUNS = [
   { name: "WebGPU", flags: [...BASE_FLAGS, ...WEBGPU_FLAGS], query: "" },
   { name: "WebGL2", flags: [...BASE_FLAGS, ...WEBGPU_FLAGS], query: "?backend=webgl2" },
 ];
+/** The one resource the editor tests expect to fail to load: TODO. */
+const EXPECTED_LOAD_FAILURE = /^error: Failed to load resource: .*\(TODO\)$/;
 /** The skin point may miss the finger by this much, CSS px (sub-pixel solve, f32 projection). */
 const FOLLOW_PX = 3;
 
@@ -52,7 +54,7 @@ async function open(flags, viewport = { width: 960, height: 600 }) {
   const page = context.pages()[0] ?? (await context.newPage());
   const messages = [];
   page.on("console", (m) => {
-    if (m.type() === "error" || m.type() === "warning") messages.push(`${m.type()}: ${m.text()}`);
+    if (m.type() === "error" || m.type() === "warning") messages.push(`${m.type()}: ${m.text()}${/^Failed to load resource/.test(m.text()) ? ` (${m.location()?.url})` : ""}`);
   });
   page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
   const cdp = await context.newCDPSession(page);
@@ -101,6 +103,21 @@ function movedVertices(a, b) {
 }
 
 const positions = (page) => page.evaluate(() => Array.from(window.fatpad.positions()));
+
+/** POSITION of the first primitive of a .glb, as a Float32Array. */
+function glbPositions(bytes) {
+  const buf = Buffer.from(bytes);
+  const jsonLength = buf.readUInt32LE(12);
+  const json = JSON.parse(buf.toString("utf8", 20, 20 + jsonLength));
+  const binStart = 20 + jsonLength + 8;
+  const accessor = json.accessors[json.meshes[0].primitives[0].attributes.POSITION];
+  const view = json.bufferViews[accessor.bufferView];
+  const start = binStart + (view.byteOffset ?? 0) + (accessor.byteOffset ?? 0);
+  const out = new Float32Array(accessor.count * 3);
+  const stride = view.byteStride ?? 12;
+  for (let v = 0; v < accessor.count; v++) for (let k = 0; k < 3; k++) out[3 * v + k] = buf.readFloatLE(start + v * stride + 4 * k);
+  return out;
+}
 const mean = (xs) => xs.reduce((a, b) => a + b, 0) / Math.max(xs.length, 1);
 
 for (const run of RUNS) {
@@ -178,7 +195,8 @@ for (const run of RUNS) {
         const p = pair[0];
         const q = handles.find((h) => h.name === p.twin);
         const [pa, qa] = [await handle(page, p.name), await handle(page, q.name)];
-        await touchDrag(page, cdp, [{ x: pa.x, y: pa.y, dx: -8, dy: 0 }, { x: qa.x, y: qa.y, dx: 8, dy: 0 }], { steps: 6, hold: true });
+        // 12 px: past the 10 px a finger may wander in a two-finger tap (tablet.rs).
+        await touchDrag(page, cdp, [{ x: pa.x, y: pa.y, dx: -12, dy: 0 }, { x: qa.x, y: qa.y, dx: 12, dy: 0 }], { steps: 6, hold: true });
         const [pb, qb] = [await handle(page, p.name), await handle(page, q.name)];
         assert.ok(pb.held && qb.held, "both handles held");
         await shot(page, `editor-${slug}-two-fingers`);
@@ -261,7 +279,7 @@ for (const run of RUNS) {
         }, name);
         assert.match(nan, /not a finite number/);
 
-        const unexpected = messages.filter((m) => !/Failed to load resource/.test(m));
+        const unexpected = messages.filter((m) => !EXPECTED_LOAD_FAILURE.test(m));
         assert.deepEqual(unexpected, [], "console errors or warnings");
       } finally {
         await context.close();
@@ -372,12 +390,27 @@ for (const run of RUNS) {
         await page.click("#file-toggle");
         const [glbFile] = await Promise.all([page.waitForEvent("download"), page.click("#export-glb")]);
         assert.equal(glbFile.suggestedFilename(), "posed-face.glb");
-        const report = await validator.validateBytes(new Uint8Array(readFileSync(await glbFile.path())));
+        const glbBytes = readFileSync(await glbFile.path());
+        const report = await validator.validateBytes(new Uint8Array(glbBytes));
         assert.equal(report.issues.numErrors + report.issues.numWarnings, 0, JSON.stringify(report.issues.messages.slice(0, 5)));
+        // …and its positions are the posed face's, exactly (f32, render vertices in file order).
+        assert.deepEqual(Array.from(glbPositions(glbBytes)), fatpad, "the .glb holds the pose on screen");
+
+        // Plain GC that cannot deform a pose says so and draws Fat Pad, never silently.
+        await page.click("#mode");
+        await page.waitForFunction(() => window.fatpad.stats().mode === "gc");
+        await page.evaluate(() => window.fatpad.setPose({ handles: { "chin.center": [1e300, 0, 0] } }));
+        await page.waitForSelector("#error:not([hidden])");
+        assert.match(await page.textContent("#error"), /^Plain GC could not deform this pose \(.*\); back to Fat Pad cages\.$/);
+        assert.equal(await page.evaluate(() => window.fatpad.mode()), "fatpad");
+        assert.equal(await page.getAttribute("#mode", "aria-pressed"), "false");
+        await page.evaluate(() => window.fatpad.undo());
+        assert.deepEqual(await positions(page), fatpad);
+        await page.click("#error");
 
         // Session figures in the page: time, moves, undos, deform and frame ms.
         await page.waitForFunction(() => /\d+:\d\d · 2 moves · 1 undo · deform \d+\.\d+ ms · frame \d+\.\d+ ms/.test(document.getElementById("figures").textContent));
-        const unexpected = messages.filter((m) => !/Failed to load resource/.test(m));
+        const unexpected = messages.filter((m) => !EXPECTED_LOAD_FAILURE.test(m));
         assert.deepEqual(unexpected, [], "console errors or warnings");
       } finally {
         await context.close();

@@ -53,7 +53,7 @@ async function open(flags, { deviceScaleFactor = 1 } = {}) {
   const page = context.pages()[0] ?? (await context.newPage());
   const messages = [];
   page.on("console", (m) => {
-    if (m.type() === "error" || m.type() === "warning") messages.push(`${m.type()}: ${m.text()}`);
+    if (m.type() === "error" || m.type() === "warning") messages.push(`${m.type()}: ${m.text()}${/^Failed to load resource/.test(m.text()) ? ` (${m.location()?.url})` : ""}`);
   });
   page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
   return { context, page, messages };
@@ -194,8 +194,10 @@ test("a broken or missing model shows a readable message", async () => {
       assert.equal(await page.evaluate(() => window.fatpad.backend()), "WebGL2");
     }
     await shot(page, "broken-model");
-    // Only the browser's own network error for the missing files (two 404s).
-    const unexpected = messages.filter((m) => !/Failed to load resource.*404/.test(m));
+    // Only the browser's own network error for the two missing files, named.
+    const missing = /^error: Failed to load resource: the server responded with a status of 404 \(Not Found\) \(http:\/\/127\.0\.0\.1:\d+\/(fixtures\/none\.glb|%3Cimg%20src=x%20onerror=alert\(1\)%3E\.glb)\)$/;
+    assert.equal(messages.filter((m) => missing.test(m)).length, 2, JSON.stringify(messages));
+    const unexpected = messages.filter((m) => !missing.test(m));
     assert.deepEqual(unexpected, []);
   } finally {
     await context.close();

@@ -71,6 +71,12 @@ impl Compute {
         crate::panic::message()
     }
 
+    /// Panics on purpose, for the tests of a worker that crashes in the middle of a job
+    /// (`web/worker.js` calls it from a progress callback when armed). Not part of the API.
+    pub fn panic_for_tests() {
+        panic!("Compute::panic_for_tests was called");
+    }
+
     /// Number of welded vertices of the rig (positions are `3 ×` this many numbers).
     pub fn vertex_count(&self) -> usize {
         self.rig.rest.len()

@@ -135,19 +135,32 @@ impl OpenFace {
         }
     }
 
-    /// Re-deforms the mesh from the document's pose, with the deformation in use.
-    pub fn refresh(&mut self) {
+    /// Re-deforms the mesh from the document's pose, with the deformation in use. When plain
+    /// GC cannot deform the pose (a coordinate or an offset overflowing to a non-finite
+    /// position), the face switches back to Fat Pad cages, is drawn with them, and the error
+    /// says why: it never shows one deformation while claiming the other.
+    pub fn refresh(&mut self) -> Result<(), String> {
+        let mut result = Ok(());
         self.welded = match (&self.gc, self.mode) {
-            // The pose only ever holds known handles and finite offsets.
-            (Some(gc), Mode::Gc) => {
-                gc.deform(self.doc.rig(), self.doc.pose()).unwrap_or_else(|_| self.doc.deform())
-            }
+            (Some(gc), Mode::Gc) => match gc.deform(self.doc.rig(), self.doc.pose()) {
+                Ok(welded) if welded.iter().all(|p| p.is_finite()) => welded,
+                failed => {
+                    let why = failed
+                        .err()
+                        .map_or_else(|| "a vertex went to infinity".to_owned(), |e| e.to_string());
+                    self.mode = Mode::FatPad;
+                    result =
+                        Err(format!("Plain GC could not deform this pose ({why}); back to Fat Pad cages."));
+                    self.doc.deform()
+                }
+            },
             _ => self.doc.deform(),
         };
         for (r, &w) in self.render_to_welded.iter().enumerate() {
             let p = self.welded[w as usize].as_vec3();
             self.positions[3 * r..3 * r + 3].copy_from_slice(&p.to_array());
         }
+        result
     }
 
     /// Posed render-vertex positions, flat `x, y, z` (what the renderer draws).
@@ -333,7 +346,7 @@ mod tests {
         let start = face.handle_point(h);
         face.doc.begin_drag(h).expect("handle");
         face.doc.drag_to(h, start.as_dvec3() + DVec3::new(0.0, 0.006, 0.0)).expect("finite");
-        face.refresh();
+        face.refresh().expect("deforms");
         assert!((face.handle_point(h) - start - Vec3::new(0.0, 0.006, 0.0)).length() < 1e-5);
         let tint = face.tint();
         let pad = face.pad_vertices(h).to_vec();
@@ -347,7 +360,7 @@ mod tests {
         face.doc.end_drag(h);
         assert!(face.tint().iter().all(|&t| t == 0.0));
         face.doc.undo();
-        face.refresh();
+        face.refresh().expect("deforms");
         assert_eq!(face.positions(), face.rest_positions(), "undo gives back the rest mesh bit for bit");
     }
 
@@ -402,7 +415,7 @@ mod tests {
         face.doc.begin_drag(h).expect("handle");
         face.doc.drag_to(h, start + DVec3::new(0.003, 0.003, 0.0)).expect("finite");
         face.doc.end_drag(h);
-        face.refresh();
+        face.refresh().expect("deforms");
         let obj = fatpad_gltf::read_obj(&face.export_obj()).expect("our OBJ reads back");
         assert_eq!(obj.file_positions.len(), face.positions.len() / 3);
         for (r, p) in obj.file_positions.iter().enumerate() {
@@ -425,8 +438,24 @@ mod tests {
         face.doc.begin_drag(h).expect("handle");
         face.doc.drag_to(h, start + DVec3::new(0.0, 0.0, 0.004)).expect("finite");
         face.doc.end_drag(h);
-        face.refresh();
+        face.refresh().expect("deforms");
         let far = face.distance_to(&bvh).iter().fold(0.0f32, |a, &d| a.max(d));
         assert!(far > 0.002, "pulling the chin 4 mm out leaves the rest surface by {far} m");
+    }
+
+    #[test]
+    fn plain_gc_that_cannot_deform_a_pose_says_so_and_falls_back_to_fat_pad() {
+        let mut face = face();
+        let gc = GcBaseline::new(face.doc.rig(), &fatpad_core::rig::BakeParams::default()).expect("baseline");
+        face.set_gc(gc);
+        face.set_mode(Mode::Gc).expect("has gc");
+        face.refresh().expect("the rest pose deforms");
+        let mut pose = fatpad_core::rig::Pose::default();
+        pose.offsets.insert("chin.center".into(), DVec3::new(1e300, 0.0, 0.0));
+        face.doc.set_pose(pose).expect("a finite pose");
+        let error = face.refresh().expect_err("plain GC overflows");
+        assert!(error.contains("Plain GC could not deform this pose"), "{error}");
+        assert_eq!(face.mode(), Mode::FatPad, "the mode says what is drawn");
+        assert_eq!(face.welded(), face.doc.deform().as_slice());
     }
 }

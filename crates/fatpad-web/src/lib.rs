@@ -11,12 +11,19 @@
 pub mod face;
 pub mod input;
 pub mod reference;
+pub mod share;
+pub mod storage;
+pub mod tablet;
 pub mod view;
 
 #[cfg(target_arch = "wasm32")]
 mod compute;
 #[cfg(target_arch = "wasm32")]
+mod gpu;
+#[cfg(target_arch = "wasm32")]
 mod panic;
+#[cfg(target_arch = "wasm32")]
+mod policy;
 #[cfg(target_arch = "wasm32")]
 mod web;
 

@@ -13,6 +13,7 @@ use wasm_bindgen_futures::JsFuture;
 use web_sys::{HtmlCanvasElement, HtmlElement, PointerEvent, WheelEvent};
 
 use crate::face::{Mode, OpenFace};
+use crate::gpu::{self, backend_name, open_gpu, physical_size, BackendChoice, Drawing, Gpu};
 use crate::input::{CameraAction, Gestures};
 use crate::view::{pick_handle, Viewport, HANDLE_HIT_RADIUS_PX};
 
@@ -20,8 +21,8 @@ use crate::view::{pick_handle, Viewport, HANDLE_HIT_RADIUS_PX};
 /// copies the repository's `public/` to `dist/public/`): the default face's baked rig.
 const DEFAULT_MODEL: &str = "public/rig.glb";
 
-/// localStorage key prefix of the autosaved pose; the model's URL or file name follows.
-const AUTOSAVE_PREFIX: &str = "fatpad.pose:";
+use crate::storage::{self, Debounce, AUTOSAVE_PREFIX};
+use crate::tablet::{FingerTap, FingerTaps};
 
 /// Displacement that the heat map shows at full scale (red), metres. Fixed rather than the
 /// pose's own maximum, so Fat Pad and plain GC of the same pose compare colour for colour.
@@ -94,10 +95,6 @@ fn now_ms() -> f64 {
     web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now())
 }
 
-fn storage() -> Option<web_sys::Storage> {
-    web_sys::window()?.local_storage().ok()?
-}
-
 /// Last value and running mean of a per-event duration, ms.
 #[derive(Clone, Copy, Debug, Default)]
 struct Timing {
@@ -129,6 +126,8 @@ struct Held {
     pointer: i32,
     handle: usize,
     anchor: Vec3,
+    /// A finger (not a mouse or pen): it may be part of a two- or three-finger tap.
+    touch: bool,
 }
 
 /// Shows `message` in the page's error line (as text, never as markup) and unhides it.
@@ -151,114 +150,13 @@ fn install_panic_hook() {
     });
 }
 
-/// Which backends the page may use, from `?backend=`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum BackendChoice {
-    /// WebGPU when an adapter comes back, else WebGL2.
-    Auto,
-    /// WebGPU only (an error if unavailable).
-    WebGpu,
-    /// WebGL2 only.
-    WebGl2,
-}
-
-/// The name the page shows and `fatpad.backend()` returns.
-fn backend_name(backend: wgpu::Backend) -> &'static str {
-    match backend {
-        wgpu::Backend::BrowserWebGpu => "WebGPU",
-        wgpu::Backend::Gl => "WebGL2",
-        _ => "unknown",
-    }
-}
-
-/// The GPU objects of one backend. The instance and surface must outlive the device.
-struct Gpu {
-    _instance: wgpu::Instance,
-    surface: wgpu::Surface<'static>,
-    adapter: wgpu::Adapter,
-    device: wgpu::Device,
-    queue: wgpu::Queue,
-    canvas: HtmlCanvasElement,
-}
-
-/// Creates instance, surface (from the canvas, before the adapter: the GL backend needs it),
-/// adapter and device for `backends`.
-async fn open_backend(canvas: &HtmlCanvasElement, backends: wgpu::Backends) -> Result<Gpu, String> {
-    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
-        backends,
-        ..wgpu::InstanceDescriptor::new_without_display_handle()
-    });
-    let surface = instance
-        .create_surface(wgpu::SurfaceTarget::Canvas(canvas.clone()))
-        .map_err(|e| format!("no drawing surface: {e}"))?;
-    let adapter = instance
-        .request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            compatible_surface: Some(&surface),
-            ..Default::default()
-        })
-        .await
-        .map_err(|e| format!("no adapter: {e}"))?;
-    let (device, queue) = adapter
-        .request_device(&wgpu::DeviceDescriptor {
-            label: Some("fatpad"),
-            required_limits: fatpad_render::required_limits(&adapter.limits()),
-            ..Default::default()
-        })
-        .await
-        .map_err(|e| format!("no device: {e}"))?;
-    Ok(Gpu { _instance: instance, surface, adapter, device, queue, canvas: canvas.clone() })
-}
-
-fn navigator_has_gpu() -> bool {
-    web_sys::window()
-        .and_then(|w| js_sys::Reflect::get(&w.navigator(), &JsValue::from_str("gpu")).ok())
-        .is_some_and(|gpu| !gpu.is_undefined() && !gpu.is_null())
-}
-
-/// Replaces `canvas` in the document by a fresh copy (same attributes): a canvas that once gave
-/// out a `webgpu` context can never give a `webgl2` one.
-fn fresh_canvas(canvas: &HtmlCanvasElement) -> Result<HtmlCanvasElement, String> {
-    let document = canvas.owner_document().ok_or("the canvas is not in a document")?;
-    let fresh: HtmlCanvasElement = document
-        .create_element("canvas")
-        .map_err(|_| "cannot create a canvas")?
-        .dyn_into()
-        .map_err(|_| "cannot create a canvas")?;
-    for name in canvas.get_attribute_names().iter().filter_map(|n| n.as_string()) {
-        if let Some(value) = canvas.get_attribute(&name) {
-            fresh.set_attribute(&name, &value).map_err(|_| "cannot copy canvas attributes")?;
-        }
-    }
-    canvas.replace_with_with_node_1(&fresh).map_err(|_| "cannot replace the canvas")?;
-    Ok(fresh)
-}
-
-/// WebGPU first (unless the page asks otherwise), WebGL2 on a fresh canvas when no WebGPU
-/// adapter or device comes back. wgpu picks WebGPU alone whenever `navigator.gpu` exists, so
-/// the fallback needs its own GL-only instance.
-async fn open_gpu(canvas: HtmlCanvasElement, choice: BackendChoice) -> Result<Gpu, String> {
-    let mut canvas = canvas;
-    let mut webgpu_error = String::from("not offered by this browser");
-    if choice != BackendChoice::WebGl2 && navigator_has_gpu() {
-        match open_backend(&canvas, wgpu::Backends::BROWSER_WEBGPU).await {
-            Ok(gpu) => return Ok(gpu),
-            Err(e) => {
-                webgpu_error = e;
-                canvas = fresh_canvas(&canvas)?;
-            }
-        }
-    }
-    if choice == BackendChoice::WebGpu {
-        return Err(format!("WebGPU is unavailable ({webgpu_error})"));
-    }
-    open_backend(&canvas, wgpu::Backends::GL).await.map_err(|gl| {
-        if choice == BackendChoice::WebGl2 {
-            format!("WebGL2 is unavailable ({gl})")
-        } else {
-            format!("this browser offers neither WebGPU ({webgpu_error}) nor WebGL2 ({gl})")
-        }
-    })
+/// Shows the GPU's validation and out-of-memory errors in the page and the console.
+fn watch_errors(device: &wgpu::Device) {
+    device.on_uncaptured_error(Arc::new(|error| {
+        let message = format!("GPU error: {error}");
+        web_sys::console::error_1(&JsValue::from_str(&message));
+        show_error(&message);
+    }));
 }
 
 /// Everything that lives once the GPU is up.
@@ -275,8 +173,21 @@ struct App {
     first_frame_ms: Option<f64>,
     /// The open face and its document, once a rig is loaded.
     face: Option<OpenFace>,
-    /// Where the pose of the open face is autosaved (localStorage key).
+    /// Where the pose of the open face is autosaved (localStorage key), and when to write it.
     autosave_key: String,
+    autosave: Debounce,
+    /// Whether the GPU device (or the WebGL context) is lost: nothing touches the GPU until it
+    /// is rebuilt; the document, the camera and the view settings carry on.
+    gpu_lost: bool,
+    /// How many times the GPU was rebuilt after a loss, and the generation of the device in use
+    /// (a loss reported for an older device is ignored).
+    gpu_restores: u32,
+    gpu_generation: u32,
+    /// Two-finger tap undo, three-finger tap redo.
+    taps: FingerTaps,
+    /// What changed since the page was last told (`"pose"`, `"history"`, `"mode"`, `"gpu"`,
+    /// `"model"`): sent to the page's listener once the app is no longer borrowed.
+    changes: Vec<&'static str>,
     /// Pointers holding handles.
     held: Vec<Held>,
     /// The `#handles` overlay and one marker element per handle of the open face.
@@ -307,26 +218,8 @@ struct App {
 
 impl App {
     fn new(gpu: Gpu) -> Result<Self, String> {
-        let (width, height) = physical_size(&gpu.canvas, gpu.device.limits().max_texture_dimension_2d);
-        let config = gpu
-            .surface
-            .get_default_config(&gpu.adapter, width, height)
-            .ok_or("the canvas surface is not supported by this adapter")?;
-        // WebGL2's default format is sRGB; the WebGPU canvas' is not, and the renderer then
-        // encodes sRGB in the shader (an sRGB view of the canvas lost the encoding on MSAA
-        // resolve in SwiftShader).
-        let view_format = config.format;
-        gpu.canvas.set_width(width);
-        gpu.canvas.set_height(height);
-        gpu.surface.configure(&gpu.device, &config);
-        let samples = fatpad_render::pick_sample_count(&gpu.adapter, view_format);
-        let mut renderer = MeshRenderer::new(&gpu.device, view_format, samples);
-        renderer.resize(&gpu.device, width, height);
-        gpu.device.on_uncaptured_error(Arc::new(|error| {
-            let message = format!("GPU error: {error}");
-            web_sys::console::error_1(&JsValue::from_str(&message));
-            show_error(&message);
-        }));
+        let Drawing { config, view_format, renderer } = gpu::configure(&gpu)?;
+        watch_errors(&gpu.device);
         Ok(Self {
             gpu,
             config,
@@ -339,6 +232,12 @@ impl App {
             first_frame_ms: None,
             face: None,
             autosave_key: String::new(),
+            autosave: Debounce::default(),
+            gpu_lost: false,
+            gpu_restores: 0,
+            gpu_generation: 0,
+            taps: FingerTaps::default(),
+            changes: Vec::new(),
             held: Vec::new(),
             overlay: web_sys::window()
                 .and_then(|w| w.document())
@@ -370,18 +269,17 @@ impl App {
     /// Shows `face` instead of the open one (if any), framed, with its autosaved pose. The
     /// caller has read the file already: a file that cannot be read never gets here, so the
     /// face on screen stays as it was.
-    fn open_face(&mut self, mut face: OpenFace, key: &str) -> Result<(), String> {
+    /// Returns the message to show about its autosave, if that could not be used.
+    fn open_face(&mut self, mut face: OpenFace, key: &str) -> Result<Option<String>, String> {
         let points = face.points();
-        self.renderer.set_mesh(&self.gpu.device, &points, &face.triangles).map_err(|e| e.to_string())?;
+        if !self.gpu_lost {
+            self.renderer.set_mesh(&self.gpu.device, &points, &face.triangles).map_err(|e| e.to_string())?;
+        }
         self.bounds = Bounds::from_positions(&points);
         self.frame_home();
         self.autosave_key = format!("{AUTOSAVE_PREFIX}{key}");
-        // An autosave that no longer fits the rig (another version of the file) is ignored.
-        if let Some(text) = storage().and_then(|s| s.get_item(&self.autosave_key).ok().flatten()) {
-            if let Ok(pose) = fatpad_editor::pose_from_json(&text, face.doc.rig()) {
-                let _ = face.doc.restore_pose(pose);
-            }
-        }
+        self.autosave = Debounce::default();
+        let notice = self.restore_autosave(&mut face);
         self.held.clear();
         self.gestures = Gestures::default();
         self.create_markers(&face);
@@ -390,15 +288,56 @@ impl App {
         self.reference = None;
         self.reference_bvh = None;
         self.models_opened += 1;
+        self.changes.extend(["model", "history", "mode"]);
         self.pose_changed();
         self.decorations_changed();
+        Ok(notice)
+    }
+
+    /// Restores the pose autosaved for the face being opened. An autosave that does not read as
+    /// a pose of this face (damaged, another face's, another version of the file) is moved
+    /// aside, not dropped, and the message saying so is returned; the face then opens at rest.
+    fn restore_autosave(&self, face: &mut OpenFace) -> Option<String> {
+        let text = storage::read(&self.autosave_key)?;
+        let restored = fatpad_editor::pose_from_json(&text, face.doc.rig())
+            .map_err(|e| e.to_string())
+            .and_then(|pose| face.doc.restore_pose(pose).map_err(|e| e.to_string()));
+        restored.err().map(|why| storage::set_aside(&self.autosave_key, &text, &why))
+    }
+
+    /// Takes `gpu` (a new device on the same canvas, after a loss) in place of the lost one and
+    /// uploads everything again: the mesh, the pose, the tint and the view's decorations. The
+    /// document, the camera and the view settings never left.
+    fn replace_gpu(&mut self, gpu: Gpu) -> Result<(), String> {
+        let Drawing { config, view_format, renderer } = gpu::configure(&gpu)?;
+        watch_errors(&gpu.device);
+        let old_gpu = std::mem::replace(&mut self.gpu, gpu);
+        let old_renderer = std::mem::replace(&mut self.renderer, renderer);
+        (self.config, self.view_format) = (config, view_format);
+        if old_gpu.adapter.get_info().backend == wgpu::Backend::Gl {
+            // The old objects belong to the lost WebGL context; deleting them on the restored
+            // one is a WebGL error. They are a few buffers per loss: leak them.
+            std::mem::forget(old_renderer);
+            std::mem::forget(old_gpu);
+        }
+        self.gpu_lost = false;
+        self.gpu_restores += 1;
+        self.gpu_generation += 1;
+        if let Some(face) = &self.face {
+            let points = face.points();
+            self.renderer.set_mesh(&self.gpu.device, &points, &face.triangles).map_err(|e| e.to_string())?;
+        }
+        self.pose_changed();
+        self.held_changed();
+        self.decorations_changed();
+        self.changes.push("gpu");
         Ok(())
     }
 
     /// Re-uploads what depends on the view settings rather than on the pose: pad colours,
     /// the cage's edges, the ghost.
     fn decorations_changed(&mut self) {
-        let Some(face) = &self.face else { return };
+        let Some(face) = self.face.as_ref().filter(|_| !self.gpu_lost) else { return };
         let colors = match self.view {
             View::Pads => {
                 Some(face.pad_colors(&fatpad_render::pad_palette(face.doc.rig().pads.len()), NO_PAD))
@@ -492,33 +431,42 @@ impl App {
         }
     }
 
-    /// Redeforms the mesh from the document's pose, uploads it and autosaves the pose.
+    /// Redeforms the mesh from the document's pose, uploads it and autosaves the pose (at once
+    /// outside a gesture, at most every 0.5 s during one: [`Debounce`]).
     fn pose_changed(&mut self) {
         let t0 = now_ms();
         let Some(face) = &mut self.face else { return };
-        face.refresh();
-        let mut uploaded = self.renderer.update_positions(&self.gpu.queue, face.positions());
-        if self.cage_visible {
-            let positions = face.cage_positions();
-            uploaded = uploaded.and(self.renderer.update_line_positions(&self.gpu.queue, &positions));
+        let fell_back = face.refresh().map_err(|message| show_error(&message)).is_err();
+        self.changes.push("pose");
+        if self.autosave.changed(t0, !self.held.is_empty()) {
+            storage::write(&self.autosave_key, &face.doc.pose_json());
         }
-        if let Some(storage) = storage() {
-            let _ = storage.set_item(&self.autosave_key, &face.doc.pose_json());
-        }
-        if matches!(self.view, View::Heat | View::Distance) {
-            if let Some(colors) = self.heat_colors() {
-                uploaded = uploaded.and(self.renderer.set_colors(&self.gpu.queue, &colors));
+        if !self.gpu_lost {
+            let mut uploaded = self.renderer.update_positions(&self.gpu.queue, face.positions());
+            if self.cage_visible {
+                let positions = face.cage_positions();
+                uploaded = uploaded.and(self.renderer.update_line_positions(&self.gpu.queue, &positions));
+            }
+            if matches!(self.view, View::Heat | View::Distance) {
+                if let Some(colors) = self.heat_colors() {
+                    uploaded = uploaded.and(self.renderer.set_colors(&self.gpu.queue, &colors));
+                }
+            }
+            if let Err(e) = uploaded {
+                show_error(&format!("Could not draw the pose: {e}"));
             }
         }
         self.deform_ms.add(now_ms() - t0);
-        if let Err(e) = uploaded {
-            show_error(&format!("Could not draw the pose: {e}"));
+        if fell_back {
+            // Back on Fat Pad cages: the cage wireframe is theirs again.
+            self.changes.push("mode");
+            self.decorations_changed();
         }
     }
 
     /// Tints the pads of the held handles.
     fn held_changed(&mut self) {
-        if let Some(face) = &self.face {
+        if let Some(face) = self.face.as_ref().filter(|_| !self.gpu_lost) {
             let _ = self.renderer.set_tint(&self.gpu.queue, &face.tint());
         }
     }
@@ -592,7 +540,7 @@ impl App {
         }
         let anchor = face.handle_point(handle);
         self.held.retain(|h| h.pointer != e.pointer_id());
-        self.held.push(Held { pointer: e.pointer_id(), handle, anchor });
+        self.held.push(Held { pointer: e.pointer_id(), handle, anchor, touch: e.pointer_type() == "touch" });
         self.held_changed();
         true
     }
@@ -619,6 +567,11 @@ impl App {
         let Some(held) = self.held.iter().find(|h| h.pointer == e.pointer_id()).copied() else {
             return false;
         };
+        // A finger that may still be part of a two- or three-finger tap holds the handle
+        // without moving it, so the tap leaves the pose as it was before it undoes.
+        if held.touch && self.taps.still(e.pointer_id(), e.time_stamp()) {
+            return true;
+        }
         let (x, y) = self.canvas_point(e);
         let Some(target) = self.viewport().drag_target(x, y, held.anchor) else { return true };
         let Some(face) = &mut self.face else { return true };
@@ -633,7 +586,9 @@ impl App {
         let Some(i) = self.held.iter().position(|h| h.pointer == pointer) else { return false };
         let held = self.held.remove(i);
         if let Some(face) = &mut self.face {
-            face.doc.end_drag(held.handle);
+            if face.doc.end_drag(held.handle) {
+                self.changes.push("history");
+            }
         }
         self.held_changed();
         self.pose_changed();
@@ -646,12 +601,26 @@ impl App {
         let out = f(&mut face.doc);
         self.held.clear();
         self.held_changed();
+        self.changes.push("history");
         self.pose_changed();
         Some(out)
     }
 
+    /// A two-finger tap undoes, a three-finger tap redoes.
+    fn finger_tap(&mut self, tap: FingerTap) -> bool {
+        match tap {
+            FingerTap::Undo => self.edit(fatpad_editor::Document::undo),
+            FingerTap::Redo => self.edit(fatpad_editor::Document::redo),
+        }
+        .is_some()
+    }
+
     /// Follows the canvas' size in device pixels; returns whether it changed.
     fn resize(&mut self, width: u32, height: u32) -> bool {
+        if self.gpu_lost {
+            // The new device is configured at the canvas' size then.
+            return false;
+        }
         let max = self.gpu.device.limits().max_texture_dimension_2d;
         let (width, height) = (width.clamp(1, max), height.clamp(1, max));
         if (width, height) == (self.config.width, self.config.height) {
@@ -683,6 +652,10 @@ impl App {
 
     /// Draws one frame. Returns `true` when the frame must be retried (surface reconfigured).
     fn render(&mut self) -> bool {
+        // Between a WebGL context loss and its event, GL calls must not be made either.
+        if self.gpu_lost || gpu::webgl_context_lost(&self.gpu.canvas) {
+            return false;
+        }
         let (frame, suboptimal) = match self.gpu.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(frame) => (frame, false),
             // Still drawable: present it, then reconfigure for the next one.
@@ -718,14 +691,6 @@ impl App {
     }
 }
 
-/// The canvas' size in device pixels, from its CSS size and `devicePixelRatio`.
-fn physical_size(canvas: &HtmlCanvasElement, max: u32) -> (u32, u32) {
-    let dpr = web_sys::window().map_or(1.0, |w| w.device_pixel_ratio());
-    let w = (f64::from(canvas.client_width()) * dpr).round() as u32;
-    let h = (f64::from(canvas.client_height()) * dpr).round() as u32;
-    (w.clamp(1, max), h.clamp(1, max))
-}
-
 /// A registered DOM listener, kept so `destroy` can remove it.
 struct Listener {
     target: web_sys::EventTarget,
@@ -748,6 +713,24 @@ struct Shared {
     raf: RefCell<Option<Closure<dyn FnMut()>>>,
     listeners: RefCell<Vec<Listener>>,
     resize_observer: RefCell<Option<SizeObserver>>,
+    /// This viewer's number in [`VIEWERS`] (several may run on one page).
+    id: std::cell::Cell<u32>,
+    /// The page's change listener (`WebHandle::set_listener`).
+    listener: RefCell<Option<js_sys::Function>>,
+}
+
+thread_local! {
+    /// The running viewers by id, so a device-lost callback (which may only carry numbers) finds
+    /// its viewer.
+    static VIEWERS: RefCell<Vec<(u32, std::rc::Weak<Shared>)>> = const { RefCell::new(Vec::new()) };
+}
+
+/// WebGPU's `device.lost` for device `generation` of viewer `id`.
+fn device_lost(id: u32, generation: u32, why: String) {
+    let shared = VIEWERS.with(|v| v.borrow().iter().find(|(i, _)| *i == id).and_then(|(_, w)| w.upgrade()));
+    if let Some(shared) = shared {
+        wasm_bindgen_futures::spawn_local(async move { shared.gpu_lost(Some(generation), why).await });
+    }
 }
 
 impl Shared {
@@ -805,6 +788,100 @@ impl Shared {
         if redraw {
             self.request_redraw();
         }
+        self.flush_changes();
+    }
+
+    /// Tells the page's listener what changed (`["pose", "history", …]`), once the app is no
+    /// longer borrowed (the listener may call back into the handle).
+    fn flush_changes(&self) {
+        let changes = match self.app.try_borrow_mut() {
+            Ok(mut app) => app.as_mut().map(|a| std::mem::take(&mut a.changes)).unwrap_or_default(),
+            Err(_) => return,
+        };
+        if changes.is_empty() {
+            return;
+        }
+        let Some(listener) = self.listener.borrow().clone() else { return };
+        let kinds = js_sys::Array::new();
+        for (i, kind) in changes.iter().enumerate() {
+            if !changes[..i].contains(kind) {
+                kinds.push(&JsValue::from_str(kind));
+            }
+        }
+        if let Err(e) = listener.call1(&JsValue::NULL, &kinds) {
+            web_sys::console::error_2(&JsValue::from_str("fatpad change listener:"), &e);
+        }
+    }
+
+    /// Watches the device in use for loss (WebGPU `device.lost`).
+    fn watch_device(&self) {
+        if let Ok(app) = self.app.try_borrow() {
+            if let Some(app) = app.as_ref() {
+                gpu::on_device_lost(&app.gpu.device, self.id.get(), app.gpu_generation, device_lost);
+            }
+        }
+    }
+
+    /// The GPU was lost (`generation`: the WebGPU device it was reported for; `None` for the
+    /// WebGL context of the canvas). Stops every GPU call, says so in the status line, and
+    /// rebuilds: at once on WebGPU, on `webglcontextrestored` on WebGL.
+    async fn gpu_lost(self: Rc<Self>, generation: Option<u32>, why: String) {
+        let backend = {
+            let Ok(mut app) = self.app.try_borrow_mut() else { return };
+            let Some(app) = app.as_mut() else { return };
+            if app.gpu_lost || generation.is_some_and(|g| g != app.gpu_generation) {
+                return;
+            }
+            app.gpu_lost = true;
+            app.changes.push("gpu");
+            app.gpu.adapter.get_info().backend
+        };
+        self.flush_changes();
+        let name = backend_name(backend);
+        self.set_status(&format!("{name}: the GPU was {why}; restoring the view…"));
+        if backend != wgpu::Backend::Gl {
+            self.restore_gpu().await;
+        }
+    }
+
+    /// Opens a new device of the lost backend on the same canvas and hands it to the app.
+    async fn restore_gpu(self: &Rc<Self>) {
+        let (backend, canvas) = {
+            let Ok(app) = self.app.try_borrow() else { return };
+            let Some(app) = app.as_ref().filter(|a| a.gpu_lost) else { return };
+            (app.gpu.adapter.get_info().backend, app.gpu.canvas.clone())
+        };
+        let name = backend_name(backend);
+        let replaced = match gpu::open_backend(&canvas, gpu::backends_of(backend)).await {
+            Ok(gpu) => match self.app.try_borrow_mut() {
+                Ok(mut app) => match app.as_mut() {
+                    Some(app) => {
+                        app.replace_gpu(gpu).map(|()| (app.gpu_restores, app.renderer.triangle_count()))
+                    }
+                    None => return,
+                },
+                Err(_) => Err("busy".to_owned()),
+            },
+            Err(e) => Err(e),
+        };
+        match replaced {
+            Ok((restores, triangles)) => {
+                self.watch_device();
+                let times = if restores == 1 { "once".to_owned() } else { format!("{restores} times") };
+                self.set_status(&format!(
+                    "{name} · restored after a GPU loss ({times}) · {} triangles",
+                    thousands(triangles)
+                ));
+                self.request_redraw();
+            }
+            Err(e) => {
+                self.set_status(&format!("{name}: the GPU is lost"));
+                show_error(&format!(
+                    "The GPU could not be restored ({e}). Reload the page: the pose is saved."
+                ));
+            }
+        }
+        self.flush_changes();
     }
 
     fn listen(
@@ -840,6 +917,9 @@ impl Shared {
             // Capture so a drag that leaves the canvas keeps orbiting and its `pointerup` arrives.
             let _ = canvas_down.set_pointer_capture(e.pointer_id());
             shared.with_app(|app| {
+                if e.pointer_type() == "touch" {
+                    app.taps.down(e.pointer_id(), e.client_x() as f32, e.client_y() as f32, e.time_stamp());
+                }
                 if app.grab(&e) {
                     return true;
                 }
@@ -857,6 +937,9 @@ impl Shared {
         self.listen(target, "pointermove", true, |shared, e| {
             let Ok(e) = e.dyn_into::<PointerEvent>() else { return };
             shared.with_app(|app| {
+                if e.pointer_type() == "touch" {
+                    app.taps.moved(e.pointer_id(), e.client_x() as f32, e.client_y() as f32);
+                }
                 if app.drag(&e) {
                     return true;
                 }
@@ -875,8 +958,21 @@ impl Shared {
             self.listen(target, event, true, move |shared, e| {
                 let Ok(e) = e.dyn_into::<PointerEvent>() else { return };
                 shared.with_app(|app| {
+                    let tap = (e.pointer_type() == "touch")
+                        .then(|| app.taps.up(e.pointer_id(), e.time_stamp(), cancelled))
+                        .flatten();
                     if app.release(e.pointer_id()) {
-                        return true;
+                        return tap.is_none_or(|tap| app.finger_tap(tap));
+                    }
+                    if let Some(tap) = tap {
+                        app.gestures.up(
+                            e.pointer_id(),
+                            e.client_x() as f32,
+                            e.client_y() as f32,
+                            e.time_stamp(),
+                            true,
+                        );
+                        return app.finger_tap(tap);
                     }
                     let action = app.gestures.up(
                         e.pointer_id(),
@@ -902,6 +998,21 @@ impl Shared {
                 app.apply(action);
                 true
             });
+        })?;
+        // A lost WebGL context: stop drawing, and say we want it back (without preventDefault
+        // the browser never restores it); rebuild on its return.
+        self.listen(target, "webglcontextlost", false, |shared, e| {
+            if let Ok(e) = e.dyn_into::<web_sys::Event>() {
+                e.prevent_default();
+            }
+            let shared = Rc::clone(shared);
+            wasm_bindgen_futures::spawn_local(async move {
+                shared.gpu_lost(None, "lost (webglcontextlost)".to_owned()).await;
+            });
+        })?;
+        self.listen(target, "webglcontextrestored", false, |shared, _| {
+            let shared = Rc::clone(shared);
+            wasm_bindgen_futures::spawn_local(async move { shared.restore_gpu().await });
         })?;
         // Right-drag pans; the context menu would interrupt it.
         self.listen(target, "contextmenu", false, |_, e| {
@@ -982,6 +1093,12 @@ async fn fetch_bytes(url: &str) -> Result<Vec<u8>, String> {
     if !response.ok() {
         return Err(fail(format!("HTTP {} {}", response.status(), response.status_text())));
     }
+    // Refused before the body is read when the server says how big it is.
+    if let Some(length) =
+        response.headers().get("content-length").ok().flatten().and_then(|l| l.parse::<f64>().ok())
+    {
+        crate::policy::check_model_size(length, url)?;
+    }
     let buffer = JsFuture::from(response.array_buffer().map_err(|e| fail(js_error_text(&e)))?)
         .await
         .map_err(|e| fail(js_error_text(&e)))?;
@@ -1025,7 +1142,15 @@ impl WebHandle {
     #[allow(clippy::new_without_default)]
     pub fn new() -> Self {
         install_panic_hook();
-        Self { shared: Rc::new(Shared::default()) }
+        let shared = Rc::new(Shared::default());
+        VIEWERS.with(|v| {
+            let mut v = v.borrow_mut();
+            v.retain(|(_, w)| w.strong_count() > 0);
+            let id = v.iter().map(|(i, _)| i + 1).max().unwrap_or(1);
+            shared.id.set(id);
+            v.push((id, Rc::downgrade(&shared)));
+        });
+        Self { shared }
     }
 
     /// Starts the viewer on `canvas`, writing the backend and progress to `status` and failures
@@ -1081,6 +1206,8 @@ impl WebHandle {
                 set("frameMs", app.frame_ms.last.into());
                 set("frameMsMean", app.frame_ms.mean().into());
                 set("model", app.models_opened.into());
+                set("gpuLost", app.gpu_lost.into());
+                set("gpuRestores", app.gpu_restores.into());
                 if let Some(face) = &app.face {
                     let session = face.doc.stats((now_ms() - app.opened_ms) / 1000.0);
                     set("seconds", session.seconds.into());
@@ -1112,17 +1239,25 @@ impl WebHandle {
     pub fn load_model(&self, url: String) -> js_sys::Promise {
         let shared = Rc::clone(&self.shared);
         wasm_bindgen_futures::future_to_promise(async move {
-            let result = match fetch_bytes(&url).await {
+            let result = match crate::policy::check_model_url(&url) {
+                Err(e) => Err(e),
+                Ok(()) => fetch_bytes(&url).await,
+            };
+            let result = match result {
                 Ok(bytes) => open_bytes(&shared, &bytes, &url, &url),
                 Err(e) => Err(e),
             };
-            finish(result).map(|()| JsValue::UNDEFINED)
+            let result = finish(result).map(|()| JsValue::UNDEFINED);
+            shared.flush_changes();
+            result
         })
     }
 
     /// Opens a rigged `.glb` from bytes (a file picked or dropped by the user, named `name`).
     pub fn open_file(&self, bytes: &[u8], name: &str) -> Result<(), JsValue> {
-        finish(open_bytes(&self.shared, bytes, name, &format!("file:{name}")))
+        let result = finish(open_bytes(&self.shared, bytes, name, &format!("file:{name}")));
+        self.shared.flush_changes();
+        result
     }
 
     /// The current pose as a pose file, `{"handles": {NAME: [dx, dy, dz]}}`.
@@ -1291,6 +1426,7 @@ impl WebHandle {
         };
         let result = self.with_face(|app| {
             let changed = app.face.as_mut()?.set_mode(mode);
+            app.changes.push("mode");
             app.pose_changed();
             app.decorations_changed();
             Some(changed.map_err(String::from))
@@ -1439,6 +1575,55 @@ impl WebHandle {
         panic!("panic_for_tests was called");
     }
 
+    /// Calls `listener(kinds)` whenever something the page shows changes: `kinds` lists
+    /// `"pose"` (the posed face), `"history"` (undo / redo availability), `"mode"` (Fat Pad or
+    /// plain GC), `"model"` (another face opened), `"gpu"` (the GPU was lost or restored).
+    /// Replaces polling `stats()`.
+    pub fn set_listener(&self, listener: Option<js_sys::Function>) {
+        *self.shared.listener.borrow_mut() = listener;
+    }
+
+    /// The fragment (without `#`) of a link that opens this pose: `p1=` + base64url of exact
+    /// offsets (see `docs/share-link.md`).
+    pub fn share_fragment(&self) -> Result<String, JsValue> {
+        self.with_face(|app| app.face.as_ref().map(|f| crate::share::encode(f.doc.pose(), f.doc.rig())))
+    }
+
+    /// Applies the pose of a share-link fragment as one undoable step. A damaged link, or one
+    /// made on another face, is refused with a message and the pose stays as it was.
+    pub fn apply_share_fragment(&self, fragment: &str) -> Result<(), JsValue> {
+        let result = self.with_face(|app| {
+            let face = app.face.as_ref()?;
+            Some(match crate::share::decode(fragment, face.doc.rig()) {
+                Ok(pose) => {
+                    app.edit(|doc| doc.set_pose(pose).map(drop).map_err(|e| e.to_string())).unwrap_or(Ok(()))
+                }
+                Err(e) => Err(e.to_string()),
+            })
+        })?;
+        finish(result.map_err(|e| {
+            format!("Could not open the pose in the link: {e}. The pose on screen is unchanged.")
+        }))
+    }
+
+    /// The largest model file the page opens, bytes (`File.size` is checked against it before
+    /// a file is read).
+    pub fn max_model_bytes(&self) -> f64 {
+        crate::policy::MAX_MODEL_BYTES as f64
+    }
+
+    /// Destroys the WebGPU device, as a driver reset would (for the tests of recovery). On
+    /// WebGL2 use the `WEBGL_lose_context` extension instead. Not part of the page's API.
+    pub fn lose_device_for_tests(&self) -> Result<(), JsValue> {
+        self.with_face(|app| {
+            if app.gpu.adapter.get_info().backend == wgpu::Backend::Gl {
+                return None;
+            }
+            app.gpu.device.destroy();
+            Some(())
+        })
+    }
+
     /// Runs `f` on the app; `None` from it (no face open) and a busy app are errors.
     fn with_face<R>(&self, f: impl FnOnce(&mut App) -> Option<R>) -> Result<R, JsValue> {
         if has_panicked() {
@@ -1449,6 +1634,7 @@ impl WebHandle {
             app.as_mut().and_then(f)
         };
         self.shared.request_redraw();
+        self.shared.flush_changes();
         out.ok_or_else(|| js_sys::Error::new("no face is open").into())
     }
 
@@ -1472,6 +1658,9 @@ async fn run(shared: &Rc<Shared>, canvas: HtmlCanvasElement) -> Result<String, S
         _ => BackendChoice::Auto,
     };
     let model_url = query_param("model").unwrap_or_else(|| DEFAULT_MODEL.to_owned());
+    // Refused before anything is fetched (the CSP's connect-src would block it too, with a
+    // console error but no message in the page).
+    crate::policy::check_model_url(&model_url)?;
     // Start the download now; it runs while the GPU comes up.
     let model = fetch_bytes_promise(&model_url);
     shared.set_status("Starting the GPU…");
@@ -1481,6 +1670,7 @@ async fn run(shared: &Rc<Shared>, canvas: HtmlCanvasElement) -> Result<String, S
     let backend = app.backend().to_owned();
     let samples = app.renderer.sample_count();
     *shared.app.borrow_mut() = Some(app);
+    shared.watch_device();
     shared.set_status(&format!("{backend} · loading the model…"));
     shared.observe_size(&canvas).map_err(|e| js_error_text(&e))?;
     shared.attach_input(&canvas).map_err(|e| js_error_text(&e))?;
@@ -1491,6 +1681,9 @@ async fn run(shared: &Rc<Shared>, canvas: HtmlCanvasElement) -> Result<String, S
         open_bytes(shared, &bytes, &model_url, &model_url)
     }
     .await;
+    // A share link's pose (`#p1=…`) goes on top of the autosaved one, as one undo step.
+    let result = result.and_then(|()| open_share_link(shared));
+    shared.flush_changes();
     match result {
         Ok(()) => {
             let triangles = shared.app.borrow().as_ref().map_or(0, |a| a.renderer.triangle_count());
@@ -1508,6 +1701,7 @@ async fn run(shared: &Rc<Shared>, canvas: HtmlCanvasElement) -> Result<String, S
 /// Reads a rigged `.glb` and shows it, replacing the open face; on failure the open face stays
 /// as it was and the message (naming `label`) is returned. `key` names the autosave slot.
 fn open_bytes(shared: &Rc<Shared>, bytes: &[u8], label: &str, key: &str) -> Result<(), String> {
+    crate::policy::check_model_size(bytes.len() as f64, label)?;
     let t0 = now_ms();
     let face = OpenFace::from_glb(bytes).map_err(|e| {
         let hint = match e {
@@ -1519,16 +1713,54 @@ fn open_bytes(shared: &Rc<Shared>, bytes: &[u8], label: &str, key: &str) -> Resu
     let mut app = shared.app.try_borrow_mut().map_err(|_| "busy")?;
     let app = app.as_mut().ok_or("the viewer was destroyed")?;
     let read_ms = now_ms() - t0;
-    app.open_face(face, key).map_err(|e| format!("Could not show the model “{label}”: {e}"))?;
+    let notice = app.open_face(face, key).map_err(|e| format!("Could not show the model “{label}”: {e}"))?;
     app.read_ms = read_ms;
     app.model_bytes = Rc::new(bytes.to_vec());
     hide_error();
+    if let Some(notice) = notice {
+        show_error(&notice);
+    }
     // Draw now rather than on the next animation frame, so `ready` means "on screen";
     // a reconfigured surface gets a couple of retries.
     for _ in 0..3 {
         if !app.render() {
             break;
         }
+    }
+    Ok(())
+}
+
+/// Applies the page URL's share-link fragment (`#p1=…`), if any, and drops it from the address
+/// bar so a reload shows the autosave (which holds the pose from then on). A bad fragment is
+/// refused with a message; the face and its autosaved pose stay.
+fn open_share_link(shared: &Rc<Shared>) -> Result<(), String> {
+    let Some(window) = web_sys::window() else { return Ok(()) };
+    let hash = window.location().hash().unwrap_or_default();
+    let Some(fragment) = hash.strip_prefix('#').filter(|f| f.starts_with(crate::share::PREFIX)) else {
+        return Ok(());
+    };
+    let applied = {
+        let mut app = shared.app.try_borrow_mut().map_err(|_| "busy")?;
+        let Some(app) = app.as_mut() else { return Ok(()) };
+        let Some(face) = app.face.as_ref() else { return Ok(()) };
+        crate::share::decode(fragment, face.doc.rig()).map_err(|e| e.to_string()).and_then(|pose| {
+            app.edit(|doc| doc.set_pose(pose).map(drop).map_err(|e| e.to_string())).unwrap_or(Ok(()))
+        })
+    };
+    match applied {
+        Ok(()) => {
+            let location = window.location();
+            let url = format!(
+                "{}{}",
+                location.pathname().unwrap_or_default(),
+                location.search().unwrap_or_default()
+            );
+            if let Ok(history) = window.history() {
+                let _ = history.replace_state_with_url(&JsValue::NULL, "", Some(&url));
+            }
+        }
+        // The face is open and fine: the message does not fail the start.
+        Err(e) => show_error(&format!("Could not open the pose in the link: {e}. The saved pose is kept.")),
     }
     Ok(())
 }

@@ -1,0 +1,17 @@
+// A 40-second soak in the test command (tests/browser/soak.mjs; `scripts/soak` runs the full
+// 10 minutes): no console error, memory within bounds, the replay's pose equal to the session's.
+import { test } from "node:test";
+import assert from "node:assert/strict";
+
+import { soak } from "./soak.mjs";
+
+test("soak: a scripted session and its replay end in the same pose, memory bounded, no console error", { timeout: 300_000 }, async () => {
+  const seconds = Number(process.env.SOAK_SECONDS ?? 40);
+  const result = await soak({ seconds, seed: 7, sampleEvery: 5 });
+  const first = result.samples[0];
+  const last = result.samples.at(-1);
+  console.log(`# soak ${seconds} s: ${result.actions} actions ${JSON.stringify(result.counts)}; JS heap ${(first.jsHeapUsed / 2 ** 20).toFixed(2)} → ${(last.jsHeapUsed / 2 ** 20).toFixed(2)} MiB, wasm ${(first.wasmBytes / 2 ** 20).toFixed(2)} → ${(last.wasmBytes / 2 ** 20).toFixed(2)} MiB`);
+  assert.deepEqual(result.failures, []);
+  assert.ok(result.counts.drag > 10 && result.counts.undo > 2, JSON.stringify(result.counts));
+  assert.ok(Object.keys(result.pose).length > 0, "the session ends posed");
+});
