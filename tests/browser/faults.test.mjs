@@ -190,7 +190,7 @@ test("a worker crash in the middle of auto-pose or of plain GC shows an error; t
     // Mid plain-GC: the coordinates' job panics in the wasm halfway.
     await page.evaluate(() => window.fatpad.crashWorkerForTests("gc"));
     await page.click("#mode");
-    await page.waitForFunction(() => /Computing plain-GC coordinates failed: the computation crashed: .*panic_for_tests/.test(document.getElementById("error").textContent), null, { timeout: 120_000 });
+    await page.waitForFunction(() => /Computing plain-GC coordinates failed: the computation crashed: .*panic_for_tests/s.test(document.getElementById("error").textContent), null, { timeout: 120_000 });
     await page.waitForFunction(() => !document.getElementById("mode").disabled);
     assert.equal(await page.evaluate(() => window.fatpad.mode()), "fatpad");
     assert.equal(await page.getAttribute("#mode", "aria-pressed"), "false");
@@ -218,7 +218,7 @@ test("a worker crash in the middle of auto-pose or of plain GC shows an error; t
     const rms0 = Number(await page.getAttribute("#reference-rms", "data-rms"));
     await page.evaluate(() => window.fatpad.crashWorkerForTests("fit"));
     const failed = await page.evaluate(() => window.fatpad.autoPose().then(() => "resolved", (e) => e.message));
-    assert.match(failed, /the computation crashed: .*panic_for_tests/);
+    assert.match(failed, /the computation crashed: .*panic_for_tests/s);
     assert.match(await page.textContent("#error"), /Auto-pose failed: the computation crashed/);
     assert.deepEqual(await poseBits(page), dragged, "the pose is as it was");
     assert.equal(await page.isDisabled("#auto-pose"), false, "auto-pose can be asked again");
@@ -301,9 +301,13 @@ test("a 200 MB file is refused before it is read; a model on another origin is r
     assert.match(await page.textContent("#error"), /it is on another origin \(http:\/\/127\.0\.0\.1:\d+\)/);
     assert.equal(requests, 0);
     await shot(page, "fault-other-origin");
-    const blocked = (m) => m.type === "error" && /Refused to connect to '.*rig\.glb' because it violates the following Content Security Policy directive: "connect-src 'self'"/.test(m.text);
-    assert.equal(messages.filter(blocked).length, 1, "the one request the test made itself");
-    assert.deepEqual(unexpected(messages.filter((m) => !blocked(m)), [/Failed to fetch/]), []);
+    // Chromium's two lines about the one request the test made itself, and nothing else.
+    const blocked = (m) =>
+      m.type === "error" &&
+      (/^Connecting to 'http:\/\/127\.0\.0\.1:\d+\/rig\.glb' violates the following Content Security Policy directive: "connect-src 'self'"\. The action has been blocked\.$/.test(m.text) ||
+        /^Fetch API cannot load http:\/\/127\.0\.0\.1:\d+\/rig\.glb\. Refused to connect because it violates the document's Content Security Policy\.$/.test(m.text));
+    assert.equal(messages.filter(blocked).length, 2, JSON.stringify(messages));
+    assert.deepEqual(unexpected(messages.filter((m) => !blocked(m))), []);
   } finally {
     await close();
     await new Promise((r) => other.close(r));

@@ -95,20 +95,15 @@ pub fn decode(fragment: &str, rig: &Rig) -> Result<Pose, ShareError> {
     let data = fragment.strip_prefix(PREFIX).ok_or(ShareError::NotALink)?;
     let bytes = base64::decode_config(data, base64::URL_SAFE_NO_PAD)
         .map_err(|e| ShareError::Base64(e.to_string()))?;
-    let mut at = 0;
-    let mut take = |n: usize| -> Result<&[u8], ShareError> {
-        let part = bytes.get(at..at + n).ok_or(ShareError::Truncated(at))?;
-        at += n;
-        Ok(part)
-    };
-    let print = take(4)?;
+    let mut reader = Reader { bytes: &bytes, at: 0 };
+    let print = reader.take(4)?;
     if u32::from_le_bytes([print[0], print[1], print[2], print[3]]) != fingerprint(rig) {
         return Err(ShareError::OtherFace);
     }
     let mut pose = Pose::default();
     let mut next = 0usize;
-    while at < bytes.len() {
-        let raw = take(2)?;
+    while reader.at < bytes.len() {
+        let raw = reader.take(2)?;
         let index = usize::from(u16::from_le_bytes([raw[0], raw[1]]));
         let handle =
             rig.handles.get(index).ok_or(ShareError::NoHandle { index, count: rig.handles.len() })?;
@@ -116,16 +111,15 @@ pub fn decode(fragment: &str, rig: &Rig) -> Result<Pose, ShareError> {
             return Err(ShareError::Order(index));
         }
         next = index + 1;
-        let mask = take(1)?[0];
+        let mask = reader.take(1)?[0];
         if mask == 0 || mask > 0b111 {
             return Err(ShareError::Mask(mask));
         }
         let mut c = [0.0f64; 3];
         for (k, value) in c.iter_mut().enumerate() {
             if mask & (1 << k) != 0 {
-                let raw = take(8)?;
                 let mut le = [0u8; 8];
-                le.copy_from_slice(raw);
+                le.copy_from_slice(reader.take(8)?);
                 *value = f64::from_le_bytes(le);
             }
         }
@@ -136,6 +130,20 @@ pub fn decode(fragment: &str, rig: &Rig) -> Result<Pose, ShareError> {
         pose.offsets.insert(handle.name.clone(), offset);
     }
     Ok(pose)
+}
+
+/// Reads the link's bytes front to back.
+struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], ShareError> {
+        let part = self.bytes.get(self.at..self.at + n).ok_or(ShareError::Truncated(self.at))?;
+        self.at += n;
+        Ok(part)
+    }
 }
 
 #[cfg(test)]
