@@ -85,12 +85,31 @@ export async function touchDrag(page, cdp, fingers, { steps = 10, hold = false }
   if (!hold) await cdp.send("Input.dispatchTouchEvent", { type: "touchEnd", touchPoints: [] });
 }
 
-/** A tap of `points.length` fingers, all down together, up after `ms`. */
-export async function fingerTap(cdp, points, ms = 60) {
-  const touchPoints = points.map((p, id) => ({ x: p.x, y: p.y, id, radiusX: 4, radiusY: 4 }));
-  await cdp.send("Input.dispatchTouchEvent", { type: "touchStart", touchPoints });
-  await new Promise((r) => setTimeout(r, ms));
-  await cdp.send("Input.dispatchTouchEvent", { type: "touchEnd", touchPoints: [] });
+/**
+ * A tap of `points.length` fingers, all down together then all up, as touch pointer events
+ * dispatched on the canvas in one go: their timestamps are microseconds apart whatever the
+ * machine's load (through CDP, a "60 ms" tap took 230–330 ms on a loaded 2-core machine, past
+ * the 300 ms a finger tap may last). `wobble` moves each finger that many px before it lifts.
+ */
+export async function fingerTap(page, points, { wobble = 0, taps = 1 } = {}) {
+  await page.evaluate(
+    ({ points, wobble, taps }) => {
+      const canvas = document.getElementById("viewport");
+      const fire = (type, p, id, pressed) =>
+        canvas.dispatchEvent(
+          new PointerEvent(type, {
+            bubbles: true, cancelable: true, composed: true, pointerId: id, pointerType: "touch", isPrimary: id === 100,
+            clientX: p.x, clientY: p.y, button: type === "pointermove" ? -1 : 0, buttons: pressed ? 1 : 0, width: 8, height: 8, pressure: pressed ? 0.5 : 0,
+          }),
+        );
+      for (let t = 0; t < taps; t++) {
+        points.forEach((p, i) => fire("pointerdown", p, 100 + i, true));
+        if (wobble) points.forEach((p, i) => fire("pointermove", { x: p.x + (i % 2 ? 0 : wobble), y: p.y + (i % 2 ? wobble : 0) }, 100 + i, true));
+        points.forEach((p, i) => fire("pointerup", p, 100 + i, false));
+      }
+    },
+    { points, wobble, taps },
+  );
 }
 
 /** The pose with every offset as the hex of its f64 bits: equal means equal bit for bit. */

@@ -101,18 +101,29 @@ test("two-finger tap undoes, three-finger tap redoes; pans and two-handle drags 
     assert.ok(dragged["brow.L.outer"]);
     // A two-finger tap on the face — here on two handles — undoes, and moves neither.
     const [p, q] = [await handleNamed(page, "chin.center"), await handleNamed(page, "noseTip.center")];
-    await fingerTap(cdp, [{ x: p.x + 3, y: p.y - 2 }, { x: q.x - 2, y: q.y + 3 }]);
+    await fingerTap(page, [{ x: p.x + 3, y: p.y - 2 }, { x: q.x - 2, y: q.y + 3 }]);
     assert.deepEqual(await poseBits(page), {}, "undone");
     // Three fingers redo.
-    await fingerTap(cdp, [{ x: 300, y: 300 }, { x: 480, y: 250 }, { x: 640, y: 320 }]);
+    await fingerTap(page, [{ x: 300, y: 300 }, { x: 480, y: 250 }, { x: 640, y: 320 }]);
     assert.deepEqual(await poseBits(page), dragged, "redone");
     // Nearly still is still a tap: each finger wanders 6 px.
-    await cdp.send("Input.dispatchTouchEvent", { type: "touchStart", touchPoints: [{ x: 300, y: 300, id: 0 }, { x: 600, y: 300, id: 1 }] });
-    await cdp.send("Input.dispatchTouchEvent", { type: "touchMove", touchPoints: [{ x: 306, y: 300, id: 0 }, { x: 600, y: 306, id: 1 }] });
-    await cdp.send("Input.dispatchTouchEvent", { type: "touchEnd", touchPoints: [] });
+    await fingerTap(page, [{ x: 300, y: 300 }, { x: 600, y: 300 }], { wobble: 6 });
     assert.deepEqual(await poseBits(page), {}, "undone by a slightly wobbly tap");
     await page.evaluate(() => window.fatpad.redo());
 
+    // …but not one where a finger travels 14 px (a small pan, off the face), nor a slow one.
+    await fingerTap(page, [{ x: 70, y: 520 }, { x: 890, y: 520 }], { wobble: 14 });
+    assert.deepEqual(await poseBits(page), dragged, "a 14 px wobble is not a tap");
+    await page.evaluate(() => {
+      const canvas = document.getElementById("viewport");
+      for (const [type, id] of [["pointerdown", 100], ["pointerdown", 101]]) canvas.dispatchEvent(new PointerEvent(type, { bubbles: true, pointerId: id, pointerType: "touch", clientX: 300 + id, clientY: 300, buttons: 1 }));
+    });
+    await page.evaluate(() => new Promise((r) => setTimeout(r, 400)));
+    await page.evaluate(() => {
+      const canvas = document.getElementById("viewport");
+      for (const id of [100, 101]) canvas.dispatchEvent(new PointerEvent("pointerup", { bubbles: true, pointerId: id, pointerType: "touch", clientX: 300 + id, clientY: 300 }));
+    });
+    assert.deepEqual(await poseBits(page), dragged, "a 400 ms press is not a tap");
     // A two-finger pan: the camera moves, the pose and the history do not.
     const undoRedo = await page.evaluate(() => Array.from(window.fatpad.handle.can_undo_redo()));
     const c0 = await handleNamed(page, "chin.center");

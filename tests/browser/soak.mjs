@@ -1,5 +1,5 @@
-// Soak: a scripted editing session in headless Chromium — drags (one finger, pen), undos and
-// redos (keys, buttons, finger taps), mode and view switches, cage toggles, orbits, zooms,
+// Soak: a scripted editing session in headless Chromium — drags (finger, pen: pointer events
+// dispatched on the canvas), undos and redos (keys, finger taps), mode and view switches, cage toggles, orbits, zooms,
 // reference fits — played at once on two fresh pages: the session (memory sampled) and its
 // replay (the same recorded actions, same coordinates). Asserts no console error on either,
 // JS heap and wasm memory within the bounds below after warm-up, and the replay's pose equal to
@@ -12,7 +12,7 @@
 import { writeFileSync } from "node:fs";
 
 import { serve } from "./server.mjs";
-import { DIST, GL_FLAGS, openBrowser, poseBits, removeProfiles, unexpected } from "./session.mjs";
+import { DIST, GL_FLAGS, fingerTap, openBrowser, poseBits, removeProfiles, unexpected } from "./session.mjs";
 
 /** JS heap (used, after a forced GC) may grow at most this much past warm-up, bytes. */
 export const JS_HEAP_GROWTH_BOUND = 8 * 2 ** 20;
@@ -42,38 +42,41 @@ async function openEditor(url) {
   return session;
 }
 
-async function touch(s, points, type) {
-  await s.cdp.send("Input.dispatchTouchEvent", { type, touchPoints: points.map((p, id) => ({ x: p.x, y: p.y, id, radiusX: 4, radiusY: 4 })) });
-}
-
 const nextFrame = (s) => s.page.evaluate(() => new Promise((r) => requestAnimationFrame(r)));
+
+/**
+ * One pointer pressed at `x, y`, moved by `dx, dy` in `steps`, released: pointer events
+ * dispatched on the canvas in one go (the wasm's own listeners handle them as they would the
+ * browser's), so thousands fit in ten minutes on a loaded machine and none depends on timing.
+ */
+function stroke(page, pointerType, { x, y, dx, dy, steps }) {
+  return page.evaluate(
+    ({ pointerType, x, y, dx, dy, steps }) => {
+      const canvas = document.getElementById("viewport");
+      const fire = (type, px, py, buttons) =>
+        canvas.dispatchEvent(
+          new PointerEvent(type, {
+            bubbles: true, cancelable: true, composed: true, pointerId: 200, pointerType, isPrimary: true,
+            clientX: px, clientY: py, button: type === "pointermove" ? -1 : 0, buttons, pressure: buttons ? 0.5 : 0, width: 8, height: 8,
+          }),
+        );
+      fire("pointerdown", x, y, 1);
+      for (let i = 1; i <= steps; i++) fire("pointermove", x + (dx * i) / steps, y + (dy * i) / steps, 1);
+      fire("pointerup", x + dx, y + dy, 0);
+    },
+    { pointerType, x, y, dx, dy, steps },
+  );
+}
 
 /** Plays one recorded action on one page. */
 async function play(s, action) {
-  const { page, cdp } = s;
+  const { page } = s;
   switch (action.type) {
     case "drag":
-    case "orbit": {
-      const { x, y, dx, dy, steps } = action;
-      await touch(s, [{ x, y }], "touchStart");
-      for (let i = 1; i <= steps; i++) {
-        await touch(s, [{ x: x + (dx * i) / steps, y: y + (dy * i) / steps }], "touchMove");
-        await nextFrame(s);
-      }
-      await touch(s, [], "touchEnd");
+    case "orbit":
+    case "pen":
+      await stroke(page, action.type === "pen" ? "pen" : "touch", action);
       break;
-    }
-    case "pen": {
-      const { x, y, dx, dy } = action;
-      const pen = (type, px, py) => cdp.send("Input.dispatchMouseEvent", { type, x: px, y: py, button: "left", buttons: type === "mouseReleased" ? 0 : 1, clickCount: 1, pointerType: "pen" });
-      await pen("mousePressed", x, y);
-      for (let i = 1; i <= 3; i++) {
-        await pen("mouseMoved", x + (dx * i) / 3, y + (dy * i) / 3);
-        await nextFrame(s);
-      }
-      await pen("mouseReleased", x + dx, y + dy);
-      break;
-    }
     case "undo":
       await page.keyboard.press("Control+z");
       break;
@@ -82,9 +85,9 @@ async function play(s, action) {
       break;
     case "tap2":
     case "tap3": {
+      // Dispatched in the page, so a tap's duration never depends on the machine's load.
       const points = action.type === "tap2" ? [{ x: 300, y: 300 }, { x: 620, y: 320 }] : [{ x: 300, y: 300 }, { x: 480, y: 250 }, { x: 640, y: 320 }];
-      await touch(s, points, "touchStart");
-      await touch(s, [], "touchEnd");
+      await fingerTap(page, points);
       break;
     }
     case "zoom":
@@ -92,10 +95,7 @@ async function play(s, action) {
       await page.mouse.wheel(0, action.delta);
       break;
     case "frame":
-      for (let i = 0; i < 2; i++) {
-        await touch(s, [EMPTY], "touchStart");
-        await touch(s, [], "touchEnd");
-      }
+      await fingerTap(page, [EMPTY], { taps: 2 });
       break;
     case "mode": {
       const want = (await page.evaluate(() => window.fatpad.mode())) === "gc" ? "fatpad" : "gc";
@@ -169,6 +169,7 @@ export async function soak({ seconds = 600, seed = 1, sampleEvery = 10, log = ()
   const replay = await openEditor(server.url);
   const random = rng(seed);
   const counts = {};
+  const ms = {};
   const samples = [];
   const failures = [];
   let checkpoints = 0;
@@ -185,10 +186,12 @@ export async function soak({ seconds = 600, seed = 1, sampleEvery = 10, log = ()
         lastSample = elapsed;
         log(samples.at(-1));
       }
-      const action = await choose(session, random, elapsed, lastFit, Math.min(60_000, (seconds * 1000) / 3));
+      const action = await choose(session, random, elapsed, lastFit, Math.min(60_000, (seconds * 1000) / 2));
       if (action.type === "fit") lastFit = elapsed;
+      const tAction = Date.now();
       await Promise.all([play(session, action), play(replay, action)]);
       counts[action.type] = (counts[action.type] ?? 0) + 1;
+      ms[action.type] = (ms[action.type] ?? 0) + (Date.now() - tAction);
       n++;
       if (n % 100 === 0) {
         checkpoints++;
@@ -216,7 +219,8 @@ export async function soak({ seconds = 600, seed = 1, sampleEvery = 10, log = ()
       if (bad.length) failures.push(`${name} console: ${bad.slice(0, 5).join(" | ")}`);
     }
     const stats = await session.page.evaluate(() => window.fatpad.stats());
-    return { seconds, seed, actions: n, counts, checkpoints, samples, base, pose, failures, stats: { manipulations: stats.manipulations, undos: stats.undos, redos: stats.redos, deforms: stats.deforms } };
+    const meanMs = Object.fromEntries(Object.entries(ms).map(([k, v]) => [k, Math.round(v / counts[k])]));
+    return { seconds, seed, actions: n, counts, meanMs, checkpoints, samples, base, pose, failures, stats: { manipulations: stats.manipulations, undos: stats.undos, redos: stats.redos, deforms: stats.deforms } };
   } finally {
     await session.close();
     await replay.close();
@@ -238,6 +242,6 @@ if (import.meta.url === `file://${process.argv[1]}`) {
   });
   const out = arg("out", null);
   if (out) writeFileSync(out, JSON.stringify(result, null, 1) + "\n");
-  console.log(JSON.stringify({ actions: result.actions, counts: result.counts, checkpoints: result.checkpoints, stats: result.stats, failures: result.failures }));
+  console.log(JSON.stringify({ actions: result.actions, counts: result.counts, meanMs: result.meanMs, checkpoints: result.checkpoints, stats: result.stats, failures: result.failures }));
   process.exit(result.failures.length ? 1 : 0);
 }
