@@ -160,6 +160,12 @@ window.fatpad = {
   memory: () => ({ wasmBytes: wasmMemory?.buffer.byteLength ?? 0, jsHeapBytes: performance.memory?.usedJSHeapSize ?? null }),
   /** Tests only: destroys the WebGPU device, as a driver reset would. */
   loseDeviceForTests: () => call((h) => h.lose_device_for_tests()),
+  /** Tests only: hands in plain-GC coordinates whose first row overflows (a damaged baseline). */
+  damageGcForTests: async () => {
+    const parts = await (await worker()).gcBaseline();
+    parts.phi.fill(Number.MAX_VALUE, 0, parts.cageVertices.length / 3);
+    call((h) => h.set_gc_baseline(parts.cageVertices, parts.cageTriangles, parts.handleVertex, parts.phi, parts.psi));
+  },
   /** Tests only: the worker's next "gc" or "fit" job panics halfway. */
   crashWorkerForTests: async (during) => (await worker()).crashForTests(during),
   /** Whether the Rust side panicked (the page then shows the message). */

@@ -396,10 +396,12 @@ for (const run of RUNS) {
         // …and its positions are the posed face's, exactly (f32, render vertices in file order).
         assert.deepEqual(Array.from(glbPositions(glbBytes)), fatpad, "the .glb holds the pose on screen");
 
-        // Plain GC that cannot deform a pose says so and draws Fat Pad, never silently.
+        // Plain GC that cannot deform a pose (coordinates that overflow) says so and draws Fat
+        // Pad, never Fat Pad silently under the Plain GC button.
         await page.click("#mode");
         await page.waitForFunction(() => window.fatpad.stats().mode === "gc");
-        await page.evaluate(() => window.fatpad.setPose({ handles: { "chin.center": [1e300, 0, 0] } }));
+        await page.evaluate(() => window.fatpad.damageGcForTests());
+        await page.evaluate(() => window.fatpad.setPose({ handles: { "chin.center": [0, 0.002, 0] } }));
         await page.waitForSelector("#error:not([hidden])");
         assert.match(await page.textContent("#error"), /^Plain GC could not deform this pose \(.*\); back to Fat Pad cages\.$/);
         assert.equal(await page.evaluate(() => window.fatpad.mode()), "fatpad");

@@ -446,16 +446,28 @@ mod tests {
     #[test]
     fn plain_gc_that_cannot_deform_a_pose_says_so_and_falls_back_to_fat_pad() {
         let mut face = face();
-        let gc = GcBaseline::new(face.doc.rig(), &fatpad_core::rig::BakeParams::default()).expect("baseline");
-        face.set_gc(gc);
+        let rig = face.doc.rig();
+        let gc = GcBaseline::new(rig, &fatpad_core::rig::BakeParams::default()).expect("baseline");
+        // A baseline whose first row of coordinates overflows (as a damaged hand-over from the
+        // worker would): every deformation of vertex 0 is infinite.
+        let nv = gc.cage.cage.vertices().len();
+        let mut phi = gc.table.phi_flat().to_vec();
+        phi[..nv].fill(f64::MAX);
+        let broken = GcBaseline::from_parts(
+            gc.cage.cage.vertices().to_vec(),
+            gc.cage.cage.triangles().to_vec(),
+            gc.handle_vertex.clone(),
+            phi,
+            gc.table.psi_flat().to_vec(),
+            rig,
+        )
+        .expect("finite parts");
+        face.set_gc(broken);
         face.set_mode(Mode::Gc).expect("has gc");
-        face.refresh().expect("the rest pose deforms");
-        let mut pose = fatpad_core::rig::Pose::default();
-        pose.offsets.insert("chin.center".into(), DVec3::new(1e300, 0.0, 0.0));
-        face.doc.set_pose(pose).expect("a finite pose");
         let error = face.refresh().expect_err("plain GC overflows");
         assert!(error.contains("Plain GC could not deform this pose"), "{error}");
         assert_eq!(face.mode(), Mode::FatPad, "the mode says what is drawn");
         assert_eq!(face.welded(), face.doc.deform().as_slice());
+        assert!(face.welded().iter().all(|p| p.is_finite()));
     }
 }

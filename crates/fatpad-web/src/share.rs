@@ -187,7 +187,6 @@ mod tests {
         let link = encode(&pose(&[("brow.L.outer", [0.001, 0.002, 0.003])]), &rig);
         assert_eq!(decode("q=abc", &rig), Err(ShareError::NotALink));
         assert!(matches!(decode("p1=@@@", &rig), Err(ShareError::Base64(_))));
-        assert!(matches!(decode(&link[..link.len() - 4], &rig), Err(ShareError::Truncated(_))));
         let mut other = rig.clone();
         other.handles[0].name.push('x');
         assert_eq!(decode(&link, &other), Err(ShareError::OtherFace));
@@ -201,6 +200,8 @@ mod tests {
             Err(ShareError::NoHandle { .. })
         ));
         assert_eq!(decode(&forge(&[0, 0, 8]), &rig), Err(ShareError::Mask(8)));
+        let cut = [[2, 0, 0b101].as_slice(), &1e-3f64.to_le_bytes(), &[0, 0, 0]].concat();
+        assert_eq!(decode(&forge(&cut), &rig), Err(ShareError::Truncated(15)));
         let nan = f64::NAN.to_le_bytes();
         assert_eq!(
             decode(&forge(&[[1, 0, 1].as_slice(), &nan].concat()), &rig),
