@@ -49,10 +49,10 @@ const nextFrame = (s) => s.page.evaluate(() => new Promise((r) => requestAnimati
  * dispatched on the canvas in one go (the wasm's own listeners handle them as they would the
  * browser's), so thousands fit in ten minutes on a loaded machine and none depends on timing.
  */
-function stroke(page, pointerType, { x, y, dx, dy, steps }) {
-  return page.evaluate(
-    ({ pointerType, x, y, dx, dy, steps }) => {
-      const canvas = document.getElementById("viewport");
+function strokes(page, list) {
+  return page.evaluate((list) => {
+    const canvas = document.getElementById("viewport");
+    for (const { pointerType, x, y, dx, dy, steps } of list) {
       const fire = (type, px, py, buttons) =>
         canvas.dispatchEvent(
           new PointerEvent(type, {
@@ -63,19 +63,19 @@ function stroke(page, pointerType, { x, y, dx, dy, steps }) {
       fire("pointerdown", x, y, 1);
       for (let i = 1; i <= steps; i++) fire("pointermove", x + (dx * i) / steps, y + (dy * i) / steps, 1);
       fire("pointerup", x + dx, y + dy, 0);
-    },
-    { pointerType, x, y, dx, dy, steps },
-  );
+    }
+  }, list);
 }
 
 /** Plays one recorded action on one page. */
 async function play(s, action) {
   const { page } = s;
   switch (action.type) {
-    case "drag":
+    case "drags":
+      await strokes(page, action.strokes);
+      break;
     case "orbit":
-    case "pen":
-      await stroke(page, action.type === "pen" ? "pen" : "touch", action);
+      await strokes(page, [{ pointerType: "touch", ...action }]);
       break;
     case "undo":
       await page.keyboard.press("Control+z");
@@ -130,15 +130,20 @@ async function choose(s, random, elapsed, lastFit, fitEvery) {
     return { type: "fit", reference: refs[Math.floor(random() * refs.length)] };
   }
   if (r < 0.55) {
+    // A burst of up to five drags (finger or pen) on handles on screen, one undo step each.
     const handles = (await s.page.evaluate(() => window.fatpad.handles())).filter((h) => h.visible && h.x > 20 && h.x < 940 && h.y > 90 && h.y < 560);
     if (handles.length === 0) return { type: "frame" };
-    const h = handles[Math.floor(random() * handles.length)];
-    const pen = random() < 0.15;
-    // 33–45 px in 3 steps: every step travels past the finger-tap slop (10 px), so whether a
-    // step moves the handle never depends on timing (tablet.rs), and the replay is exact.
-    const angle = random() * 2 * Math.PI;
-    const length = 33 + random() * 12;
-    return { type: pen ? "pen" : "drag", x: h.x, y: h.y, dx: Math.round(length * Math.cos(angle)), dy: Math.round(length * Math.sin(angle)), steps: 3 };
+    const list = [];
+    for (let i = 0; i < 5; i++) {
+      const h = handles[Math.floor(random() * handles.length)];
+      // 33–45 px in 3 steps: every step travels past the finger-tap slop (10 px), so whether a
+      // step moves the handle never depends on timing (tablet.rs), and the replay is exact.
+      const angle = random() * 2 * Math.PI;
+      const length = 33 + random() * 12;
+      const pointerType = random() < 0.15 ? "pen" : "touch";
+      list.push({ pointerType, x: h.x, y: h.y, dx: Math.round(length * Math.cos(angle)), dy: Math.round(length * Math.sin(angle)), steps: 3 });
+    }
+    return { type: "drags", strokes: list };
   }
   if (r < 0.68) return { type: "undo" };
   if (r < 0.75) return { type: "redo" };
@@ -173,6 +178,7 @@ export async function soak({ seconds = 600, seed = 1, sampleEvery = 10, log = ()
   const samples = [];
   const failures = [];
   let checkpoints = 0;
+  let drags = 0;
   try {
     await session.cdp.send("HeapProfiler.enable");
     const t0 = Date.now();
@@ -191,6 +197,7 @@ export async function soak({ seconds = 600, seed = 1, sampleEvery = 10, log = ()
       const tAction = Date.now();
       await Promise.all([play(session, action), play(replay, action)]);
       counts[action.type] = (counts[action.type] ?? 0) + 1;
+      if (action.type === "drags") drags += action.strokes.length;
       ms[action.type] = (ms[action.type] ?? 0) + (Date.now() - tAction);
       n++;
       if (n % 100 === 0) {
@@ -220,7 +227,7 @@ export async function soak({ seconds = 600, seed = 1, sampleEvery = 10, log = ()
     }
     const stats = await session.page.evaluate(() => window.fatpad.stats());
     const meanMs = Object.fromEntries(Object.entries(ms).map(([k, v]) => [k, Math.round(v / counts[k])]));
-    return { seconds, seed, actions: n, counts, meanMs, checkpoints, samples, base, pose, failures, stats: { manipulations: stats.manipulations, undos: stats.undos, redos: stats.redos, deforms: stats.deforms } };
+    return { seconds, seed, actions: n, drags, counts, meanMs, checkpoints, samples, base, pose, failures, stats: { manipulations: stats.manipulations, undos: stats.undos, redos: stats.redos, deforms: stats.deforms } };
   } finally {
     await session.close();
     await replay.close();
@@ -242,6 +249,6 @@ if (import.meta.url === `file://${process.argv[1]}`) {
   });
   const out = arg("out", null);
   if (out) writeFileSync(out, JSON.stringify(result, null, 1) + "\n");
-  console.log(JSON.stringify({ actions: result.actions, counts: result.counts, meanMs: result.meanMs, checkpoints: result.checkpoints, stats: result.stats, failures: result.failures }));
+  console.log(JSON.stringify({ actions: result.actions, drags: result.drags, counts: result.counts, meanMs: result.meanMs, checkpoints: result.checkpoints, stats: result.stats, failures: result.failures }));
   process.exit(result.failures.length ? 1 : 0);
 }

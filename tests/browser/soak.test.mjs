@@ -10,8 +10,8 @@ test("soak: a scripted session and its replay end in the same pose, memory bound
   const result = await soak({ seconds, seed: 7, sampleEvery: 5 });
   const first = result.samples[0];
   const last = result.samples.at(-1);
-  console.log(`# soak ${seconds} s: ${result.actions} actions ${JSON.stringify(result.counts)}; JS heap ${(first.jsHeapUsed / 2 ** 20).toFixed(2)} → ${(last.jsHeapUsed / 2 ** 20).toFixed(2)} MiB, wasm ${(first.wasmBytes / 2 ** 20).toFixed(2)} → ${(last.wasmBytes / 2 ** 20).toFixed(2)} MiB`);
+  console.log(`# soak ${seconds} s: ${result.actions} actions, ${result.drags} drags ${JSON.stringify(result.counts)}; JS heap ${(first.jsHeapUsed / 2 ** 20).toFixed(2)} → ${(last.jsHeapUsed / 2 ** 20).toFixed(2)} MiB, wasm ${(first.wasmBytes / 2 ** 20).toFixed(2)} → ${(last.wasmBytes / 2 ** 20).toFixed(2)} MiB`);
   assert.deepEqual(result.failures, []);
-  assert.ok(result.counts.drag > 10 && result.counts.undo > 2, JSON.stringify(result.counts));
+  assert.ok(result.drags > 20 && result.counts.undo > 2, JSON.stringify(result.counts));
   assert.ok(Object.keys(result.pose).length > 0, "the session ends posed");
 });
