@@ -60,10 +60,15 @@ def unit_names(fatpad, rig):
     return doc["meshes"][0]["extras"]["targetNames"]
 
 
-def evaluate(args, key, units):
+def make_target(args, key, units):
     target = os.path.join(args.work, f"{key}.obj")
     mix = [a for name, w in units.items() for a in ("--unit", f"{name}={w}")]
     run([args.fatpad, "expression", args.rig, *mix, "-o", target])
+    return target
+
+
+def evaluate(args, key, units):
+    target = make_target(args, key, units)
     out = {}
     for mode in ("fatpad", "gc"):
         fitted = os.path.join(args.work, f"{key}.{mode}.obj")
@@ -169,6 +174,173 @@ HEADER = (
 )
 
 
+# ----------------------------------------------------------------------------- study
+# The scripted person of `fatpad study` (crates/fatpad-core/src/study.rs): after how many
+# drags the RMS is reported, and how many drags the study runs.
+STUDY_DRAGS = 20
+STUDY_AT = (5, 10, 20)
+
+
+def study(args, key, units):
+    """`fatpad study --json` in both modes on the expression's target."""
+    target = make_target(args, key, units)
+    return {
+        mode: json.loads(
+            run([args.fatpad, "study", args.rig, "--target", target, "--mode", mode, "--drags", str(STUDY_DRAGS), "--json"])
+        )
+        for mode in ("fatpad", "gc")
+    }
+
+
+def rms_after(s, k):
+    """RMS after k drags (0: unposed); past an early stop, the final figure."""
+    curve = s["curve"]
+    if k == 0 or not curve:
+        return s["rest_rms_hausdorff"]
+    return curve[min(k, len(curve)) - 1]["rms_hausdorff"]
+
+
+def study_row(name, r):
+    fp, gc = r["fatpad"], r["gc"]
+    rest = fp["rest_rms_hausdorff"]
+    mm = lambda x: f"{x * 1000:.3f}"
+    cells = [mm(rest)]
+    cells += [mm(rms_after(fp, k)) for k in STUDY_AT]
+    cells += [mm(rms_after(gc, k)) for k in STUDY_AT]
+    f10, g10 = rms_after(fp, 10), rms_after(gc, 10)
+    ratio = f"{f10 / g10:.2f}" if g10 > 0 else "nan"
+    removed = f"{100 * (1 - f10 / rest):.0f} %" if rest > 0 else "–"
+    cells += [ratio, removed, f"{fp['undos']}", f"{gc['undos']}"]
+    return f"| {name} | " + " | ".join(cells) + " |"
+
+
+STUDY_HEADER = (
+    "| expression | unposed | Fat Pad 5 | Fat Pad 10 | Fat Pad 20 | GC 5 | GC 10 | GC 20 |"
+    " Fat Pad / GC at 10 | Fat Pad removed at 10 | Fat Pad undos | GC undos |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def median(xs):
+    xs = sorted(xs)
+    n = len(xs)
+    return xs[n // 2] if n % 2 else 0.5 * (xs[n // 2 - 1] + xs[n // 2])
+
+
+def study_summary(headline, units):
+    """The figures of issue 11, from the study results (units: those that move the skin)."""
+    removed = lambda s, k: 1 - rms_after(s, k) / s["rest_rms_hausdorff"]
+    moving = {k: r for k, r in units.items() if r["fatpad"]["rest_rms_hausdorff"] >= NO_MOTION}
+    out = {
+        "units": len(moving),
+        "median_removed_10": median([removed(r["fatpad"], 10) for r in moving.values()]),
+        "median_removed_20": median([removed(r["fatpad"], 20) for r in moving.values()]),
+        "gc_median_removed_10": median([removed(r["gc"], 10) for r in moving.values()]),
+        "median_ratio_10": median([rms_after(r["fatpad"], 10) / rms_after(r["gc"], 10) for r in moving.values()]),
+        "better_10": sum(rms_after(r["fatpad"], 10) < rms_after(r["gc"], 10) for r in moving.values()),
+        "jaw_open_10": rms_after(units["jawOpen"]["fatpad"], 10) if "jawOpen" in units else float("nan"),
+        "jaw_open_gc_10": rms_after(units["jawOpen"]["gc"], 10) if "jawOpen" in units else float("nan"),
+        "headline": {
+            key: {"removed_10": removed(r["fatpad"], 10), "removed_20": removed(r["fatpad"], 20),
+                  "gc_removed_10": removed(r["gc"], 10)}
+            for key, r in headline.items()
+        },
+    }
+    return out
+
+
+def study_summary_text(sm, titles):
+    pct = lambda x: f"{100 * x:.0f} %"
+    lines = [
+        f"- Unposed RMS removed by Fat Pad on the median unit (of {sm['units']} that move the skin): "
+        f"**{pct(sm['median_removed_10'])}** after 10 drags, **{pct(sm['median_removed_20'])}** after 20 "
+        f"(GC after 10: {pct(sm['gc_median_removed_10'])}).",
+    ]
+    for key, h in sm["headline"].items():
+        lines.append(
+            f"- {titles[key]}: Fat Pad removes **{pct(h['removed_10'])}** after 10 drags, "
+            f"**{pct(h['removed_20'])}** after 20 (GC after 10: {pct(h['gc_removed_10'])})."
+        )
+    lines += [
+        f"- Fat Pad / GC after 10 drags on the median unit: **{sm['median_ratio_10']:.2f}**; Fat Pad better on "
+        f"**{sm['better_10']} of {sm['units']}** units ({pct(sm['better_10'] / max(sm['units'], 1))}).",
+        f"- `jawOpen` after 10 drags: Fat Pad **{sm['jaw_open_10'] * 1000:.2f} mm**, GC {sm['jaw_open_gc_10'] * 1000:.2f} mm.",
+    ]
+    return "\n".join(lines)
+
+
+def curve_axes(ax, r, title, legend):
+    for mode, colour, label in (("fatpad", "tab:red", "Fat Pad"), ("gc", "tab:blue", "plain GC")):
+        s = r[mode]
+        xs = list(range(STUDY_DRAGS + 1))
+        ys = [rms_after(s, k) * 1000 for k in xs]
+        ax.plot(xs, ys, color=colour, label=label, lw=1.5)
+        undone = [d["drag"] for d in s["curve"] if not d["kept"]]
+        ax.plot(undone, [rms_after(s, k) * 1000 for k in undone], "x", color=colour, ms=4)
+    ax.set_title(title, fontsize=8)
+    ax.set_ylim(bottom=0)
+    ax.tick_params(labelsize=6)
+    if legend:
+        ax.legend(fontsize=7)
+
+
+def study_pictures(args, headline, titles, units):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(headline), figsize=(12, 3.0))
+    for i, (ax, (key, r)) in enumerate(zip(axes, headline.items())):
+        curve_axes(ax, r, titles[key], i == 0)
+        ax.set_xlabel("drags", fontsize=7)
+        if i == 0:
+            ax.set_ylabel("RMS Hausdorff (mm)", fontsize=7)
+    fig.suptitle("Scripted person: RMS to the reference against drags (x: undone drag)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(os.path.join(args.pictures, "study-headline.png"), dpi=72)
+    plt.close(fig)
+    names = [k for k, r in units.items() if r["fatpad"]["rest_rms_hausdorff"] >= NO_MOTION]
+    cols = 8
+    rows = (len(names) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(14, 1.7 * rows))
+    for i, ax in enumerate(axes.flat):
+        if i < len(names):
+            curve_axes(ax, units[names[i]], names[i], i == 0)
+        else:
+            ax.set_axis_off()
+    fig.suptitle("Every unit: RMS Hausdorff (mm) against drags, Fat Pad red, plain GC blue", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(os.path.join(args.pictures, "study-units.png"), dpi=60)
+    plt.close(fig)
+
+
+def run_studies(args):
+    titles = {key: title for title, key, _ in HEADLINE}
+    headline = {}
+    for title, key, units in HEADLINE:
+        headline[key] = study(args, key, units)
+        print("study", key, rms_after(headline[key]["fatpad"], 10), rms_after(headline[key]["gc"], 10), file=sys.stderr)
+    units = {}
+    for name in unit_names(args.fatpad, args.rig):
+        units[name] = study(args, name, {name: 1.0})
+        print("study", name, rms_after(units[name]["fatpad"], 10), rms_after(units[name]["gc"], 10), file=sys.stderr)
+    return titles, headline, units
+
+
+def study_section(args):
+    titles, headline, units = run_studies(args)
+    sm = study_summary(headline, units)
+    text = {
+        "STUDY_SUMMARY": study_summary_text(sm, titles),
+        "STUDY_HEADLINE": "\n".join([STUDY_HEADER] + [study_row(titles[k], r) for k, r in headline.items()]),
+        "STUDY_UNITS": "\n".join([STUDY_HEADER] + [study_row(f"`{k}`", r) for k, r in units.items()]),
+    }
+    if args.no_pictures_if_zero != "0":
+        study_pictures(args, headline, titles, units)
+    return text, {"headline": headline, "units": units, "summary": sm}
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--fatpad", required=True)
@@ -179,9 +351,18 @@ def main():
     p.add_argument("--out", required=True)
     p.add_argument("--pictures", required=True)
     p.add_argument("--no-pictures-if-zero", default="1")
+    p.add_argument("--study-only", action="store_true", help="run the study only, print its summary (JSON)")
     args = p.parse_args()
     os.makedirs(args.pictures, exist_ok=True)
     os.makedirs(args.work, exist_ok=True)
+    if args.study_only:
+        titles, headline, units = run_studies(args)
+        sm = study_summary(headline, units)
+        json.dump({"headline": headline, "units": units, "summary": sm}, open(os.path.join(args.work, "study.json"), "w"))
+        print(study_summary_text(sm, titles))
+        print(json.dumps(sm, indent=1))
+        return
+    study_text, study_results = study_section(args)
     results = {}
     lines = [HEADER]
     for title, key, units in HEADLINE:
@@ -222,8 +403,11 @@ def main():
     )
     text = open(args.template).read()
     text = text.replace("{HEADLINE}", headline).replace("{UNITS}", units).replace("{SUMMARY}", summary)
+    for k, v in study_text.items():
+        text = text.replace("{" + k + "}", v)
     open(args.out, "w").write(text)
     json.dump(results, open(os.path.join(args.work, "results.json"), "w"), indent=1)
+    json.dump(study_results, open(os.path.join(args.work, "study.json"), "w"))
     print(args.out)
 
 

@@ -6,7 +6,9 @@
 #
 # Needs cargo and python3 (venv + pip: numpy, matplotlib for the pictures).
 # Environment: FATPAD_EVAL_VENV (default target/evaluate-venv),
-# FATPAD_EVAL_DIR (scratch, default target/evaluate), PICTURES=0 to skip pictures.
+# FATPAD_EVAL_DIR (scratch, default target/evaluate), PICTURES=0 to skip pictures,
+# STUDY_ONLY=1 to run only the scripted-person study and print its figures
+# (target/evaluate/study.json; docs untouched).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
 cd "$ROOT"
@@ -23,4 +25,4 @@ fi
 "$VENV/bin/pip" install --quiet "numpy==2.4.6" "matplotlib==3.11.2"
 "$VENV/bin/python" scripts/evaluate/evaluate.py --fatpad "$FATPAD" --rig "$WORK/rig.glb" --rig-smooth "$WORK/rig-smooth.glb" --work "$WORK" \
     --template scripts/evaluate/evaluation.md.in --out docs/evaluation.md --pictures docs/evaluation \
-    ${PICTURES:+--no-pictures-if-zero "$PICTURES"}
+    ${PICTURES:+--no-pictures-if-zero "$PICTURES"} ${STUDY_ONLY:+--study-only}

@@ -39,7 +39,7 @@ pub struct FitArgs {
 }
 
 /// The target's vertices in the rig's welded order.
-fn target_welded(face: &RiggedFace, rig: &Rig, path: &Path) -> Result<Vec<DVec3>> {
+pub(crate) fn target_welded(face: &RiggedFace, rig: &Rig, path: &Path) -> Result<Vec<DVec3>> {
     let target = crate::load(path)?;
     let file = &target.file_positions;
     if file.len() == face.render_to_welded.len() {

@@ -20,6 +20,7 @@ mod bake;
 mod expression;
 mod face;
 mod fit;
+mod study;
 mod template;
 
 #[derive(Parser)]
@@ -129,6 +130,9 @@ enum Command {
     Expression(expression::ExpressionArgs),
     /// Fits handle offsets to a target face of the same topology (Fat Pad or plain GC).
     Fit(fit::FitArgs),
+    /// Replays the paper's user study: a scripted person drags one handle at a time
+    /// toward a reference (Fat Pad or plain GC), undoing drags that do not help.
+    Study(study::StudyArgs),
 }
 
 fn main() -> ExitCode {
@@ -184,6 +188,7 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Face(args) => face::run(&args),
         Command::Expression(args) => expression::run(&args),
         Command::Fit(args) => fit::run(&args, out),
+        Command::Study(args) => study::run(&args, out),
         Command::Pose { rig, pose, output, mode } => pose_command(&rig, &pose, &output, mode),
         Command::Convert { input, output, weld } => convert(&input, &output, weld),
         Command::Bake { face, template, output, falloff } => {

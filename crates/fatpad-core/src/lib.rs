@@ -18,6 +18,7 @@ pub mod mesh;
 pub mod rig;
 pub mod rng;
 pub mod shapes;
+pub mod study;
 
 pub use glam::DVec3;
 pub use mesh::{weld_by_position, MeshError, MeshWarning, Topology, TriMesh, WeldedMesh};

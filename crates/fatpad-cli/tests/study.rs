@@ -1,0 +1,97 @@
+//! `fatpad study` on the default face (the committed `public/face.glb`, whose 52
+//! expression units make the references).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn fatpad(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
+}
+
+fn ok(o: &Output) -> String {
+    assert!(o.status.success(), "fatpad failed: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("fatpad-study-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+fn baked(dir: &Path) -> String {
+    let face = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../public/face.glb");
+    let rig = dir.join("rig.glb");
+    ok(&fatpad(&["bake", &s(&face), "-o", &s(&rig)]));
+    s(&rig)
+}
+
+#[test]
+fn a_scripted_person_smiles_in_both_modes_and_the_pose_gives_the_face_back() {
+    let dir = scratch("smile");
+    let rig = baked(&dir);
+    let target = dir.join("smile.obj");
+    ok(&fatpad(&["expression", &rig, "--unit", "mouthSmileLeft=1", "-o", &s(&target)]));
+    for mode in ["fatpad", "gc"] {
+        let face = dir.join(format!("{mode}.glb"));
+        let out = ok(&fatpad(&[
+            "study", &rig, "--target", &s(&target), "--mode", mode, "--drags", "6", "--json", "-o", &s(&face),
+        ]));
+        let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
+        assert_eq!(v["mode"], mode);
+        let num = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"));
+        let curve = v["curve"].as_array().expect("curve");
+        assert_eq!(curve.len(), 6, "{mode}: six drags");
+        assert_eq!(v["drags"], 6);
+        let mut rms = num(&v, "rest_rms_hausdorff");
+        let mut undos = 0;
+        for (k, d) in curve.iter().enumerate() {
+            assert_eq!(d["drag"], k + 1);
+            assert!(num(d, "rms_hausdorff") <= rms, "{mode}: the curve never rises: {d}");
+            undos += u64::from(d["kept"] == false);
+            assert_eq!(d["undos"], undos);
+            rms = num(d, "rms_hausdorff");
+        }
+        assert_eq!(v["undos"], undos);
+        assert_eq!(num(&v, "rms_hausdorff"), rms);
+        assert!(rms < num(&v, "rest_rms_hausdorff"), "{mode}: the smile comes closer: {v}");
+        // The first grab is the mouth corner, where the smile moves the skin most.
+        assert_eq!(curve[0]["handle"], "upperLip.L.corner", "{mode}");
+        let handles = v["pose"]["handles"].as_object().expect("pose.handles");
+        assert!(!handles.keys().any(|k| k.contains(".R.")), "{mode}: a left smile moves no right handle: {v}");
+        // The pose is what `fatpad pose` reads, and gives the study's face back.
+        let pose = dir.join(format!("{mode}.json"));
+        std::fs::write(&pose, v["pose"].to_string()).expect("pose");
+        let posed = dir.join(format!("{mode}-posed.glb"));
+        ok(&fatpad(&["pose", &rig, "--pose", &s(&pose), "--mode", mode, "-o", &s(&posed)]));
+        let h: serde_json::Value =
+            serde_json::from_str(ok(&fatpad(&["hausdorff", &s(&posed), &s(&face), "--json"])).trim())
+                .expect("JSON");
+        assert!(h["max"].as_f64().expect("max") < 1e-6, "{h}");
+    }
+    // Text: one line per drag, then the totals and the pose.
+    let text = ok(&fatpad(&["study", &rig, "--target", &s(&target), "--drags", "3"]));
+    assert_eq!(text.lines().filter(|l| l.starts_with("drag ")).count(), 3, "{text}");
+    assert!(text.contains("drags          3 (") && text.contains("pose           {\"handles\""), "{text}");
+}
+
+#[test]
+fn study_errors_are_one_line() {
+    let dir = scratch("errors");
+    let rig = baked(&dir);
+    let small = dir.join("small.obj");
+    std::fs::write(&small, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").expect("obj");
+    let o = fatpad(&["study", &rig, "--target", &s(&small)]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("target has 3 vertices") && err.lines().count() == 1, "{err}");
+    let o = fatpad(&["study", &rig, "--target", &s(&small), "--drags", "100000"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--drags 100000") && err.lines().count() == 1, "{err}");
+}
