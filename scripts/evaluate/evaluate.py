@@ -184,12 +184,14 @@ STUDY_AT = (5, 10, 20)
 def study(args, key, units):
     """`fatpad study --json` in both modes on the expression's target."""
     target = make_target(args, key, units)
-    return {
-        mode: json.loads(
-            run([args.fatpad, "study", args.rig, "--target", target, "--mode", mode, "--drags", str(STUDY_DRAGS), "--json"])
-        )
+    drags = ["--drags", str(STUDY_DRAGS), "--json"]
+    out = {
+        mode: json.loads(run([args.fatpad, "study", args.rig, "--target", target, "--mode", mode, *drags]))
         for mode in ("fatpad", "gc")
     }
+    # The same face baked with the smooth fall-off (same pads, handles and cages).
+    out["smooth"] = json.loads(run([args.fatpad, "study", args.rig_smooth, "--target", target, "--mode", "fatpad", *drags]))
+    return out
 
 
 def rms_after(s, k):
@@ -210,14 +212,14 @@ def study_row(name, r):
     f10, g10 = rms_after(fp, 10), rms_after(gc, 10)
     ratio = f"{f10 / g10:.2f}" if g10 > 0 else "nan"
     removed = f"{100 * (1 - f10 / rest):.0f} %" if rest > 0 else "–"
-    cells += [ratio, removed, f"{fp['undos']}", f"{gc['undos']}"]
+    cells += [ratio, removed, mm(rms_after(r["smooth"], 10)), f"{fp['undos']}", f"{gc['undos']}"]
     return f"| {name} | " + " | ".join(cells) + " |"
 
 
 STUDY_HEADER = (
     "| expression | unposed | Fat Pad 5 | Fat Pad 10 | Fat Pad 20 | GC 5 | GC 10 | GC 20 |"
-    " Fat Pad / GC at 10 | Fat Pad removed at 10 | Fat Pad undos | GC undos |\n"
-    "|---|---|---|---|---|---|---|---|---|---|---|---|"
+    " Fat Pad / GC at 10 | Fat Pad removed at 10 | Fat Pad smooth fall-off 10 | Fat Pad undos | GC undos |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
@@ -236,13 +238,16 @@ def study_summary(headline, units):
         "median_removed_10": median([removed(r["fatpad"], 10) for r in moving.values()]),
         "median_removed_20": median([removed(r["fatpad"], 20) for r in moving.values()]),
         "gc_median_removed_10": median([removed(r["gc"], 10) for r in moving.values()]),
+        "smooth_median_removed_10": median([removed(r["smooth"], 10) for r in moving.values()]),
+        "smooth_median_removed_20": median([removed(r["smooth"], 20) for r in moving.values()]),
         "median_ratio_10": median([rms_after(r["fatpad"], 10) / rms_after(r["gc"], 10) for r in moving.values()]),
         "better_10": sum(rms_after(r["fatpad"], 10) < rms_after(r["gc"], 10) for r in moving.values()),
         "jaw_open_10": rms_after(units["jawOpen"]["fatpad"], 10) if "jawOpen" in units else float("nan"),
         "jaw_open_gc_10": rms_after(units["jawOpen"]["gc"], 10) if "jawOpen" in units else float("nan"),
+        "jaw_open_smooth_10": rms_after(units["jawOpen"]["smooth"], 10) if "jawOpen" in units else float("nan"),
         "headline": {
             key: {"removed_10": removed(r["fatpad"], 10), "removed_20": removed(r["fatpad"], 20),
-                  "gc_removed_10": removed(r["gc"], 10)}
+                  "gc_removed_10": removed(r["gc"], 10), "smooth_removed_10": removed(r["smooth"], 10)}
             for key, r in headline.items()
         },
     }
@@ -254,17 +259,20 @@ def study_summary_text(sm, titles):
     lines = [
         f"- Unposed RMS removed by Fat Pad on the median unit (of {sm['units']} that move the skin): "
         f"**{pct(sm['median_removed_10'])}** after 10 drags, **{pct(sm['median_removed_20'])}** after 20 "
-        f"(GC after 10: {pct(sm['gc_median_removed_10'])}).",
+        f"(GC after 10: {pct(sm['gc_median_removed_10'])}; smooth fall-off: {pct(sm['smooth_median_removed_10'])} "
+        f"after 10, {pct(sm['smooth_median_removed_20'])} after 20).",
     ]
     for key, h in sm["headline"].items():
         lines.append(
             f"- {titles[key]}: Fat Pad removes **{pct(h['removed_10'])}** after 10 drags, "
-            f"**{pct(h['removed_20'])}** after 20 (GC after 10: {pct(h['gc_removed_10'])})."
+            f"**{pct(h['removed_20'])}** after 20 (GC after 10: {pct(h['gc_removed_10'])}; smooth fall-off after 10: "
+            f"{pct(h['smooth_removed_10'])})."
         )
     lines += [
         f"- Fat Pad / GC after 10 drags on the median unit: **{sm['median_ratio_10']:.2f}**; Fat Pad better on "
         f"**{sm['better_10']} of {sm['units']}** units ({pct(sm['better_10'] / max(sm['units'], 1))}).",
-        f"- `jawOpen` after 10 drags: Fat Pad **{sm['jaw_open_10'] * 1000:.2f} mm**, GC {sm['jaw_open_gc_10'] * 1000:.2f} mm.",
+        f"- `jawOpen` after 10 drags: Fat Pad **{sm['jaw_open_10'] * 1000:.2f} mm**, GC {sm['jaw_open_gc_10'] * 1000:.2f} mm "
+        f"(smooth fall-off {sm['jaw_open_smooth_10'] * 1000:.2f} mm).",
     ]
     return "\n".join(lines)
 

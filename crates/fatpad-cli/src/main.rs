@@ -99,6 +99,10 @@ enum Command {
         /// (docs/evaluation.md).
         #[arg(long, value_enum, default_value_t = FalloffArg::Quadratic)]
         falloff: FalloffArg,
+        /// Cage offset k in metres: how far upper-face handles sit off the skin (the lower
+        /// face uses 2k).
+        #[arg(long, value_name = "METRES", default_value_t = fatpad_core::cage::CageParams::default().offset)]
+        cage_offset: f64,
     },
     /// Writes the face of a rig deformed by a pose.
     Pose {
@@ -191,8 +195,12 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Study(args) => study::run(&args, out),
         Command::Pose { rig, pose, output, mode } => pose_command(&rig, &pose, &output, mode),
         Command::Convert { input, output, weld } => convert(&input, &output, weld),
-        Command::Bake { face, template, output, falloff } => {
-            let params = fatpad_core::rig::BakeParams { falloff: falloff.into(), ..Default::default() };
+        Command::Bake { face, template, output, falloff, cage_offset } => {
+            if !(cage_offset.is_finite() && cage_offset > 0.0) {
+                bail!("--cage-offset must be a positive number of metres, got {cage_offset}");
+            }
+            let cage = fatpad_core::cage::CageParams { offset: cage_offset, ..Default::default() };
+            let params = fatpad_core::rig::BakeParams { falloff: falloff.into(), cage, ..Default::default() };
             bake_command(&face, template.as_deref(), &output, &params, out)
         }
     }

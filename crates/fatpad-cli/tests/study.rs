@@ -40,7 +40,17 @@ fn a_scripted_person_smiles_in_both_modes_and_the_pose_gives_the_face_back() {
     for mode in ["fatpad", "gc"] {
         let face = dir.join(format!("{mode}.glb"));
         let out = ok(&fatpad(&[
-            "study", &rig, "--target", &s(&target), "--mode", mode, "--drags", "6", "--json", "-o", &s(&face),
+            "study",
+            &rig,
+            "--target",
+            &s(&target),
+            "--mode",
+            mode,
+            "--drags",
+            "6",
+            "--json",
+            "-o",
+            &s(&face),
         ]));
         let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
         assert_eq!(v["mode"], mode);
@@ -63,7 +73,10 @@ fn a_scripted_person_smiles_in_both_modes_and_the_pose_gives_the_face_back() {
         // The first grab is the mouth corner, where the smile moves the skin most.
         assert_eq!(curve[0]["handle"], "upperLip.L.corner", "{mode}");
         let handles = v["pose"]["handles"].as_object().expect("pose.handles");
-        assert!(!handles.keys().any(|k| k.contains(".R.")), "{mode}: a left smile moves no right handle: {v}");
+        assert!(
+            !handles.keys().any(|k| k.contains(".R.")),
+            "{mode}: a left smile moves no right handle: {v}"
+        );
         // The pose is what `fatpad pose` reads, and gives the study's face back.
         let pose = dir.join(format!("{mode}.json"));
         std::fs::write(&pose, v["pose"].to_string()).expect("pose");
@@ -94,4 +107,9 @@ fn study_errors_are_one_line() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--drags 100000") && err.lines().count() == 1, "{err}");
+    // The bake's cage offset (the study's candidate change) is checked too.
+    let face = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../public/face.glb");
+    let o = fatpad(&["bake", &s(&face), "--cage-offset", "0", "-o", &s(&dir.join("r.glb"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--cage-offset"), "{o:?}");
 }

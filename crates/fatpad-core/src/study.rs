@@ -157,8 +157,14 @@ impl<'a> Measure<'a> {
         let posed = TriMesh::new(positions.to_vec(), self.triangles.to_vec());
         let posed_bvh = TriangleBvh::new(&posed)?;
         let a_to_b = OneWayDistance::from_distances(&posed, &one_way_distances(&posed, &self.target_bvh));
-        let b_to_a = OneWayDistance::from_distances(&self.target, &one_way_distances(&self.target, &posed_bvh));
-        Ok(HausdorffReport { a_to_b, b_to_a, rms: a_to_b.rms.max(b_to_a.rms), max: a_to_b.max.max(b_to_a.max) })
+        let b_to_a =
+            OneWayDistance::from_distances(&self.target, &one_way_distances(&self.target, &posed_bvh));
+        Ok(HausdorffReport {
+            a_to_b,
+            b_to_a,
+            rms: a_to_b.rms.max(b_to_a.rms),
+            max: a_to_b.max.max(b_to_a.max),
+        })
     }
 }
 
@@ -278,10 +284,15 @@ mod tests {
             if d.kept {
                 assert!(d.rms < rms && d.tried_rms == d.rms, "drag {k}");
                 let (offset, _) = match deformer {
-                    Deformer::FatPad => rig.solve_handle(&previous, d.handle, target[rig.handles[d.handle].vertex as usize]),
-                    Deformer::Gc(gc) => {
-                        gc.solve_handle(rig, &previous, d.handle, target[rig.handles[d.handle].vertex as usize])
+                    Deformer::FatPad => {
+                        rig.solve_handle(&previous, d.handle, target[rig.handles[d.handle].vertex as usize])
                     }
+                    Deformer::Gc(gc) => gc.solve_handle(
+                        rig,
+                        &previous,
+                        d.handle,
+                        target[rig.handles[d.handle].vertex as usize],
+                    ),
                 }
                 .expect("solve");
                 let mut expect = previous.clone();
@@ -331,7 +342,10 @@ mod tests {
         let first = study.drags[0].handle;
         let far = (0..rig.handles.len())
             .max_by(|&a, &b| {
-                let d = |h: usize| (target[rig.handles[h].vertex as usize] - rig.rest[rig.handles[h].vertex as usize]).length();
+                let d = |h: usize| {
+                    (target[rig.handles[h].vertex as usize] - rig.rest[rig.handles[h].vertex as usize])
+                        .length()
+                };
                 d(a).total_cmp(&d(b))
             })
             .expect("handles");
@@ -353,7 +367,8 @@ mod tests {
     fn plain_gc_approaches_a_pose_made_by_plain_gc() {
         let rig = rig();
         let gc = GcBaseline::new(&rig, &BakeParams::default()).expect("baseline");
-        let truth = pose(&[("u.R.a", DVec3::new(0.0, 0.01, 0.002)), ("l.L.b", DVec3::new(0.001, -0.006, 0.0))]);
+        let truth =
+            pose(&[("u.R.a", DVec3::new(0.0, 0.01, 0.002)), ("l.L.b", DVec3::new(0.001, -0.006, 0.0))]);
         let target = gc.deform(&rig, &truth).expect("pose");
         let params = StudyParams { drags: 12, ..StudyParams::default() };
         let study = run_study(&rig, &target, Deformer::Gc(&gc), &params).expect("study");
@@ -372,7 +387,8 @@ mod tests {
             .iter()
             .map(|p| {
                 let bump = (-((p.x + 0.03).powi(2) + (p.y - 0.01).powi(2)) / 0.0006).exp();
-                let twist = if p.x > 0.02 { DVec3::new(0.0, 0.0, 0.004 * (p.y * 30.0).sin()) } else { DVec3::ZERO };
+                let twist =
+                    if p.x > 0.02 { DVec3::new(0.0, 0.0, 0.004 * (p.y * 30.0).sin()) } else { DVec3::ZERO };
                 *p + DVec3::new(0.003, 0.006, 0.004) * bump + twist
             })
             .collect();
@@ -393,8 +409,9 @@ mod tests {
         assert!(study.drags.is_empty() && study.stopped_early && study.pose.offsets.is_empty());
         assert_eq!(study.positions, rig.rest);
         assert_eq!(study.rms_after(10), 0.0);
-        let zero = run_study(&rig, &rig.rest, Deformer::FatPad, &StudyParams { drags: 0, ..Default::default() })
-            .expect("study");
+        let zero =
+            run_study(&rig, &rig.rest, Deformer::FatPad, &StudyParams { drags: 0, ..Default::default() })
+                .expect("study");
         assert!(zero.drags.is_empty() && !zero.stopped_early);
 
         let p = StudyParams::default();
@@ -406,8 +423,14 @@ mod tests {
         bad[7].z = f64::INFINITY;
         assert!(matches!(run_study(&rig, &bad, Deformer::FatPad, &p), Err(StudyError::NonFinite(7))));
         let many = StudyParams { drags: StudyParams::MAX_DRAGS + 1, ..Default::default() };
-        assert!(matches!(run_study(&rig, &rig.rest, Deformer::FatPad, &many), Err(StudyError::TooManyDrags { .. })));
+        assert!(matches!(
+            run_study(&rig, &rig.rest, Deformer::FatPad, &many),
+            Err(StudyError::TooManyDrags { .. })
+        ));
         let settled = StudyParams { settled: f64::NAN, ..Default::default() };
-        assert!(matches!(run_study(&rig, &rig.rest, Deformer::FatPad, &settled), Err(StudyError::BadSettled(_))));
+        assert!(matches!(
+            run_study(&rig, &rig.rest, Deformer::FatPad, &settled),
+            Err(StudyError::BadSettled(_))
+        ));
     }
 }
