@@ -39,7 +39,7 @@ pub struct FitArgs {
 }
 
 /// The target's vertices in the rig's welded order.
-fn target_welded(face: &RiggedFace, rig: &Rig, path: &Path) -> Result<Vec<DVec3>> {
+pub(crate) fn target_welded(face: &RiggedFace, rig: &Rig, path: &Path) -> Result<Vec<DVec3>> {
     let target =
         fatpad_gltf::load_mesh_weighted(path).with_context(|| format!("cannot read {}", path.display()))?;
     let file = &target.file_positions;
