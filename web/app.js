@@ -9,6 +9,7 @@
 // (textContent), never as markup; file contents only ever reach the wasm as bytes or strings.
 
 import { ComputeClient } from "./compute.js";
+import { installLibrary } from "./library.js";
 
 const script = document.querySelector("script[data-fatpad-js]");
 const status = document.getElementById("status");
@@ -392,6 +393,7 @@ function modelOpened() {
   } catch {
     // Shown in the page already.
   }
+  document.dispatchEvent(new Event("fatpad:model-opened"));
 }
 ready.then(modelOpened, () => {});
 
@@ -545,3 +547,6 @@ document.addEventListener("drop", (e) => {
     openModelFile(file);
   }
 });
+
+// The pose library panel, its File-menu exports and its `window.fatpad` methods.
+installLibrary(window.fatpad, { call, fail, after, download, worker });

@@ -8,6 +8,8 @@
 //   await compute.setReference(weldedXyz);            // Float64Array, the rig's welded order
 //   const [rms, max] = await compute.measure(posedWeldedXyz);
 //   const poseJson = await compute.fit("fatpad" | "gc", (f) => …);
+//   const glb = await compute.libraryGlb(libraryJson);  // Uint8Array
+//   const { weights, residualMm } = await compute.arkitWeights(poseJson);
 //
 // Requests run in the worker one at a time, in call order. `measure` is meant to be called on
 // every pose change: while one is running, only the latest further call is kept; the calls it
@@ -89,6 +91,18 @@ export class ComputeClient {
   /** Fits a pose to the reference; resolves with the pose JSON (`{"handles": {…}}`). */
   fit(mode, onProgress) {
     return this.#request({ type: "fit", mode: String(mode) }, [], onProgress);
+  }
+
+  /** The face with every expression of a library file (JSON text) as a named morph target and
+   * animation: the .glb bytes (Uint8Array). */
+  libraryGlb(libraryJson) {
+    return this.#request({ type: "libraryGlb", library: String(libraryJson) });
+  }
+
+  /** The ARKit weights of a pose file (JSON text): `{ weights: { NAME: w in [0, 1] },
+   * residualMm }`, the closest mix of the face's expression units. */
+  arkitWeights(poseJson) {
+    return this.#request({ type: "arkit", pose: String(poseJson) });
   }
 
   /** Stops the worker; pending requests reject. A later `init` starts a new one. */

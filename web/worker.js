@@ -9,11 +9,15 @@
 //   { id, type: "setReference", positions: Float64Array }   welded x, y, z of the reference
 //   { id, type: "measure", positions: Float64Array }        welded x, y, z of the posed face
 //   { id, type: "fit", mode: "fatpad" | "gc" }              fit a pose to the reference
+//   { id, type: "libraryGlb", library: string }             the library .glb of a library file
+//   { id, type: "arkit", pose: string }                     ARKit weights of a pose file
 // Messages out:
 //   { id, progress }                      a fraction in [0, 1] (gc, fit)
 //   { id, ok: true, value }               init: { vertexCount }; gc: the baseline's parts (typed
 //                                         arrays, transferred); setReference: undefined;
-//                                         measure: [rms, max] metres; fit: the pose JSON string
+//                                         measure: [rms, max] metres; fit: the pose JSON string;
+//                                         libraryGlb: Uint8Array (transferred); arkit:
+//                                         { weights: { NAME: w }, residualMm }
 //   { id, ok: false, error, fatal }       error: a readable message; fatal: the wasm trapped
 //                                         (a panic), this worker is unusable and must be replaced
 //
@@ -93,6 +97,12 @@ function run(message) {
       return { value: Array.from(ready().measure(message.positions)) };
     case "fit":
       return { value: ready().fit(String(message.mode), progressOf(message.id)) };
+    case "libraryGlb": {
+      const bytes = ready().library_glb(String(message.library));
+      return { value: bytes, transfer: [bytes.buffer] };
+    }
+    case "arkit":
+      return { value: JSON.parse(ready().arkit_weights(String(message.pose))) };
     default:
       throw new Error(`unknown request type ${JSON.stringify(message?.type)}`);
   }

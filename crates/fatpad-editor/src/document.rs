@@ -30,6 +30,9 @@ pub enum EditError {
     /// A pose file that cannot be used.
     #[error(transparent)]
     PoseFile(#[from] PoseFileError),
+    /// A pose library edit that cannot be made.
+    #[error(transparent)]
+    Library(#[from] crate::library::LibraryError),
 }
 
 /// What the paper's user study counted, for one session.
@@ -263,6 +266,17 @@ impl Document {
         self.end_all_drags();
         self.pose = pose;
         Ok(())
+    }
+
+    /// Ends a gesture that changed the pose through `restore_pose` (a blend slider) since
+    /// `before`: one undo step back to `before`, none when the pose is `before` again. Returns
+    /// whether the pose changed.
+    pub fn commit_gesture(&mut self, before: Pose) -> bool {
+        if before == self.pose {
+            return false;
+        }
+        self.history.record(before);
+        true
     }
 
     /// Reads a pose file (see [`crate::pose_file`]) and applies it as one undoable edit.

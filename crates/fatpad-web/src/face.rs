@@ -47,6 +47,8 @@ pub struct OpenFace {
     gc: Option<GcBaseline>,
     /// The deformation in use.
     mode: Mode,
+    /// The saved expressions of this face (the library panel), restored from its autosave.
+    pub library: fatpad_editor::Library,
 }
 
 impl OpenFace {
@@ -97,6 +99,7 @@ impl OpenFace {
             source: face,
             gc: None,
             mode: Mode::FatPad,
+            library: fatpad_editor::Library::default(),
         })
     }
 

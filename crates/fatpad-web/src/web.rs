@@ -16,6 +16,12 @@ use crate::face::{Mode, OpenFace};
 use crate::input::{CameraAction, Gestures};
 use crate::view::{pick_handle, Viewport, HANDLE_HIT_RADIUS_PX};
 
+// Child modules, so they reach the app's state: the pose library panel and `<fatpad-face>`.
+#[path = "embed.rs"]
+mod embed;
+#[path = "library.rs"]
+mod library;
+
 /// The model loaded when the page has no `?model=` parameter, relative to the page (Trunk
 /// copies the repository's `public/` to `dist/public/`): the default face's baked rig.
 const DEFAULT_MODEL: &str = "public/rig.glb";
@@ -382,6 +388,7 @@ impl App {
                 let _ = face.doc.restore_pose(pose);
             }
         }
+        library::restore(&mut face, &self.autosave_key);
         self.held.clear();
         self.gestures = Gestures::default();
         self.create_markers(&face);
