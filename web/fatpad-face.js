@@ -182,8 +182,8 @@ export class FatpadFace extends HTMLElement {
         case "interactive":
         case "backend":
           if (this.#view || this.#starting) {
-            this.#pose = null;
-            this.#restart();
+            this.#stop();
+            this.#start();
           }
           break;
         case "poster":
@@ -297,18 +297,14 @@ export class FatpadFace extends HTMLElement {
     this.#dispatch("error", { message });
   }
 
-  #restart() {
-    this.#stop();
-    this.#start();
-  }
-
-  #stop() {
+  /** Releases the view; `keepPose` keeps its pose for the next start (a sleeping element). */
+  #stop(keepPose = false) {
     this.#generation += 1;
     this.#starting = null;
     live.delete(this);
     if (this.#view) {
       try {
-        this.#pose = this.#view.pose_json();
+        if (keepPose) this.#pose = this.#view.pose_json();
         this.#view.destroy();
         this.#view.free();
       } catch {
@@ -339,7 +335,7 @@ export class FatpadFace extends HTMLElement {
       // A canvas that cannot be read: blank until it wakes.
     }
     this.#loaded = false;
-    this.#stop();
+    this.#stop(true);
   }
 
   #start() {

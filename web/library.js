@@ -42,7 +42,7 @@ export function installLibrary(fatpad, { call, fail, after, download, worker }) 
     call((h) =>
       h.library_thumbnails(Uint32Array.from(missing), (i, canvas) => {
         // The middle square of the canvas, where the framed face is.
-        const side = Math.min(canvas.width, canvas.height) * 0.82;
+        const side = Math.min(canvas.width, canvas.height) * 0.62;
         const sx = (canvas.width - side) / 2;
         const sy = (canvas.height - side) / 2;
         ctx.clearRect(0, 0, THUMB, THUMB);
@@ -96,8 +96,8 @@ export function installLibrary(fatpad, { call, fail, after, download, worker }) 
       apply.title = `Apply “${name}” (one undo step)`;
       const img = document.createElement("img");
       img.alt = "";
-      img.width = THUMB;
-      img.height = THUMB;
+      img.width = 76;
+      img.height = 76;
       const url = thumbnails.get(lib.poses[i]);
       if (url) img.src = url;
       const label = document.createElement("span");

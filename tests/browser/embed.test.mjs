@@ -26,7 +26,7 @@ const CSP =
 const POSE = {
   handles: {
     "brow.L.outer": [0, 0.006, 0.001], "brow.R.outer": [0, 0.006, 0.001],
-    "mouthCorner.L": [0.003, 0.004, 0], "mouthCorner.R": [-0.003, 0.004, 0],
+    "upperLip.L.corner": [0.003, 0.004, 0], "upperLip.R.corner": [-0.003, 0.004, 0],
   },
 };
 

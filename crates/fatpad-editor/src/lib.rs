@@ -17,5 +17,5 @@ pub mod pose_file;
 
 pub use document::{Document, EditError, SessionStats, Solve};
 pub use history::{History, HISTORY_LIMIT};
-pub use library::{LibraryError, Library, SavedPose};
+pub use library::{Library, LibraryError, SavedPose};
 pub use pose_file::{pose_from_json, pose_to_json, PoseFileError};

@@ -339,7 +339,10 @@ mod tests {
             assert!((doc.pose().offsets["brow.R.outer"].x - expected_x).abs() < 1e-15);
         }
         assert_eq!(library.blending(), Some(("smile", MAX_INTENSITY)));
-        assert!(matches!(library.blend_to(f64::NAN, &mut doc), Err(EditError::Library(LibraryError::NotFinite))));
+        assert!(matches!(
+            library.blend_to(f64::NAN, &mut doc),
+            Err(EditError::Library(LibraryError::NotFinite))
+        ));
         assert_eq!(doc.history().undo_len(), steps, "moving the slider is no step by itself");
         // The blend is linear in the offsets, so the face is rest + 1.5 · saved + base exactly
         // as the rig deforms it.

@@ -43,7 +43,6 @@ struct Embed {
     gestures: Gestures,
     held: Vec<Held>,
     interactive: bool,
-    overlay: Option<HtmlElement>,
     markers: Vec<HtmlElement>,
     frames: u32,
     first_frame_ms: Option<f64>,
@@ -180,7 +179,9 @@ impl Embed {
     /// Draws one frame; `true` when it must be retried.
     fn render(&mut self) -> bool {
         let frame = match self.gpu.surface.get_current_texture() {
-            wgpu::CurrentSurfaceTexture::Success(frame) | wgpu::CurrentSurfaceTexture::Suboptimal(frame) => frame,
+            wgpu::CurrentSurfaceTexture::Success(frame) | wgpu::CurrentSurfaceTexture::Suboptimal(frame) => {
+                frame
+            }
             wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
                 self.gpu.surface.configure(&self.gpu.device, &self.config);
                 return true;
@@ -188,9 +189,10 @@ impl Embed {
             _ => return false,
         };
         let t0 = now_ms();
-        let view = frame
-            .texture
-            .create_view(&wgpu::TextureViewDescriptor { format: Some(self.view_format), ..Default::default() });
+        let view = frame.texture.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(self.view_format),
+            ..Default::default()
+        });
         self.renderer.set_camera(&self.gpu.queue, &self.camera.uniform(self.aspect()));
         let mut encoder =
             self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("embed") });
@@ -228,7 +230,8 @@ impl Shared {
             *self.raf.borrow_mut() = Some(Closure::new(move || {
                 let Some(shared) = weak.upgrade() else { return };
                 shared.frame_requested.set(false);
-                let retry = shared.embed.try_borrow_mut().map_or(true, |mut e| e.as_mut().is_some_and(Embed::render));
+                let retry =
+                    shared.embed.try_borrow_mut().map_or(true, |mut e| e.as_mut().is_some_and(Embed::render));
                 if retry {
                     shared.request_redraw();
                 }
@@ -465,7 +468,6 @@ impl FaceView {
             gestures: Gestures::default(),
             held: Vec::new(),
             interactive,
-            overlay,
             markers,
             frames: 0,
             first_frame_ms: None,
@@ -535,15 +537,17 @@ impl FaceView {
                 e.upload();
                 return Ok("pose".to_owned());
             }
-            let welded = crate::reference::mix_positions(&e.face.source, e.face.doc.rig(), &[(name.to_owned(), 1.0)])
-                .map_err(|err| {
-                    let saved: Vec<&str> = e.face.library.entries().iter().map(|s| s.name.as_str()).collect();
-                    if saved.is_empty() {
-                        format!("no expression “{name}” in this file: {err}")
-                    } else {
-                        format!("no expression “{name}” in this file (it has {})", saved.join(", "))
-                    }
-                })?;
+            let welded =
+                crate::reference::mix_positions(&e.face.source, e.face.doc.rig(), &[(name.to_owned(), 1.0)])
+                    .map_err(|err| {
+                        let saved: Vec<&str> =
+                            e.face.library.entries().iter().map(|s| s.name.as_str()).collect();
+                        if saved.is_empty() {
+                            format!("no expression “{name}” in this file: {err}")
+                        } else {
+                            format!("no expression “{name}” in this file (it has {})", saved.join(", "))
+                        }
+                    })?;
             e.shape = Some(e.face.to_render(&welded));
             e.upload();
             Ok("shape".to_owned())

@@ -4,8 +4,8 @@
 //! with the rig's identity; `docs/library-format.md`); this module wires them to the page,
 //! autosaves the library beside the pose and renders the strip's thumbnails.
 
-use fatpad_editor::{Library, SavedPose};
 use fatpad_gltf::library::{NamedPose, PoseLibrary as LibraryFile, RigMatch};
+use fatpad_editor::{Library, SavedPose};
 use fatpad_render::OrbitCamera;
 use wasm_bindgen::prelude::*;
 
@@ -15,10 +15,6 @@ use crate::face::OpenFace;
 /// localStorage key prefix of the autosaved library; the model's URL or file name follows
 /// (the same as the pose's).
 const LIBRARY_PREFIX: &str = "fatpad.library:";
-
-/// Most bytes of a library file the page reads (a library of 256 expressions of 55 handles is
-/// well under a megabyte).
-pub const MAX_LIBRARY_BYTES: usize = 4 << 20;
 
 /// The library's localStorage key for the pose autosave key `pose_key`.
 fn library_key(pose_key: &str) -> String {
@@ -48,8 +44,7 @@ pub(crate) fn from_file(text: &str, face: &OpenFace) -> Result<(Library, Option<
     )
     .map_err(|e| format!("the pose library cannot be used: {e}"))?;
     let note = (how == RigMatch::ByHandleName).then(|| {
-        "it was made on another version of this face; its expressions were applied by handle name"
-            .to_owned()
+        "it was made on another version of this face; its expressions were applied by handle name".to_owned()
     });
     Ok((library, note))
 }
@@ -192,15 +187,14 @@ impl WebHandle {
             let face = app.face.as_mut()?;
             let merged = from_file(text, face).and_then(|(imported, note)| {
                 let mut library = face.library.clone();
-                let mut added = 0;
                 for entry in imported.entries() {
                     let name = (1..)
                         .map(|n| if n == 1 { entry.name.clone() } else { format!("{} {n}", entry.name) })
                         .find(|n| library.index_of(n).is_none())
                         .unwrap_or_default();
                     library.save(&name, entry.pose.clone()).map_err(|e| e.to_string())?;
-                    added += 1;
                 }
+                let added = imported.len();
                 let plural = if added == 1 { "" } else { "s" };
                 let message = match note {
                     Some(note) => format!("Imported {added} expression{plural}: {note}."),
@@ -208,11 +202,14 @@ impl WebHandle {
                 };
                 Ok((library, message))
             });
-            Some(merged.map(|(library, message)| {
-                face.library = library;
-                app.save_library();
-                message
-            }))
+            Some(match merged {
+                Ok((library, message)) => {
+                    face.library = library;
+                    app.save_library();
+                    Ok(message)
+                }
+                Err(e) => Err(e),
+            })
         })?;
         finish(result.map_err(|e| format!("Could not import the pose library: {e}")))
     }

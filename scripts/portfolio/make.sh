@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Makes public/portfolio.glb, the example portfolio page's file (web/portfolio.html): the
+# default face's rig with three saved expressions — smile, surprise, sadness — each the Fat Pad
+# pose that `fatpad fit` finds for a mix of the face's ARKit units (`fatpad expression`),
+# exported with `fatpad library` (a morph target, an animation and the pose library in the
+# mesh's extras per expression). Rerun after public/rig.glb changes.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/../.."
+FATPAD=${FATPAD:-target/release/fatpad}
+[ -x "$FATPAD" ] || cargo build --release -p fatpad-cli
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+fit() {
+  local name=$1
+  shift
+  local units=()
+  for u in "$@"; do units+=(--unit "$u"); done
+  "$FATPAD" expression public/rig.glb "${units[@]}" -o "$tmp/$name.obj" >/dev/null
+  "$FATPAD" fit public/rig.glb --target "$tmp/$name.obj" --json >"$tmp/$name.fit.json"
+}
+
+fit smile mouthSmileLeft=1 mouthSmileRight=1
+fit surprise browInnerUp=1 browOuterUpLeft=1 browOuterUpRight=1 eyeWideLeft=0.6 eyeWideRight=0.6 jawOpen=0.3
+fit sadness browInnerUp=1 browDownLeft=0.5 browDownRight=0.5 mouthFrownLeft=1 mouthFrownRight=1
+
+# The library file: the rig's identity as the rig file states it, the three fitted poses.
+"$FATPAD" library-template public/rig.glb >"$tmp/empty.json"
+python3 - "$tmp" <<'PY'
+import json, sys
+tmp = sys.argv[1]
+library = json.load(open(f"{tmp}/empty.json"))
+library["poses"] = [
+    {"name": name, "handles": json.load(open(f"{tmp}/{name}.fit.json"))["pose"]["handles"]}
+    for name in ("smile", "surprise", "sadness")
+]
+json.dump(library, open(f"{tmp}/library.json", "w"))
+PY
+"$FATPAD" library public/rig.glb --library "$tmp/library.json" -o public/portfolio.glb
