@@ -8,7 +8,7 @@
 use fatpad_core::rig::GcBaseline;
 use fatpad_editor::Document;
 use fatpad_gltf::rig::{read_rig_glb, RigFileError, RiggedFace};
-use fatpad_gltf::GlbMesh;
+use fatpad_gltf::{PosedAs, SourceDocument};
 use glam::{DVec3, Vec3};
 
 /// Which deformation draws the pose: the paper's Fat Pad cages, or its baseline, one plain
@@ -49,6 +49,8 @@ pub struct OpenFace {
     mode: Mode,
     /// The saved expressions of this face (the library panel), restored from its autosave.
     pub library: fatpad_editor::Library,
+    /// The whole rig file, which exports keep (material, names, expression units).
+    document: SourceDocument,
 }
 
 impl OpenFace {
@@ -56,6 +58,7 @@ impl OpenFace {
     /// everything is baked into the file.
     pub fn from_glb(bytes: &[u8]) -> Result<Self, RigFileError> {
         let (mut face, rig) = read_rig_glb(bytes)?;
+        let document = SourceDocument::parse(bytes, &fatpad_gltf::no_external)?;
         let rest: Vec<f32> = face.positions.iter().flat_map(|p| p.as_vec3().to_array()).collect();
         let mut welded_to_render: Vec<Vec<u32>> = vec![Vec::new(); rig.rest.len()];
         for (r, &w) in face.render_to_welded.iter().enumerate() {
@@ -100,7 +103,16 @@ impl OpenFace {
             gc: None,
             mode: Mode::FatPad,
             library: fatpad_editor::Library::default(),
+            document,
         })
+    }
+
+    /// The pose library stored in the file (the mesh's `extras.fatpadLibrary` of a library
+    /// `.glb` from the editor or `fatpad library`), if it has one.
+    pub fn file_library(&self) -> Option<Result<fatpad_gltf::PoseLibrary, fatpad_gltf::LibraryError>> {
+        let mesh = self.document.json().get("meshes")?.get(self.document.rig_mesh())?;
+        let value = mesh.get("extras")?.get("fatpadLibrary")?;
+        Some(fatpad_gltf::PoseLibrary::from_value(value))
     }
 
     /// The deformation in use.
@@ -264,21 +276,27 @@ impl OpenFace {
         edges
     }
 
-    /// The posed face as a plain `.glb` (render vertices in file order, normals of the posed
-    /// surface, the file's UVs and name; no rig, no morph targets).
-    pub fn export_glb(&self) -> Result<Vec<u8>, fatpad_gltf::ExportError> {
-        let points = self.points();
-        let normals = fatpad_render::smooth_normals(&points, &self.triangles);
-        let mesh = GlbMesh {
-            positions: points.iter().map(|p| Vec3::from_array(*p).as_dvec3()).collect(),
-            triangles: self.triangles.clone(),
-            normals: Some(normals.iter().map(|n| Vec3::from_array(*n).as_dvec3()).collect()),
-            uvs: self.source.uvs.clone(),
-            name: Some(format!("{} (posed)", self.source.name.as_deref().unwrap_or("face"))),
-            extras: None,
-            targets: Vec::new(),
-        };
-        fatpad_gltf::write_glb(&mesh)
+    /// The posed face as `.glb`: the rig file's document (material, names, the expression
+    /// units as morph targets) with the pose baked into the base mesh; not a rig.
+    pub fn export_glb(&self) -> Result<Vec<u8>, RigFileError> {
+        self.export_glb_as(&PosedAs::Baked)
+    }
+
+    /// The posed face as `.glb`, baked or as a morph target named by `how` (rest base, the
+    /// rig kept, the pose a target of weight 1).
+    pub fn export_glb_as(&self, how: &PosedAs) -> Result<Vec<u8>, RigFileError> {
+        let face = RiggedFace { triangles: self.triangles.clone(), ..self.source.clone() };
+        Ok(fatpad_gltf::write_posed_glb(&self.document, &face, self.doc.rig(), &self.welded, how)?.glb)
+    }
+
+    /// A pose library as one `.glb` (`fatpad_gltf::write_library_glb`): this face with each
+    /// expression a named morph target and a named animation.
+    pub fn export_library_glb(
+        &self,
+        library: &fatpad_gltf::PoseLibrary,
+    ) -> Result<Vec<u8>, fatpad_gltf::LibraryError> {
+        let face = RiggedFace { triangles: self.triangles.clone(), ..self.source.clone() };
+        Ok(fatpad_gltf::library::write_library_document(&self.document, &face, self.doc.rig(), library)?.glb)
     }
 
     /// The posed face as OBJ text (render vertices in file order: `fatpad fit --target` reads it).
