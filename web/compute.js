@@ -9,7 +9,7 @@
 //   const [rms, max] = await compute.measure(posedWeldedXyz);
 //   const poseJson = await compute.fit("fatpad" | "gc", (f) => …);
 //   const glb = await compute.libraryGlb(libraryJson);  // Uint8Array
-//   const { weights, residualMm } = await compute.arkitWeights(poseJson);
+//   const { weights, residual_rms_mm } = await compute.arkitWeights(poseJson);
 //
 // Requests run in the worker one at a time, in call order. `measure` is meant to be called on
 // every pose change: while one is running, only the latest further call is kept; the calls it
@@ -100,7 +100,7 @@ export class ComputeClient {
   }
 
   /** The ARKit weights of a pose file (JSON text): `{ weights: { NAME: w in [0, 1] },
-   * residualMm }`, the closest mix of the face's expression units. */
+   * residual_rms_mm, residual_max_mm, pose_rms_mm }`, the closest mix of the face's expression units. */
   arkitWeights(poseJson) {
     return this.#request({ type: "arkit", pose: String(poseJson) });
   }

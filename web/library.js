@@ -220,7 +220,7 @@ export function installLibrary(fatpad, { call, fail, after, download, worker }) 
       return client.libraryGlb(call((h) => h.library_json()));
     },
     /** ARKit weights of the current pose, fitted in the worker: `{ weights: { NAME: w },
-     * residualMm }`. */
+     * residual_rms_mm, residual_max_mm, pose_rms_mm }`. */
     arkitWeights: async () => {
       const client = await worker();
       return client.arkitWeights(call((h) => h.pose_json()));

@@ -17,7 +17,7 @@
 //                                         arrays, transferred); setReference: undefined;
 //                                         measure: [rms, max] metres; fit: the pose JSON string;
 //                                         libraryGlb: Uint8Array (transferred); arkit:
-//                                         { weights: { NAME: w }, residualMm }
+//                                         { weights: { NAME: w }, residual_rms_mm, … }
 //   { id, ok: false, error, fatal }       error: a readable message; fatal: the wasm trapped
 //                                         (a panic), this worker is unusable and must be replaced
 //
@@ -102,7 +102,7 @@ function run(message) {
       return { value: bytes, transfer: [bytes.buffer] };
     }
     case "arkit":
-      return { value: JSON.parse(ready().arkit_weights(String(message.pose))) };
+      return { value: ready().arkit_weights(String(message.pose)) };
     default:
       throw new Error(`unknown request type ${JSON.stringify(message?.type)}`);
   }

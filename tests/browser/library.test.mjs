@@ -235,7 +235,7 @@ describe("pose library panel", () => {
       const weights = Object.entries(arkit.weights);
       assert.equal(weights.length, 52);
       for (const [name, w] of weights) assert.ok(w >= 0 && w <= 1, `${name} ${w}`);
-      assert.ok(Number.isFinite(arkit.residualMm));
+      assert.ok(Number.isFinite(arkit.residual_rms_mm) && arkit.residual_rms_mm < arkit.pose_rms_mm, JSON.stringify(arkit));
       await page.evaluate(() => window.fatpad.reset());
       const rest = await page.evaluate(() => window.fatpad.arkitWeights());
       assert.ok(Object.values(rest.weights).every((w) => w < 1e-6), "the rest pose is no unit at all");

@@ -50,6 +50,9 @@ const GC_BUILD_SHARE: f64 = 0.05;
 #[wasm_bindgen]
 pub struct Compute {
     rig: Rig,
+    /// The rig file's face (its expression units) and bytes (the library export keeps them).
+    face: fatpad_gltf::rig::RiggedFace,
+    rig_glb: Vec<u8>,
     gc: Option<GcBaseline>,
     reference: Option<ReferenceDistance>,
 }
@@ -60,9 +63,9 @@ impl Compute {
     #[wasm_bindgen(constructor)]
     pub fn new(rig_glb: &[u8]) -> Result<Compute, JsError> {
         crate::panic::install(|_| {});
-        let (_, rig) =
+        let (face, rig) =
             read_rig_glb(rig_glb).map_err(|e| JsError::new(&format!("cannot read the rig: {e}")))?;
-        Ok(Self { rig, gc: None, reference: None })
+        Ok(Self { rig, face, rig_glb: rig_glb.to_vec(), gc: None, reference: None })
     }
 
     /// The first panic message of this wasm instance, if it panicked (the instance must then
@@ -151,6 +154,58 @@ impl Compute {
         })
         .map_err(|e| JsError::new(&format!("fit: {e}")))?;
         Ok(fatpad_editor::pose_to_json(&fit.pose))
+    }
+}
+
+#[wasm_bindgen]
+impl Compute {
+    /// The rig file with every expression of a pose library file (JSON text,
+    /// `docs/library-format.md`) as a named morph target and animation, and the library in the
+    /// mesh's extras (`fatpad_gltf::write_library_glb`, what `fatpad library` writes).
+    pub fn library_glb(&self, library_json: &str) -> Result<Vec<u8>, JsError> {
+        let library = fatpad_gltf::PoseLibrary::from_json(library_json).map_err(|e| JsError::new(&e.to_string()))?;
+        if library.poses.is_empty() {
+            return Err(JsError::new("the library is empty: save an expression first"));
+        }
+        let written = fatpad_gltf::write_library_glb(&self.rig_glb, &library)
+            .map_err(|e| JsError::new(&format!("cannot export the library: {e}")))?;
+        Ok(written.glb)
+    }
+
+    /// The closest mix of the face's expression units (its morph targets, ARKit's 52 on the
+    /// default face) to a pose file's pose, weights in [0, 1] (`fatpad arkit --json`):
+    /// `{ weights: { NAME: w }, residual_rms_mm, residual_max_mm, pose_rms_mm }`.
+    pub fn arkit_weights(&self, pose_json: &str) -> Result<js_sys::Object, JsError> {
+        if self.face.targets.is_empty() {
+            return Err(JsError::new("this face has no expression units (morph targets) to mix"));
+        }
+        let pose = fatpad_editor::pose_from_json(pose_json, &self.rig).map_err(|e| JsError::new(&e.to_string()))?;
+        let posed = self.rig.deform(&pose).map_err(|e| JsError::new(&e.to_string()))?;
+        // Welded vertices, each once (seams do not count twice): its first render vertex.
+        let mut first = vec![usize::MAX; self.rig.rest.len()];
+        for (r, &w) in self.face.render_to_welded.iter().enumerate().rev() {
+            if let Some(f) = first.get_mut(w as usize) {
+                *f = r;
+            }
+        }
+        if first.contains(&usize::MAX) {
+            return Err(JsError::new("a welded vertex has no render vertex"));
+        }
+        let units: Vec<Vec<DVec3>> =
+            self.face.targets.iter().map(|(_, d)| first.iter().map(|&r| d[r]).collect()).collect();
+        let target: Vec<DVec3> = posed.iter().zip(&self.rig.rest).map(|(p, q)| *p - *q).collect();
+        let fit = fatpad_core::arkit::fit_units(&units, &target, &fatpad_core::arkit::UnitFitParams::default())
+            .map_err(|e| JsError::new(&format!("ARKit fit: {e}")))?;
+        let weights = js_sys::Object::new();
+        for ((name, _), w) in self.face.targets.iter().zip(&fit.weights) {
+            set(&weights, name, &JsValue::from_f64(*w))?;
+        }
+        let out = js_sys::Object::new();
+        set(&out, "weights", &weights)?;
+        set(&out, "residual_rms_mm", &JsValue::from_f64(fit.residual_rms * 1000.0))?;
+        set(&out, "residual_max_mm", &JsValue::from_f64(fit.residual_max * 1000.0))?;
+        set(&out, "pose_rms_mm", &JsValue::from_f64(fit.target_rms * 1000.0))?;
+        Ok(out)
     }
 }
 

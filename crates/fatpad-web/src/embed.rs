@@ -419,7 +419,12 @@ impl FaceView {
     ) -> Result<FaceView, JsValue> {
         crate::panic::install(|_| {});
         let fail = |m: String| JsValue::from(js_sys::Error::new(&m));
-        let face = OpenFace::from_glb(&bytes).map_err(|e| fail(format!("not a fatpad face: {e}")))?;
+        let mut face = OpenFace::from_glb(&bytes).map_err(|e| fail(format!("not a fatpad face: {e}")))?;
+        // The saved expressions of a library .glb (`expression="smile"`).
+        if let Some(file) = face.file_library() {
+            let file = file.map_err(|e| fail(format!("the file's pose library cannot be read: {e}")))?;
+            face.library = super::library::for_face(file, &face).map_err(fail)?.0;
+        }
         let choice = match backend.as_str() {
             "webgpu" => BackendChoice::WebGpu,
             "webgl2" => BackendChoice::WebGl2,

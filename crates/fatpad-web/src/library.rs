@@ -33,6 +33,20 @@ pub(crate) fn to_file(face: &OpenFace) -> LibraryFile {
     file
 }
 
+/// The library of a library file already read, for `face` (see [`from_file`]).
+pub(crate) fn for_face(file: LibraryFile, face: &OpenFace) -> Result<(Library, Option<String>), String> {
+    let (file, how) = file.for_rig(face.doc.rig()).map_err(|e| e.to_string())?;
+    let library = Library::from_entries(
+        file.poses.into_iter().map(|p| SavedPose { name: p.name, pose: p.pose }).collect(),
+    )
+    .map_err(|e| format!("the pose library cannot be used: {e}"))?;
+    let note = (how == RigMatch::ByHandleName).then(|| {
+        "it was made on another version of this face; its expressions were applied by handle name"
+            .to_owned()
+    });
+    Ok((library, note))
+}
+
 /// Reads a library file for `face`: refused (with a readable message) when it is not one, is
 /// corrupted, or was made for another face; remapped by handle name when only the handle
 /// names match (the second value says so).
@@ -49,14 +63,23 @@ pub(crate) fn from_file(text: &str, face: &OpenFace) -> Result<(Library, Option<
     Ok((library, note))
 }
 
-/// Restores the autosaved library of the face opened under `pose_key` (an autosave that no
-/// longer fits the face is left alone and the library starts empty).
+/// Restores the autosaved library of the face opened under `pose_key`; without one, the
+/// library stored in the file (a library `.glb`). An autosave that no longer fits the face is
+/// left alone and the library starts empty.
 pub(crate) fn restore(face: &mut OpenFace, pose_key: &str) {
-    let Some(text) = storage().and_then(|s| s.get_item(&library_key(pose_key)).ok().flatten()) else {
-        return;
-    };
-    if let Ok((library, _)) = from_file(&text, face) {
-        face.library = library;
+    match storage().and_then(|s| s.get_item(&library_key(pose_key)).ok().flatten()) {
+        Some(text) => {
+            if let Ok((library, _)) = from_file(&text, face) {
+                face.library = library;
+            }
+        }
+        None => {
+            if let Some(Ok(file)) = face.file_library() {
+                if let Ok((library, _)) = for_face(file, face) {
+                    face.library = library;
+                }
+            }
+        }
     }
 }
 
