@@ -41,10 +41,10 @@ export function installLibrary(fatpad, { call, fail, after, download, worker }) 
     const ctx = out.getContext("2d");
     call((h) =>
       h.library_thumbnails(Uint32Array.from(missing), (i, canvas) => {
-        // The middle square of the canvas, where the framed face is.
-        const side = Math.min(canvas.width, canvas.height) * 0.62;
+        // The face (the front of the framed head, a little below its middle), square.
+        const side = Math.min(canvas.width, canvas.height) * 0.46;
         const sx = (canvas.width - side) / 2;
-        const sy = (canvas.height - side) / 2;
+        const sy = (canvas.height - side) / 2 + side * 0.12;
         ctx.clearRect(0, 0, THUMB, THUMB);
         ctx.drawImage(canvas, sx, sy, side, side, 0, 0, THUMB, THUMB);
         thumbnails.set(lib.poses[i], out.toDataURL("image/png"));

@@ -24,16 +24,23 @@ fit smile mouthSmileLeft=1 mouthSmileRight=1
 fit surprise browInnerUp=1 browOuterUpLeft=1 browOuterUpRight=1 eyeWideLeft=0.6 eyeWideRight=0.6 jawOpen=0.3
 fit sadness browInnerUp=1 browDownLeft=0.5 browDownRight=0.5 mouthFrownLeft=1 mouthFrownRight=1
 
-# The library file: the rig's identity as the rig file states it, the three fitted poses.
-"$FATPAD" library-template public/rig.glb >"$tmp/empty.json"
+# The library file. Its rig identity names the rig's handles (all of them move in the surprise
+# fit) with no fingerprint of its own, so `fatpad library` applies it by handle name and writes
+# the rig's own identity into the .glb.
+"$FATPAD" inspect public/rig.glb --json >"$tmp/inspect.json"
 python3 - "$tmp" <<'PY'
 import json, sys
 tmp = sys.argv[1]
-library = json.load(open(f"{tmp}/empty.json"))
-library["poses"] = [
-    {"name": name, "handles": json.load(open(f"{tmp}/{name}.fit.json"))["pose"]["handles"]}
-    for name in ("smile", "surprise", "sadness")
-]
+fits = {n: json.load(open(f"{tmp}/{n}.fit.json")) for n in ("smile", "surprise", "sadness")}
+inspect = json.load(open(f"{tmp}/inspect.json"))
+handles = sorted(set().union(*(f["pose"]["handles"].keys() for f in fits.values())))
+assert len(handles) == inspect["rig"]["handles"], (len(handles), inspect["rig"]["handles"])
+library = {
+    "fatpadLibrary": 1,
+    "rig": {"handles": handles, "weldedVertices": inspect["welded_vertices"],
+            "triangles": inspect["welded_triangles"], "fingerprint": "fnv1a64:0000000000000000"},
+    "poses": [{"name": n, "handles": f["pose"]["handles"]} for n, f in fits.items()],
+}
 json.dump(library, open(f"{tmp}/library.json", "w"))
 PY
 "$FATPAD" library public/rig.glb --library "$tmp/library.json" -o public/portfolio.glb

@@ -54,7 +54,7 @@ async function open(query = "") {
 /** Poses of the default template: brows up, mouth corners up and out, jaw down. */
 const POSES = {
   surprise: { handles: { "brow.L.outer": [0, 0.006, 0.001], "brow.R.outer": [0, 0.006, 0.001], "brow.L.inner": [0, 0.005, 0], "brow.R.inner": [0, 0.005, 0] } },
-  frown: { handles: { "brow.L.inner": [-0.002, -0.004, 0], "brow.R.inner": [0.002, -0.004, 0] } },
+  frown: { handles: { "brow.L.inner": [-0.002, -0.004, 0], "brow.R.inner": [0.002, -0.004, 0], "chin.center": [0, -0.012, 0] } },
 };
 
 /** A pose of `n` handles of the face moved by `scale` metres each (distinct per `seed`). */
@@ -68,7 +68,6 @@ function somePose(names, seed, scale = 0.003) {
 }
 
 const poseOf = (page) => page.evaluate(() => window.fatpad.getPose());
-const canUndo = (page) => page.evaluate(() => window.fatpad.handle.can_undo_redo());
 
 describe("pose library panel", () => {
   test("save with thumbnails, apply and blend as one undo step each, reorder, rename, delete, survive a reload", async () => {
@@ -99,9 +98,11 @@ describe("pose library panel", () => {
       }
       let differ = 0;
       for (let i = 0; i < thumbs[0].data.length; i += 4) {
-        if (Math.abs(thumbs[0].data[i] - thumbs[1].data[i]) > 24) differ++;
+        let d = 0;
+        for (let c = 0; c < 3; c++) d += Math.abs(thumbs[0].data[i + c] - thumbs[1].data[i + c]);
+        if (d > 6) differ++;
       }
-      assert.ok(differ > 20, `the two expressions' thumbnails differ (${differ} pixels)`);
+      assert.ok(differ > 40, `the two expressions' thumbnails differ (${differ} pixels)`);
       assert.deepEqual(await poseOf(page), POSES.frown, "thumbnails never change the pose");
       writeFileSync(join(OUT, "library-panel.png"), await page.screenshot());
 
@@ -128,7 +129,9 @@ describe("pose library panel", () => {
       }
       await page.evaluate(() => window.fatpad.undo());
       assert.deepEqual(await poseOf(page), { handles: {} }, "the whole slider gesture is one step");
-      assert.deepEqual(await canUndo(page), [false, true]);
+      await page.evaluate(() => window.fatpad.redo());
+      assert.deepEqual(await poseOf(page), blended, "and one redo step forward");
+      await page.evaluate(() => window.fatpad.undo());
 
       // Reorder with the arrows, rename in place, delete.
       await page.click('#library-strip li:nth-child(1) button[aria-label^="Move “surprise” right"]');

@@ -163,7 +163,8 @@ impl Compute {
     /// `docs/library-format.md`) as a named morph target and animation, and the library in the
     /// mesh's extras (`fatpad_gltf::write_library_glb`, what `fatpad library` writes).
     pub fn library_glb(&self, library_json: &str) -> Result<Vec<u8>, JsError> {
-        let library = fatpad_gltf::PoseLibrary::from_json(library_json).map_err(|e| JsError::new(&e.to_string()))?;
+        let library =
+            fatpad_gltf::PoseLibrary::from_json(library_json).map_err(|e| JsError::new(&e.to_string()))?;
         if library.poses.is_empty() {
             return Err(JsError::new("the library is empty: save an expression first"));
         }
@@ -179,7 +180,8 @@ impl Compute {
         if self.face.targets.is_empty() {
             return Err(JsError::new("this face has no expression units (morph targets) to mix"));
         }
-        let pose = fatpad_editor::pose_from_json(pose_json, &self.rig).map_err(|e| JsError::new(&e.to_string()))?;
+        let pose =
+            fatpad_editor::pose_from_json(pose_json, &self.rig).map_err(|e| JsError::new(&e.to_string()))?;
         let posed = self.rig.deform(&pose).map_err(|e| JsError::new(&e.to_string()))?;
         // Welded vertices, each once (seams do not count twice): its first render vertex.
         let mut first = vec![usize::MAX; self.rig.rest.len()];
@@ -194,8 +196,9 @@ impl Compute {
         let units: Vec<Vec<DVec3>> =
             self.face.targets.iter().map(|(_, d)| first.iter().map(|&r| d[r]).collect()).collect();
         let target: Vec<DVec3> = posed.iter().zip(&self.rig.rest).map(|(p, q)| *p - *q).collect();
-        let fit = fatpad_core::arkit::fit_units(&units, &target, &fatpad_core::arkit::UnitFitParams::default())
-            .map_err(|e| JsError::new(&format!("ARKit fit: {e}")))?;
+        let fit =
+            fatpad_core::arkit::fit_units(&units, &target, &fatpad_core::arkit::UnitFitParams::default())
+                .map_err(|e| JsError::new(&format!("ARKit fit: {e}")))?;
         let weights = js_sys::Object::new();
         for ((name, _), w) in self.face.targets.iter().zip(&fit.weights) {
             set(&weights, name, &JsValue::from_f64(*w))?;

@@ -4,8 +4,8 @@
 //! with the rig's identity; `docs/library-format.md`); this module wires them to the page,
 //! autosaves the library beside the pose and renders the strip's thumbnails.
 
-use fatpad_gltf::library::{NamedPose, PoseLibrary as LibraryFile, RigMatch};
 use fatpad_editor::{Library, SavedPose};
+use fatpad_gltf::library::{NamedPose, PoseLibrary as LibraryFile, RigMatch};
 use fatpad_render::OrbitCamera;
 use wasm_bindgen::prelude::*;
 
@@ -41,8 +41,7 @@ pub(crate) fn for_face(file: LibraryFile, face: &OpenFace) -> Result<(Library, O
     )
     .map_err(|e| format!("the pose library cannot be used: {e}"))?;
     let note = (how == RigMatch::ByHandleName).then(|| {
-        "it was made on another version of this face; its expressions were applied by handle name"
-            .to_owned()
+        "it was made on another version of this face; its expressions were applied by handle name".to_owned()
     });
     Ok((library, note))
 }
