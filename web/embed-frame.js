@@ -20,8 +20,11 @@ const allowed = (params.get("origin") ?? location.origin)
   .split(",")
   .map((o) => o.trim())
   .filter((o) => o && o !== "*" && o !== "null");
-/** The origin replies go to: the parent's, once it has sent an allowed message. */
-let parentOrigin = allowed[0] ?? location.origin;
+/** The origin replies go to: the parent's where the browser says it (ancestorOrigins) and it is
+ * allowed, else the first allowed one; null when the parent is known not to be allowed (then
+ * nothing is sent, not even events). */
+const ancestor = location.ancestorOrigins?.[0];
+let parentOrigin = ancestor ? (allowed.includes(ancestor) ? ancestor : null) : allowed[0] ?? location.origin;
 
 for (const name of ["src", "pose", "expression", "camera-orbit", "poster", "backend"]) {
   const value = params.get(name);
@@ -31,7 +34,7 @@ if (params.get("interactive") === "1" || params.get("interactive") === "true") f
 if (!params.get("src")) face.setAttribute("src", "public/rig.glb");
 
 function post(message) {
-  if (window.parent === window) return;
+  if (window.parent === window || !parentOrigin) return;
   try {
     window.parent.postMessage(message, parentOrigin);
   } catch {

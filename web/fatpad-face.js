@@ -181,8 +181,8 @@ export class FatpadFace extends HTMLElement {
         case "src":
         case "interactive":
         case "backend":
-          if (this.#view || this.#starting) {
-            this.#stop();
+          if (this.#view || this.#starting) this.#stop();
+          if (this.isConnected && (this.#visible || this.getAttribute("loading") === "eager" || !visibility)) {
             this.#start();
           }
           break;

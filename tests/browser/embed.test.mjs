@@ -172,7 +172,10 @@ function diff(a, b, clip, tol = 24) {
 
 describe("<fatpad-face>", () => {
   test("shows the same pose as the editor, pixel for pixel within a small diff; first frame not later than the editor's", async () => {
-    const { context, page, messages } = await open();
+    // Each page in a fresh browser profile: nothing compiled or cached by the other.
+    const first = await open();
+    const { context, page, messages } = first;
+    let second = null;
     try {
       // The editor, at the pose, markers hidden (the embed has none when read-only).
       await page.goto(`${server.url}?backend=webgpu`);
@@ -185,14 +188,16 @@ describe("<fatpad-face>", () => {
       const editorPng = await page.screenshot();
       writeFileSync(join(OUT, "embed-same-editor.png"), editorPng);
 
-      await page.goto(`${server.url}fixtures/same.html?src=/public/rig.glb&pose=${encodeURIComponent(JSON.stringify(POSE))}`);
-      await loaded(page, ["face"]);
-      assert.deepEqual(await errorsOf(page), []);
-      const stats = await page.evaluate(() => document.getElementById("face").stats());
-      const embedPositions = await page.evaluate(() => Array.from(document.getElementById("face").positions()));
+      second = await open();
+      const embedPage = second.page;
+      await embedPage.goto(`${server.url}fixtures/same.html?src=/public/rig.glb&pose=${encodeURIComponent(JSON.stringify(POSE))}`);
+      await loaded(embedPage, ["face"]);
+      assert.deepEqual(await errorsOf(embedPage), []);
+      const stats = await embedPage.evaluate(() => document.getElementById("face").stats());
+      const embedPositions = await embedPage.evaluate(() => Array.from(document.getElementById("face").positions()));
       assert.deepEqual(embedPositions, editorPositions, "the same posed vertices, bit for bit");
-      await frame(page);
-      const embedPng = await page.screenshot();
+      await frame(embedPage);
+      const embedPng = await embedPage.screenshot();
       writeFileSync(join(OUT, "embed-same-embed.png"), embedPng);
       // The middle of the window (the toolbar and status lines of the editor are outside it).
       const clip = { x: 280, y: 90, width: 400, height: 420 };
@@ -203,10 +208,12 @@ describe("<fatpad-face>", () => {
       // And the pose moved pixels there at all (the comparison can fail).
       console.log(`# first frame (ms since navigation): editor ${editorFirst.toFixed(0)}, <fatpad-face> ${stats.firstFrameMs.toFixed(0)} (${stats.backend})`);
       assert.ok(stats.firstFrameMs <= editorFirst * 1.1, `embed ${stats.firstFrameMs} ms vs editor ${editorFirst} ms`);
-      assert.deepEqual(await page.evaluate(() => window.violations), []);
+      assert.deepEqual(await embedPage.evaluate(() => window.violations), []);
       assert.deepEqual(messages, []);
+      assert.deepEqual(second.messages, []);
     } finally {
       await context.close();
+      await second?.context.close();
     }
   });
 
