@@ -11,6 +11,7 @@
 import { ComputeClient } from "./compute.js";
 import { copyShareLink, shareLink } from "./share.js";
 import { watchLongPress } from "./tablet.js";
+import { installLibrary } from "./library.js";
 
 const script = document.querySelector("script[data-fatpad-js]");
 const status = document.getElementById("status");
@@ -440,6 +441,7 @@ function modelOpened() {
   } catch {
     // Shown in the page already.
   }
+  document.dispatchEvent(new Event("fatpad:model-opened"));
 }
 ready.then(modelOpened, () => {});
 
@@ -612,3 +614,6 @@ document.addEventListener("drop", (e) => {
     openModelFile(file);
   }
 });
+
+// The pose library panel, its File-menu exports and its `window.fatpad` methods.
+installLibrary(window.fatpad, { call, fail, after, download, worker });

@@ -8,6 +8,8 @@
 //   await compute.setReference(weldedXyz);            // Float64Array, the rig's welded order
 //   const [rms, max] = await compute.measure(posedWeldedXyz);
 //   const poseJson = await compute.fit("fatpad" | "gc", (f) => …);
+//   const glb = await compute.libraryGlb(libraryJson);  // Uint8Array
+//   const { weights, residual_rms_mm } = await compute.arkitWeights(poseJson);
 //
 // Requests run in the worker one at a time, in call order. `measure` is meant to be called on
 // every pose change: while one is running, only the latest further call is kept; the calls it
@@ -99,6 +101,18 @@ export class ComputeClient {
   /** Tests only: the next `gc` or `fit` job (`during`) panics in the wasm halfway. */
   crashForTests(during) {
     return this.#request({ type: "crashForTests", during: String(during) });
+  }
+
+  /** The face with every expression of a library file (JSON text) as a named morph target and
+   * animation: the .glb bytes (Uint8Array). */
+  libraryGlb(libraryJson) {
+    return this.#request({ type: "libraryGlb", library: String(libraryJson) });
+  }
+
+  /** The ARKit weights of a pose file (JSON text): `{ weights: { NAME: w in [0, 1] },
+   * residual_rms_mm, residual_max_mm, pose_rms_mm }`, the closest mix of the face's expression units. */
+  arkitWeights(poseJson) {
+    return this.#request({ type: "arkit", pose: String(poseJson) });
   }
 
   /** Stops the worker; pending requests reject. A later `init` starts a new one. */

@@ -11,11 +11,15 @@
 //   { id, type: "fit", mode: "fatpad" | "gc" }              fit a pose to the reference
 //   { id, type: "crashForTests", during: "gc" | "fit" }     tests only: the next such job panics
 //                                                           in the wasm halfway (a real trap)
+//   { id, type: "libraryGlb", library: string }             the library .glb of a library file
+//   { id, type: "arkit", pose: string }                     ARKit weights of a pose file
 // Messages out:
 //   { id, progress }                      a fraction in [0, 1] (gc, fit)
 //   { id, ok: true, value }               init: { vertexCount }; gc: the baseline's parts (typed
 //                                         arrays, transferred); setReference: undefined;
-//                                         measure: [rms, max] metres; fit: the pose JSON string
+//                                         measure: [rms, max] metres; fit: the pose JSON string;
+//                                         libraryGlb: Uint8Array (transferred); arkit:
+//                                         { weights: { NAME: w }, residual_rms_mm, … }
 //   { id, ok: false, error, fatal }       error: a readable message; fatal: the wasm trapped
 //                                         (a panic), this worker is unusable and must be replaced
 //
@@ -104,6 +108,12 @@ function run(message) {
     case "crashForTests":
       crashDuring = String(message.during);
       return { value: undefined };
+    case "libraryGlb": {
+      const bytes = ready().library_glb(String(message.library));
+      return { value: bytes, transfer: [bytes.buffer] };
+    }
+    case "arkit":
+      return { value: ready().arkit_weights(String(message.pose)) };
     default:
       throw new Error(`unknown request type ${JSON.stringify(message?.type)}`);
   }

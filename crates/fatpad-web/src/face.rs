@@ -47,6 +47,8 @@ pub struct OpenFace {
     gc: Option<GcBaseline>,
     /// The deformation in use.
     mode: Mode,
+    /// The saved expressions of this face (the library panel), restored from its autosave.
+    pub library: fatpad_editor::Library,
     /// The whole rig file, which exports keep (material, names, expression units).
     document: SourceDocument,
 }
@@ -100,8 +102,17 @@ impl OpenFace {
             source: face,
             gc: None,
             mode: Mode::FatPad,
+            library: fatpad_editor::Library::default(),
             document,
         })
+    }
+
+    /// The pose library stored in the file (the mesh's `extras.fatpadLibrary` of a library
+    /// `.glb` from the editor or `fatpad library`), if it has one.
+    pub fn file_library(&self) -> Option<Result<fatpad_gltf::PoseLibrary, fatpad_gltf::LibraryError>> {
+        let mesh = self.document.json().get("meshes")?.get(self.document.rig_mesh())?;
+        let value = mesh.get("extras")?.get("fatpadLibrary")?;
+        Some(fatpad_gltf::PoseLibrary::from_value(value))
     }
 
     /// The deformation in use.

@@ -17,6 +17,12 @@ use crate::gpu::{self, backend_name, open_gpu, physical_size, BackendChoice, Dra
 use crate::input::{CameraAction, Gestures};
 use crate::view::{pick_handle, Viewport, HANDLE_HIT_RADIUS_PX};
 
+// Child modules, so they reach the app's state: the pose library panel and `<fatpad-face>`.
+#[path = "embed.rs"]
+mod embed;
+#[path = "library.rs"]
+mod library;
+
 /// The model loaded when the page has no `?model=` parameter, relative to the page (Trunk
 /// copies the repository's `public/` to `dist/public/`): the default face's baked rig.
 const DEFAULT_MODEL: &str = "public/rig.glb";
@@ -280,6 +286,7 @@ impl App {
         self.autosave_key = format!("{AUTOSAVE_PREFIX}{key}");
         self.autosave = Debounce::default();
         let notice = self.restore_autosave(&mut face);
+        library::restore(&mut face, &self.autosave_key);
         self.held.clear();
         self.gestures = Gestures::default();
         self.create_markers(&face);
