@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Result};
-use fatpad_core::{DVec3, TriMesh};
+use fatpad_core::DVec3;
 use fatpad_gltf::rig::RiggedFace;
 
 /// Arguments of `fatpad expression`.

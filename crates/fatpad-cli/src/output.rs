@@ -22,11 +22,14 @@ pub struct RigInput {
 
 /// Reads a rig file (`fatpad bake`, `fatpad library`, a pose written `--as-target`).
 pub fn read_rig_input(path: &Path) -> Result<RigInput> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let (face, rig) = fatpad_gltf::rig::read_rig_glb(&bytes)
+    let bytes = fatpad_gltf::read_model_file(path)?;
+    // External buffers of a .gltf rig resolve inside its folder (the resource policy).
+    let base = path.parent().map(Path::to_owned).unwrap_or_default();
+    let resolve = |uri: &str| fatpad_gltf::file_resolver(&base, uri);
+    let (face, rig) = fatpad_gltf::rig::read_rig(&bytes, &resolve)
         .with_context(|| format!("cannot read the rig of {}", path.display()))?;
-    let document = SourceDocument::parse(&bytes, &fatpad_gltf::no_external)
-        .with_context(|| format!("cannot read {}", path.display()))?;
+    let document =
+        SourceDocument::parse(&bytes, &resolve).with_context(|| format!("cannot read {}", path.display()))?;
     Ok(RigInput { document, face, rig })
 }
 

@@ -46,7 +46,7 @@ pub fn run(args: &StudyArgs, out: &mut impl std::io::Write) -> Result<()> {
     if args.drags > StudyParams::MAX_DRAGS {
         bail!("--drags {} is more than {}", args.drags, StudyParams::MAX_DRAGS);
     }
-    let (face, rig) = crate::expression::read_rig(&args.rig)?;
+    let (face, rig) = crate::load_rig(&args.rig)?;
     let target = crate::fit::target_welded(&face, &rig, &args.target)?;
     let gc = match args.mode {
         PoseMode::Fatpad => None,

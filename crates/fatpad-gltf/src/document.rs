@@ -237,7 +237,7 @@ fn is_triangles(prim: &Value) -> bool {
 impl SourceDocument {
     /// Parses a `.glb` or `.gltf` and loads every buffer (`external` resolves URIs
     /// of external buffer files, as in [`GltfAsset::parse`]).
-    pub fn parse(bytes: &[u8], external: &dyn Fn(&str) -> Option<Vec<u8>>) -> Result<Self, DocumentError> {
+    pub fn parse(bytes: &[u8], external: &crate::External<'_>) -> Result<Self, DocumentError> {
         let asset = GltfAsset::parse(bytes, external)?;
         let json_bytes = if bytes.starts_with(glb::MAGIC) { glb::split(bytes)?.json } else { bytes };
         let json_bytes = json_bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(json_bytes);
