@@ -121,13 +121,13 @@ pub use export::{
 pub use glb::percent_decode;
 pub use identity::{face_fingerprint, RigIdentity};
 pub use import::{no_external, read_gltf, External, GltfAsset, MeshSelector};
-#[cfg(not(target_arch = "wasm32"))]
-pub use policy::FileResolver;
-pub use policy::ResourceError;
 pub use library::{
     write_library_glb, LibraryError, LibraryGlb, NamedPose, PoseLibrary, RigMatch, LIBRARY_VERSION,
 };
 pub use obj::read_obj;
+#[cfg(not(target_arch = "wasm32"))]
+pub use policy::FileResolver;
+pub use policy::ResourceError;
 pub use pose::{parse_pose, pose_from_json, pose_to_json, PoseFileError};
 pub use posed::{write_posed_glb, PosedAs};
 pub use rig::{

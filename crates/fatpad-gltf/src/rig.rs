@@ -32,7 +32,9 @@ use crate::accessor::type_name;
 use crate::document::{DocumentError, MeshEdit, SourceDocument, Written};
 use crate::export::{document_with, Buffers};
 use crate::identity::{data_fingerprint, face_fingerprint, rig_data_fingerprint, CageArrays};
-use crate::{no_external, ExportError, External, GlbMesh, GltfAsset, ImportError, ImportedMesh, MeshSelector};
+use crate::{
+    no_external, ExportError, External, GlbMesh, GltfAsset, ImportError, ImportedMesh, MeshSelector,
+};
 
 /// The schema version this crate writes (`mesh.extras.fatpad.schema`); it reads
 /// this one and schema 1 (per-vertex maps as accessor indices in the extras).
@@ -239,7 +241,10 @@ fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
     let mut pad_names = HashSet::with_capacity(rig.pads.len());
     for (p, pad) in rig.pads.iter().enumerate() {
         if !pad_names.insert(pad.name.as_str()) {
-            return Err(field(format!("pads[{p}].name"), format!("`{}` is used by an earlier pad", pad.name)));
+            return Err(field(
+                format!("pads[{p}].name"),
+                format!("`{}` is used by an earlier pad", pad.name),
+            ));
         }
     }
     // (cage, cage vertex) → the handle that moves it: one handle per cage vertex.
@@ -784,10 +789,14 @@ pub fn read_rig(bytes: &[u8], external: &External<'_>) -> Result<(RiggedFace, Ri
     let fatpad = mesh.extras.as_ref().and_then(|e| e.get("fatpad")).cloned().ok_or(RigFileError::NoRig)?;
     // Schema 2: an accessor that no longer holds what the extras expect means an
     // editor renumbered them.
+    // A refusal of the resource policy (the decode budget) is the file's own fault, not
+    // an editor's renumbering: it stays what it is.
     let stale = |e: RigFileError| match e {
-        RigFileError::Accessor { .. } if found >= 2 => RigFileError::Stale {
-            reason: format!("{e}; an editor renumbered or dropped the rig's accessors"),
-        },
+        RigFileError::Accessor { ref reason, .. } if found >= 2 && !reason.contains("decode budget") => {
+            RigFileError::Stale {
+                reason: format!("{e}; an editor renumbered or dropped the rig's accessors"),
+            }
+        }
         other => other,
     };
     read_rig_mesh(&asset, index, mesh, found, fatpad).map_err(stale)
