@@ -24,9 +24,9 @@ use fatpad_gltf::ImportedMesh;
 
 mod bake;
 mod expression;
-mod report;
 mod face;
 mod fit;
+mod report;
 mod template;
 
 #[derive(Parser)]
@@ -327,7 +327,9 @@ fn hausdorff(a_path: &Path, b_path: &Path, json: bool, out: &mut impl Write) -> 
     let a = load(a_path)?;
     let b = load(b_path)?;
     let r = fatpad_core::hausdorff::hausdorff(&a.welded.mesh, &b.welded.mesh)?;
-    for (name, v) in [("rms", r.rms), ("max", r.max), ("a_to_b mean", r.a_to_b.mean), ("b_to_a mean", r.b_to_a.mean)] {
+    for (name, v) in
+        [("rms", r.rms), ("max", r.max), ("a_to_b mean", r.a_to_b.mean), ("b_to_a mean", r.b_to_a.mean)]
+    {
         check_finite(|| format!("the Hausdorff {name}"), v)?;
     }
     if json {
@@ -497,7 +499,9 @@ fn write_mesh(
         bail!("output {} must end in .obj or .glb", output.display());
     }
     let limit = fatpad_core::mesh::MAX_COORDINATE;
-    if let Some((v, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite() || p.abs().max_element() > limit) {
+    if let Some((v, p)) =
+        positions.iter().enumerate().find(|(_, p)| !p.is_finite() || p.abs().max_element() > limit)
+    {
         bail!(
             "vertex {v} of the result is at ({}, {}, {}), outside ±{limit:e} model units: nothing written to {}",
             p.x,

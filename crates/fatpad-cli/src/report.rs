@@ -46,7 +46,8 @@ pub fn usage_line(e: &clap::Error) -> String {
     let text = e.render().to_string();
     let mut lines = text.lines().map(str::trim).take_while(|l| !l.starts_with("Usage:"));
     let first = lines.next().unwrap_or("bad arguments").trim_start_matches("error: ").to_string();
-    let items: Vec<&str> = lines.filter(|l| !l.is_empty() && !l.starts_with("For more information")).collect();
+    let items: Vec<&str> =
+        lines.filter(|l| !l.is_empty() && !l.starts_with("For more information")).collect();
     let tip: Vec<&str> = items.iter().copied().filter(|l| l.starts_with("tip:")).collect();
     let named: Vec<&str> = items.iter().copied().filter(|l| !l.starts_with("tip:")).collect();
     let mut line = first;
@@ -112,7 +113,12 @@ mod tests {
     #[test]
     fn causes_once() {
         let inner = anyhow::anyhow!("key must be a string at line 1 column 2");
-        let e = inner.context("invalid glTF JSON: key must be a string at line 1 column 2").context("cannot read a.gltf");
-        assert_eq!(one_line(&e), "cannot read a.gltf: invalid glTF JSON: key must be a string at line 1 column 2");
+        let e = inner
+            .context("invalid glTF JSON: key must be a string at line 1 column 2")
+            .context("cannot read a.gltf");
+        assert_eq!(
+            one_line(&e),
+            "cannot read a.gltf: invalid glTF JSON: key must be a string at line 1 column 2"
+        );
     }
 }

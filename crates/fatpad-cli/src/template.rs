@@ -196,7 +196,8 @@ impl Template {
                 twin.name
             );
             for h in &pad.handles {
-                let tv = *handles.get(h.twin.as_str()).with_context(|| format!("handle {}: no twin", h.name))?;
+                let tv =
+                    *handles.get(h.twin.as_str()).with_context(|| format!("handle {}: no twin", h.name))?;
                 ensure!(
                     mirror.get(h.vertex as usize) == Some(&tv),
                     "handle {}: vertex {} does not mirror onto its twin's {tv}",
@@ -221,7 +222,8 @@ impl Template {
             if pad.side == Side::M {
                 continue;
             }
-            let xs: Vec<f64> = pad.vertices.iter().filter_map(|&v| positions.get(v as usize).map(|p| p.x)).collect();
+            let xs: Vec<f64> =
+                pad.vertices.iter().filter_map(|&v| positions.get(v as usize).map(|p| p.x)).collect();
             ensure!(!xs.is_empty(), "pad {} has no vertex on the face", pad.name);
             let mean = xs.iter().sum::<f64>() / xs.len() as f64 - mid;
             let (want, ok) = match pad.side {
@@ -469,7 +471,8 @@ mod tests {
 
     #[test]
     fn fuzz_corpus_replays() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fuzz-corpus/template_json");
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fuzz-corpus/template_json");
         let mut n = 0;
         for entry in std::fs::read_dir(&dir).expect("tests/fuzz-corpus/template_json") {
             let path = entry.expect("entry").path();

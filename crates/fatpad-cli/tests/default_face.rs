@@ -44,10 +44,18 @@ fn weak_handles_are_the_documented_ones() {
     let (_, rig) = baked("weak");
     let report: serde_json::Value =
         serde_json::from_str(ok(&fatpad(&["inspect", &s(&rig), "--json"])).trim()).expect("JSON");
-    let weak: Vec<&str> =
-        report["rig"]["weak_handles"].as_array().expect("weak_handles").iter().filter_map(|v| v.as_str()).collect();
+    let weak: Vec<&str> = report["rig"]["weak_handles"]
+        .as_array()
+        .expect("weak_handles")
+        .iter()
+        .filter_map(|v| v.as_str())
+        .collect();
     // docs/evaluation.md, "Weak handles": `fatpad inspect` still flags lowerLip.L/R.inner.
-    assert_eq!(weak, ["lowerLip.L.inner", "lowerLip.R.inner"], "weak handles changed: update the docs or fix the bake");
+    assert_eq!(
+        weak,
+        ["lowerLip.L.inner", "lowerLip.R.inner"],
+        "weak handles changed: update the docs or fix the bake"
+    );
     let doc = std::fs::read_to_string(repo().join("docs/evaluation.md")).expect("docs/evaluation.md");
     assert!(doc.contains("flags `lowerLip.L/R.inner`"), "the evaluation names the weak handles");
 }
@@ -60,7 +68,8 @@ fn a_pose_moves_only_the_moved_handles_pads() {
         let h = rig.handles.iter().find(|x| x.name == handle).expect("handle");
         let pad: HashSet<u32> = rig.pads[h.pad as usize].vertices.iter().copied().collect();
         let pose = dir.join(format!("{handle}.json"));
-        std::fs::write(&pose, format!(r#"{{"handles": {{"{handle}": [0.004, 0.006, 0.002]}}}}"#)).expect("pose");
+        std::fs::write(&pose, format!(r#"{{"handles": {{"{handle}": [0.004, 0.006, 0.002]}}}}"#))
+            .expect("pose");
         let out = dir.join(format!("{handle}.obj"));
         ok(&fatpad(&["pose", &s(&rig_path), "--pose", &s(&pose), "-o", &s(&out)]));
         let posed = fatpad_gltf::read_obj(&std::fs::read_to_string(&out).expect("obj")).expect("reads back");
@@ -114,7 +123,10 @@ fn the_headline_evaluation_figures_hold_on_a_fresh_bake() {
         ("mouthFrownRight", 1.0),
     ];
     let within = |got: f64, want: f64, what: &str| {
-        assert!((got - want).abs() <= 0.03 * want + 0.0005, "{what}: {got:.4} mm, docs/evaluation.md says {want}");
+        assert!(
+            (got - want).abs() <= 0.03 * want + 0.0005,
+            "{what}: {got:.4} mm, docs/evaluation.md says {want}"
+        );
     };
     let (fp, gc) = documented("AU-12 lip corner puller");
     within(fit(&rig, &dir, &au12, "fatpad"), fp, "AU-12 Fat Pad");

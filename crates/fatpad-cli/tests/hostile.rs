@@ -74,7 +74,14 @@ fn convert_does_not_read_files_outside_the_model_folder() {
     std::fs::write(root.join("secret.bin"), [0x41u8; 64]).expect("secret");
     let out = dir.join("out.obj");
     let absolute = s(&root.join("secret.bin"));
-    for uri in ["../secret.bin", "%2e%2e/secret.bin", "%2E%2E%2Fsecret.bin", absolute.as_str(), "/dev/zero", "/dev/urandom"] {
+    for uri in [
+        "../secret.bin",
+        "%2e%2e/secret.bin",
+        "%2E%2E%2Fsecret.bin",
+        absolute.as_str(),
+        "/dev/zero",
+        "/dev/urandom",
+    ] {
         std::fs::write(dir.join("evil.gltf"), gltf_with_uri(uri)).expect("gltf");
         let err = refused(&fatpad(&["convert", &s(&dir.join("evil.gltf")), &s(&out)]));
         assert!(err.contains("buffer 0") && err.contains("model's folder"), "{uri}: {err}");
@@ -140,11 +147,14 @@ fn extreme_coordinates_give_an_error_not_a_hang_or_garbage() {
     let cage = dir.join("cage.obj");
     let huge: String = CUBE_OBJ
         .lines()
-        .map(|l| if let Some(r) = l.strip_prefix("v ") {
-            let v: Vec<String> = r.split(' ').map(|c| format!("{:e}", c.parse::<f64>().expect("n") * 1e300)).collect();
-            format!("v {}\n", v.join(" "))
-        } else {
-            format!("{l}\n")
+        .map(|l| {
+            if let Some(r) = l.strip_prefix("v ") {
+                let v: Vec<String> =
+                    r.split(' ').map(|c| format!("{:e}", c.parse::<f64>().expect("n") * 1e300)).collect();
+                format!("v {}\n", v.join(" "))
+            } else {
+                format!("{l}\n")
+            }
         })
         .collect();
     std::fs::write(&cage, huge).expect("cage");
@@ -183,7 +193,8 @@ fn pose_never_writes_non_finite_numbers_and_messages_are_one_clean_line() {
     assert!(!out.exists(), "nothing written");
     // Control characters from the file are escaped, a 1 MB name is cut.
     let name = format!("\u{1b}[31mred\u{7}{}", "x".repeat(1 << 20));
-    std::fs::write(&pose, serde_json::json!({"handles": {name: [0.0, 0.001, 0.0]}}).to_string()).expect("pose");
+    std::fs::write(&pose, serde_json::json!({"handles": {name: [0.0, 0.001, 0.0]}}).to_string())
+        .expect("pose");
     let err = refused(&fatpad(&["pose", &s(&rig), "--pose", &s(&pose), "-o", &s(&out)]));
     assert!(err.contains("\\u{1b}[31mred\\u{7}"), "{err}");
     assert!(err.len() < 1500 && err.contains('…'), "{} bytes", err.len());
@@ -262,7 +273,14 @@ fn a_gltf_rig_with_an_external_bin_works_in_every_command() {
     for args in [
         vec!["inspect".to_string(), s(&gltf)],
         vec!["pose".into(), s(&gltf), "--pose".into(), s(&pose), "-o".into(), s(&dir.join("p.obj"))],
-        vec!["expression".into(), s(&gltf), "--unit".into(), "mouthSmileLeft=1".into(), "-o".into(), s(&dir.join("e.obj"))],
+        vec![
+            "expression".into(),
+            s(&gltf),
+            "--unit".into(),
+            "mouthSmileLeft=1".into(),
+            "-o".into(),
+            s(&dir.join("e.obj")),
+        ],
     ] {
         let argv: Vec<&str> = args.iter().map(String::as_str).collect();
         let o = fatpad(&argv);
@@ -278,7 +296,16 @@ fn a_template_with_left_and_right_swapped_is_refused() {
     // Swap the vertex sets (and handle vertices) of every L pad with its R mirror:
     // names, sides and twins stay consistent, only the geometry says it is wrong.
     let pads = t["pads"].as_array().expect("pads").clone();
-    let mirror = |n: &str| n.split('.').map(|p| match p { "L" => "R", "R" => "L", o => o }).collect::<Vec<_>>().join(".");
+    let mirror = |n: &str| {
+        n.split('.')
+            .map(|p| match p {
+                "L" => "R",
+                "R" => "L",
+                o => o,
+            })
+            .collect::<Vec<_>>()
+            .join(".")
+    };
     for (i, pad) in pads.iter().enumerate() {
         let name = pad["name"].as_str().expect("name");
         if pad["side"] == "M" {
@@ -288,7 +315,12 @@ fn a_template_with_left_and_right_swapped_is_refused() {
         t["pads"][i]["vertices"] = twin["vertices"].clone();
         t["pads"][i]["movableBorder"] = twin["movableBorder"].clone();
         for (k, h) in pad["handles"].as_array().expect("handles").iter().enumerate() {
-            let th = twin["handles"].as_array().expect("handles").iter().find(|x| x["name"] == h["twin"]).expect("twin");
+            let th = twin["handles"]
+                .as_array()
+                .expect("handles")
+                .iter()
+                .find(|x| x["name"] == h["twin"])
+                .expect("twin");
             t["pads"][i]["handles"][k]["vertex"] = th["vertex"].clone();
         }
     }

@@ -557,8 +557,9 @@ mod tests {
         let rig = rig();
         let truth = pose(&[("u.L.a", DVec3::new(0.002, 0.012, 0.003))]);
         let target = rig.deform(&truth).expect("pose");
-        let free = fit_pose(&rig, &target, Deformer::FatPad, &FitParams { tikhonov: 0.0, ..FitParams::default() })
-            .expect("fit");
+        let free =
+            fit_pose(&rig, &target, Deformer::FatPad, &FitParams { tikhonov: 0.0, ..FitParams::default() })
+                .expect("fit");
         assert!(free.iterations > 1, "the bound must bind: {} iterations unbounded", free.iterations);
         for max_iterations in [0, 1] {
             let params = FitParams { tikhonov: 0.0, max_iterations, ..FitParams::default() };

@@ -119,7 +119,11 @@ fn to_usize(v: u64) -> Option<usize> {
 
 /// Reads accessor `index` of `src` as f64 values. `from` names the referring element
 /// for the error when the accessor does not exist.
-pub(crate) fn read_accessor(src: &impl Source, index: usize, from: &str) -> Result<AccessorData, ImportError> {
+pub(crate) fn read_accessor(
+    src: &impl Source,
+    index: usize,
+    from: &str,
+) -> Result<AccessorData, ImportError> {
     let root = src.root();
     let a = root.accessors.get(index).ok_or_else(|| ImportError::BrokenReference {
         from: from.to_string(),
@@ -155,9 +159,7 @@ pub(crate) fn read_accessor(src: &impl Source, index: usize, from: &str) -> Resu
             let (data, stride) = src.view_bytes(view.value(), index)?;
             let stride = stride.unwrap_or(element);
             if stride < element {
-                return Err(err(format!(
-                    "byteStride {stride} is smaller than an element ({element} bytes)"
-                )));
+                return Err(err(format!("byteStride {stride} is smaller than an element ({element} bytes)")));
             }
             let offset = a.byte_offset.map_or(Some(0), |o| to_usize(o.0));
             let end = offset.and_then(|o| span_end(o, stride, count, element));

@@ -412,7 +412,11 @@ fn primitive_triangles(
 /// Reads one mesh from a `.glb` or `.gltf` (told apart by the glb magic).
 /// `external` loads external buffers by URI as written in the file; pass
 /// [`no_external`] for self-contained files.
-pub fn read_gltf(bytes: &[u8], external: &External<'_>, mesh: MeshSelector) -> Result<ImportedMesh, ImportError> {
+pub fn read_gltf(
+    bytes: &[u8],
+    external: &External<'_>,
+    mesh: MeshSelector,
+) -> Result<ImportedMesh, ImportError> {
     GltfAsset::parse(bytes, external)?.import_mesh(&mesh)
 }
 

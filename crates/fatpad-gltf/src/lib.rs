@@ -102,10 +102,10 @@ pub use export::{
 };
 pub use glb::percent_decode;
 pub use import::{no_external, read_gltf, External, GltfAsset, MeshSelector};
+pub use obj::read_obj;
 #[cfg(not(target_arch = "wasm32"))]
 pub use policy::FileResolver;
 pub use policy::ResourceError;
-pub use obj::read_obj;
 pub use rig::{
     read_rig, read_rig_glb, write_rig_glb, write_rig_gltf_embedded, RigFileError, RiggedFace, RIG_SCHEMA,
     RIG_UNITS,

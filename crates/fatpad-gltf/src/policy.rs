@@ -233,7 +233,11 @@ impl FileResolver {
             return Err(ResourceError::NotRegularFile { uri: uri.to_string(), kind: file_kind(meta) });
         }
         if meta.len() > self.max_bytes {
-            return Err(ResourceError::TooLarge { uri: uri.to_string(), size: meta.len(), limit: self.max_bytes });
+            return Err(ResourceError::TooLarge {
+                uri: uri.to_string(),
+                size: meta.len(),
+                limit: self.max_bytes,
+            });
         }
         Ok(())
     }

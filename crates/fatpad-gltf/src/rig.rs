@@ -214,7 +214,10 @@ fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
     let mut pad_names = HashSet::with_capacity(rig.pads.len());
     for (p, pad) in rig.pads.iter().enumerate() {
         if !pad_names.insert(pad.name.as_str()) {
-            return Err(field(format!("pads[{p}].name"), format!("`{}` is used by an earlier pad", pad.name)));
+            return Err(field(
+                format!("pads[{p}].name"),
+                format!("`{}` is used by an earlier pad", pad.name),
+            ));
         }
     }
     // (cage, cage vertex) → the handle that moves it: one handle per cage vertex.

@@ -149,7 +149,7 @@ fn partial_uvs_are_dropped_with_a_warning() {
 fn write_obj_round_trips_full_precision() {
     let positions = vec![
         DVec3::new(0.1, -1e-7, 1.0 / 3.0),
-        DVec3::new(12345.678_912_345, 2f64.sqrt(), -0.0),
+        DVec3::new(12_345.678_912_345, 2f64.sqrt(), -0.0),
         DVec3::new(5e-324, -1e5, std::f64::consts::PI),
     ];
     let text = write_obj(&positions, &[[0, 1, 2]]);

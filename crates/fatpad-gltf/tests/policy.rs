@@ -8,7 +8,9 @@ use std::path::Path;
 
 use common::{split_cube, temp_dir, Doc};
 use fatpad_core::MeshError;
-use fatpad_gltf::{no_external, read_gltf, read_obj, write_gltf_external, ImportError, MeshSelector, ResourceError};
+use fatpad_gltf::{
+    no_external, read_gltf, read_obj, write_gltf_external, ImportError, MeshSelector, ResourceError,
+};
 use serde_json::json;
 
 /// A `.gltf` of the split cube whose buffer is `uri`, written to `dir/cube.gltf`.
@@ -135,7 +137,11 @@ fn the_default_face_decodes_well_within_its_budget() {
     let rig = fatpad_gltf::read_rig_glb(&bytes);
     assert!(rig.is_ok(), "{:?}", rig.map(|_| ()));
     let ratio = asset.decoded_bytes() as f64 / bytes.len() as f64;
-    eprintln!("public/rig.glb: {} bytes, mesh and every accessor decode {} bytes ({ratio:.2}×)", bytes.len(), asset.decoded_bytes());
+    eprintln!(
+        "public/rig.glb: {} bytes, mesh and every accessor decode {} bytes ({ratio:.2}×)",
+        bytes.len(),
+        asset.decoded_bytes()
+    );
     assert!(ratio < fatpad_gltf::policy::DECODE_BUDGET_FACTOR as f64 / 4.0, "{ratio}");
 }
 
