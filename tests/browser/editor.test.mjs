@@ -24,8 +24,6 @@ const RUNS = [
   { name: "WebGPU", flags: [...BASE_FLAGS, ...WEBGPU_FLAGS], query: "" },
   { name: "WebGL2", flags: [...BASE_FLAGS, ...WEBGPU_FLAGS], query: "?backend=webgl2" },
 ];
-/** The one resource the editor tests expect to fail to load: TODO. */
-const EXPECTED_LOAD_FAILURE = /^error: Failed to load resource: .*\(TODO\)$/;
 /** The skin point may miss the finger by this much, CSS px (sub-pixel solve, f32 projection). */
 const FOLLOW_PX = 3;
 
@@ -279,8 +277,9 @@ for (const run of RUNS) {
         }, name);
         assert.match(nan, /not a finite number/);
 
-        const unexpected = messages.filter((m) => !EXPECTED_LOAD_FAILURE.test(m));
-        assert.deepEqual(unexpected, [], "console errors or warnings");
+        // No resource fails to load in these tests (every file they open is served), so no
+        // "Failed to load resource" is expected either: any console error or warning fails.
+        assert.deepEqual(messages, [], "console errors or warnings");
       } finally {
         await context.close();
       }
@@ -396,6 +395,9 @@ for (const run of RUNS) {
         // …and its positions are the posed face's, exactly (f32, render vertices in file order).
         assert.deepEqual(Array.from(glbPositions(glbBytes)), fatpad, "the .glb holds the pose on screen");
 
+        // Session figures in the page: time, moves, undos, deform and frame ms.
+        await page.waitForFunction(() => /\d+:\d\d · 2 moves · 1 undo · deform \d+\.\d+ ms · frame \d+\.\d+ ms/.test(document.getElementById("figures").textContent));
+
         // Plain GC that cannot deform a pose (coordinates that overflow) says so and draws Fat
         // Pad, never Fat Pad silently under the Plain GC button.
         await page.click("#mode");
@@ -410,10 +412,9 @@ for (const run of RUNS) {
         assert.deepEqual(await positions(page), fatpad);
         await page.click("#error");
 
-        // Session figures in the page: time, moves, undos, deform and frame ms.
-        await page.waitForFunction(() => /\d+:\d\d · 2 moves · 1 undo · deform \d+\.\d+ ms · frame \d+\.\d+ ms/.test(document.getElementById("figures").textContent));
-        const unexpected = messages.filter((m) => !EXPECTED_LOAD_FAILURE.test(m));
-        assert.deepEqual(unexpected, [], "console errors or warnings");
+        // No resource fails to load in these tests (every file they open is served), so no
+        // "Failed to load resource" is expected either: any console error or warning fails.
+        assert.deepEqual(messages, [], "console errors or warnings");
       } finally {
         await context.close();
       }

@@ -28,7 +28,7 @@ test("a share link opens the same pose, bit for bit, in a fresh profile; a damag
     await a.page.evaluate(() => window.fatpad.ready);
     // Offsets no decimal text rounds to: a drag's solve, plus awkward values through setPose.
     await a.page.evaluate(() =>
-      window.fatpad.setPose({ handles: { "brow.L.outer": [0.1 + 0.2, -1e-17, 1 / 3], "chin.center": [-0, 2 ** -40, -0.003] } }),
+      window.fatpad.setPose({ handles: { "brow.L.outer": [(0.1 + 0.2) / 100, -1e-17, 1 / 300], "chin.center": [-0, 2 ** -40, -0.003] } }),
     );
     const h = await handleNamed(a.page, "noseTip.center");
     await touchDrag(a.page, a.cdp, [{ x: h.x, y: h.y, dx: 7, dy: -9 }]);
