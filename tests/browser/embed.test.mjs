@@ -415,12 +415,15 @@ describe("<model-viewer> plays a saved expression", () => {
       writeFileSync(join(OUT, "model-viewer-rest.png"), rest);
       writeFileSync(join(OUT, "model-viewer-surprise.png"), surprise);
       const [a, b] = [decodePng(rest), decodePng(surprise)];
-      // Surprise raises the brows: the upper third of the face changes, the chin does not.
-      const brows = diff(a, b, { x: 150, y: 120, width: 300, height: 140 });
-      const chin = diff(a, b, { x: 200, y: 470, width: 200, height: 60 });
-      console.log(`# <model-viewer animation-name="surprise">: ${brows} pixels changed round the brows, ${chin} at the chin`);
-      assert.ok(brows > 200, `${brows}`);
-      assert.ok(chin < brows / 10, `${chin}`);
+      // The surprise pose (fitted to browInnerUp, browOuterUp, eyeWide and jawOpen 0.3) opens the
+      // mouth and widens the eyes; the top of the skull (forehead pads only) moves far less.
+      const mouth = diff(a, b, { x: 220, y: 430, width: 160, height: 80 });
+      const eyes = diff(a, b, { x: 180, y: 270, width: 240, height: 60 });
+      const skull = diff(a, b, { x: 200, y: 60, width: 200, height: 80 });
+      console.log(`# <model-viewer animation-name="surprise">: ${mouth} pixels changed at the mouth, ${eyes} at the eyes, ${skull} on the skull`);
+      assert.ok(mouth > 300, `${mouth}`);
+      assert.ok(eyes > 50, `${eyes}`);
+      assert.ok(skull < mouth / 10, `${skull}`);
       assert.deepEqual(messages.filter((m) => !/WebGL|GPU stall/.test(m)), []);
     } finally {
       await context.close();
