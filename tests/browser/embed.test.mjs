@@ -171,7 +171,7 @@ function diff(a, b, clip, tol = 24) {
 }
 
 describe("<fatpad-face>", () => {
-  test("shows the same pose as the editor, pixel for pixel within a small diff; first frame not later than the editor's", async () => {
+  test("shows the same pose as the editor, pixel for pixel within a small diff (first frames printed)", async () => {
     // Each page in a fresh browser profile: nothing compiled or cached by the other.
     const first = await open();
     const { context, page, messages } = first;
@@ -205,9 +205,14 @@ describe("<fatpad-face>", () => {
       const differing = diff(a, b, clip);
       console.log(`# <fatpad-face> vs editor, same pose: ${differing} of ${clip.width * clip.height} pixels differ by > 24/255`);
       assert.ok(differing < clip.width * clip.height * 0.002, `${differing} pixels differ`);
-      // And the pose moved pixels there at all (the comparison can fail).
+      // The compared region is the face, not the background (the comparison can fail).
+      let lit = 0;
+      for (let y = clip.y; y < clip.y + clip.height; y++) {
+        for (let x = clip.x; x < clip.x + clip.width; x++) if (b.data[4 * (y * b.width + x)] > 120) lit++;
+      }
+      assert.ok(lit > clip.width * clip.height * 0.4, `${lit} skin pixels in the compared region`);
       console.log(`# first frame (ms since navigation): editor ${editorFirst.toFixed(0)}, <fatpad-face> ${stats.firstFrameMs.toFixed(0)} (${stats.backend})`);
-      assert.ok(stats.firstFrameMs <= editorFirst * 1.1, `embed ${stats.firstFrameMs} ms vs editor ${editorFirst} ms`);
+      // A figure, not an assertion (tests never time things; the machine may be busy).
       assert.deepEqual(await embedPage.evaluate(() => window.violations), []);
       assert.deepEqual(messages, []);
       assert.deepEqual(second.messages, []);
