@@ -76,6 +76,11 @@ pub(crate) fn principal_extents(mesh: &TriMesh) -> ([DVec3; 3], [f64; 3]) {
 /// `n` points spread over a mesh's surface with probability proportional to area
 /// (stratified along the cumulative area, seeded).
 pub(crate) fn surface_samples(mesh: &TriMesh, n: usize, seed: u64) -> Vec<DVec3> {
+    surface_samples_on(mesh, n, seed).into_iter().map(|(p, _)| p).collect()
+}
+
+/// As [`surface_samples`], with the triangle of each sample.
+pub(crate) fn surface_samples_on(mesh: &TriMesh, n: usize, seed: u64) -> Vec<(DVec3, u32)> {
     let mut cumulative = Vec::with_capacity(mesh.triangles.len());
     let mut total = 0.0;
     for t in &mesh.triangles {
@@ -94,7 +99,7 @@ pub(crate) fn surface_samples(mesh: &TriMesh, n: usize, seed: u64) -> Vec<DVec3>
             let [a, b, c] = mesh.triangles[i].map(|v| mesh.positions[v as usize]);
             let (u, v) = (rng.next_f64(), rng.next_f64());
             let su = u.sqrt();
-            a * (1.0 - su) + b * (su * (1.0 - v)) + c * (su * v)
+            (a * (1.0 - su) + b * (su * (1.0 - v)) + c * (su * v), i as u32)
         })
         .collect()
 }
@@ -105,6 +110,10 @@ pub(crate) struct FrameProblem<'a> {
     pub template_bvh: &'a TriangleBvh,
     pub target_samples: Vec<DVec3>,
     pub template_samples: Vec<DVec3>,
+    /// The template triangle of each template sample.
+    pub template_sample_triangles: Vec<u32>,
+    /// Unit normal of each template triangle.
+    pub template_normals: Vec<DVec3>,
     /// (target point, template point) pairs from landmarks, and the weight of each.
     pub landmarks: Vec<(DVec3, DVec3)>,
     pub landmark_weight: f64,
@@ -186,6 +195,127 @@ impl FrameProblem<'_> {
         }
         s
     }
+
+    /// `iterations` steps of trimmed two-way point-to-plane similarity ICP from `s`
+    /// (template normals; a linearised 7-parameter step: scale, rotation, translation
+    /// about the moving points' centroid). Converges quadratically on surfaces that
+    /// match, where point-to-point ICP creeps.
+    pub fn icp_point_to_plane(&self, mut s: Similarity, iterations: usize) -> Similarity {
+        for _ in 0..iterations {
+            let inv = s.inverse();
+            // (moving point y in the template frame, fixed point d, normal n at d)
+            let mut rows: Vec<(DVec3, DVec3, DVec3)> =
+                Vec::with_capacity(self.template_samples.len() + self.target_samples.len());
+            for (k, &p) in self.template_samples.iter().enumerate() {
+                let q = self.target_bvh.closest_point(inv.apply(p)).point;
+                let n = self.template_normals[self.template_sample_triangles[k] as usize];
+                rows.push((s.apply(q), p, n));
+            }
+            let forward = rows.len();
+            for &r in &self.target_samples {
+                let y = s.apply(r);
+                let t = self.template_bvh.closest_point(y);
+                rows.push((y, t.point, self.template_normals[t.triangle as usize]));
+            }
+            let dist: Vec<f64> = rows.iter().map(|(y, d, _)| (*y - *d).length()).collect();
+            let lf = trim_limit(&dist[..forward]);
+            let lb = trim_limit(&dist[forward..]);
+            let kept: Vec<usize> =
+                (0..rows.len()).filter(|&i| dist[i] <= if i < forward { lf } else { lb }).collect();
+            if kept.len() < 7 {
+                break;
+            }
+            let c = kept.iter().fold(DVec3::ZERO, |a, &i| a + rows[i].0) / kept.len() as f64;
+            let mut a = [[0.0f64; 7]; 7];
+            let mut b = [0.0f64; 7];
+            let mut add = |j: [f64; 7], r: f64, w: f64| {
+                for u in 0..7 {
+                    b[u] += w * j[u] * r;
+                    for v in 0..7 {
+                        a[u][v] += w * j[u] * j[v];
+                    }
+                }
+            };
+            for &i in &kept {
+                let (y, d, n) = rows[i];
+                let v = y - c;
+                let x = v.cross(n);
+                add([n.dot(v), x.x, x.y, x.z, n.x, n.y, n.z], n.dot(d - y), 1.0);
+            }
+            for &(t, d) in &self.landmarks {
+                let y = s.apply(t);
+                let v = y - c;
+                for e in [DVec3::X, DVec3::Y, DVec3::Z] {
+                    let x = v.cross(e);
+                    add([e.dot(v), x.x, x.y, x.z, e.x, e.y, e.z], e.dot(d - y), self.landmark_weight);
+                }
+            }
+            let trace: f64 = (0..7).map(|k| a[k][k]).sum();
+            for (k, row) in a.iter_mut().enumerate() {
+                row[k] += 1e-12 * trace;
+            }
+            let Some(x) = solve_spd::<7>(a, b) else { break };
+            let omega = DVec3::new(x[1], x[2], x[3]);
+            let grow = 1.0 + x[0];
+            if !(grow > 0.0) || !omega.is_finite() {
+                break;
+            }
+            let r = glam::DMat3::from_quat(glam::DQuat::from_scaled_axis(omega));
+            let tau = DVec3::new(x[4], x[5], x[6]);
+            let next = Similarity {
+                scale: grow * s.scale,
+                rotation: r * s.rotation,
+                translation: grow * (r * (s.translation - c)) + c + tau,
+            };
+            if !next.is_valid() {
+                break;
+            }
+            s = next;
+            if x.iter().map(|v| v.abs()).fold(0.0, f64::max) < 1e-15 {
+                break;
+            }
+        }
+        s
+    }
+}
+
+/// Solves the symmetric positive definite system `a x = b` by Cholesky; `None` if
+/// `a` is not positive definite.
+fn solve_spd<const N: usize>(a: [[f64; N]; N], b: [f64; N]) -> Option<[f64; N]> {
+    let mut l = [[0.0f64; N]; N];
+    for i in 0..N {
+        for j in 0..=i {
+            let mut sum = a[i][j];
+            for k in 0..j {
+                sum -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if !(sum > 0.0) {
+                    return None;
+                }
+                l[i][i] = sum.sqrt();
+            } else {
+                l[i][j] = sum / l[j][j];
+            }
+        }
+    }
+    let mut y = [0.0f64; N];
+    for i in 0..N {
+        let mut sum = b[i];
+        for k in 0..i {
+            sum -= l[i][k] * y[k];
+        }
+        y[i] = sum / l[i][i];
+    }
+    let mut x = [0.0f64; N];
+    for i in (0..N).rev() {
+        let mut sum = y[i];
+        for k in i + 1..N {
+            sum -= l[k][i] * x[k];
+        }
+        x[i] = sum / l[i][i];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 fn trimmed_mean(d: &[f64]) -> f64 {
@@ -235,10 +365,21 @@ pub(crate) fn frame_with_landmarks(
         target_bvh,
         template_bvh: &template_bvh,
         target_samples: surface_samples(target, n, 0x7a46),
-        template_samples: surface_samples(template, n, 0x7e3b),
+        template_samples: Vec::new(),
+        template_sample_triangles: Vec::new(),
+        template_normals: template
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| template.positions[v as usize]);
+                (b - a).cross(c - a).normalize_or_zero()
+            })
+            .collect(),
         landmarks: landmarks.to_vec(),
         landmark_weight: (2 * n) as f64 / landmarks.len().max(1) as f64,
     };
+    (problem.template_samples, problem.template_sample_triangles) =
+        surface_samples_on(template, n, 0x7e3b).into_iter().unzip();
     let best = if landmarks.len() >= 3 {
         let (src, dst): (Vec<DVec3>, Vec<DVec3>) = landmarks.iter().copied().unzip();
         fit_similarity(&src, &dst, None)
@@ -265,9 +406,11 @@ pub(crate) fn frame_with_landmarks(
     };
     // Refine on denser samples.
     problem.target_samples = surface_samples(target, 4 * n, 0x51ed);
-    problem.template_samples = surface_samples(template, 4 * n, 0x9e37);
+    (problem.template_samples, problem.template_sample_triangles) =
+        surface_samples_on(template, 4 * n, 0x9e37).into_iter().unzip();
     problem.landmark_weight = (8 * n) as f64 / landmarks.len().max(1) as f64;
-    let refined = problem.icp(best, params.frame_refine_iterations);
+    let refined = problem.icp(best, params.frame_refine_iterations / 2);
+    let refined = problem.icp_point_to_plane(refined, params.frame_refine_iterations / 2);
     let residual = problem.residual(&refined);
     let limit = params.max_frame_residual * tr;
     if !(residual <= limit) || !refined.is_valid() {

@@ -221,10 +221,8 @@ pub struct RegisterParams {
     pub iterations_per_level: usize,
     /// A level ends early when no vertex moves more than this, metres.
     pub convergence_m: f64,
-    /// Correspondences farther than this are rejected at the first level, metres ...
+    /// Correspondences farther than this are rejected, metres.
     pub reject_distance_m: f64,
-    /// ... and the limit shrinks to 4 × the median distance, but never below this.
-    pub reject_distance_min_m: f64,
     /// Correspondences whose normals differ by more than this angle are rejected, radians.
     pub reject_angle: f64,
     /// Similarity ICP iterations from each of the 24 starts.
@@ -243,14 +241,13 @@ pub struct RegisterParams {
 impl Default for RegisterParams {
     fn default() -> Self {
         Self {
-            stiffness: vec![50.0, 25.0, 12.0, 6.0, 3.0, 1.5, 0.8],
+            stiffness: vec![50.0, 20.0, 8.0, 3.0, 1.0, 0.4, 0.15, 0.05],
             gamma: 1.0,
             landmark_weight: 10.0,
             landmark_weight_final: 1.0,
             iterations_per_level: 6,
             convergence_m: 2e-5,
             reject_distance_m: 0.03,
-            reject_distance_min_m: 0.002,
             reject_angle: 60f64.to_radians(),
             frame_iterations: 8,
             frame_refine_iterations: 40,

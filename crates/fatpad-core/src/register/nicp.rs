@@ -184,7 +184,7 @@ pub(crate) fn fit(
     };
     let mut u = apply(&xf);
     let mut flip: Option<bool> = None;
-    let mut limit = params.reject_distance_m / radius;
+    let limit = params.reject_distance_m / radius;
     let mut solves = 0;
     let mut weight = vec![0.0; n];
     let mut corr = vec![DVec3::ZERO; n];
@@ -214,16 +214,6 @@ pub(crate) fn fit(
                 return Err(RegisterError::FitFailed(format!(
                     "only {matched} of {non_free} template vertices found the target surface"
                 )));
-            }
-            // Adapt the rejection distance: 4 × the median accepted distance.
-            let mut d: Vec<f64> =
-                (0..n).filter(|&i| weight[i] > 0.0).map(|i| (corr[i] - u[i]).length()).collect();
-            if !d.is_empty() {
-                let k = d.len() / 2;
-                let (_, med, _) = d.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
-                limit = (4.0 * *med)
-                    .max(params.reject_distance_min_m / radius)
-                    .min(params.reject_distance_m / radius);
             }
             // Assemble.
             values.iter_mut().for_each(|v| *v = 0.0);

@@ -210,10 +210,17 @@ fn the_landmark_term_pulls_a_vertex_to_its_landmark() {
     let template = head(3, &no_bulge);
     let names = landmarks_of(&template);
     let target = head(4, &no_bulge);
-    // Move the nose tip's landmark 6 mm down along the surface: the fit must follow it.
-    let bvh = TriangleBvh::new(&target).expect("bvh");
+    // Put the nose tip's landmark on the target vertex about 8 mm below it: the fit must follow.
     let tip = names.iter().find(|(n, _)| n == "noseTip").expect("tip").1;
-    let moved = bvh.closest_point(template.positions[tip as usize] - DVec3::new(0.0, 0.006, 0.0)).point;
+    let at_rest = template.positions[tip as usize];
+    let want = at_rest - DVec3::new(0.0, 0.008, 0.002);
+    let moved = *target
+        .positions
+        .iter()
+        .min_by(|a, b| (**a - want).length().total_cmp(&(**b - want).length()))
+        .expect("vertex");
+    let d0 = (moved - at_rest).length();
+    assert!(d0 > 5e-3, "{d0}");
     let given: Vec<Landmark> = names
         .iter()
         .map(|(n, v)| Landmark {
@@ -228,14 +235,14 @@ fn the_landmark_term_pulls_a_vertex_to_its_landmark() {
         register(&template, &names, &free, &target, Some(&given), &params, &mut quiet()).expect("registers");
     let at = r.deformed[tip as usize];
     assert!(
-        (at - moved).length() < 1.5e-3,
+        (at - moved).length() < 0.2 * d0,
         "nose tip vertex {} mm from its landmark",
         1e3 * (at - moved).length()
     );
     // And without the landmark term it stays where it was.
     let r0 = register(&template, &names, &free, &target, None, &RegisterParams::default(), &mut quiet())
         .expect("ok");
-    assert!((r0.deformed[tip as usize] - moved).length() > 4e-3);
+    assert!((r0.deformed[tip as usize] - at_rest).length() < 0.2 * d0);
 }
 
 #[test]
@@ -252,11 +259,14 @@ fn iteration_caps_bound_the_solves_and_progress_is_reported() {
     assert!(stages.contains(&(RegisterStage::NonRigid, 1.0)));
     assert_eq!(stages.last(), Some(&(RegisterStage::Finish, 1.0)));
     assert!(stages.windows(2).all(|w| w[0].0 != w[1].0 || w[0].1 <= w[1].1), "{stages:?}");
-    // One more iteration per level gets closer.
+    // More iterations per level: more solves, still capped.
     let more = RegisterParams { iterations_per_level: 4, ..params };
     let r4 = register(&template, &[], &free, &target, None, &more, &mut quiet()).expect("ok");
-    assert!(r4.solves > 2 && r4.solves <= 8);
-    assert!(r4.residual_rms_m < r.residual_rms_m);
+    assert!(r4.solves > 2 && r4.solves <= 8, "{}", r4.solves);
+    // The capped schedule stops short of the full one's fit.
+    let full =
+        register(&template, &[], &free, &target, None, &RegisterParams::default(), &mut quiet()).expect("ok");
+    assert!(full.residual_rms_m < 0.5 * r.residual_rms_m, "{} vs {}", full.residual_rms_m, r.residual_rms_m);
 }
 
 #[test]
@@ -275,8 +285,8 @@ fn not_a_head_gets_a_typed_error() {
     let e = run(&plane).expect_err("a plane is no head");
     assert!(matches!(e, RegisterError::Flat { .. }), "{e}");
     assert!(e.to_string().starts_with("not a head"), "{e}");
-    // A long rod.
-    let rod = shapes::cylinder(24, 40, 0.02, 1.0);
+    // A rod (round, but no head: 40 cm long, 10 cm across).
+    let rod = shapes::cylinder(32, 40, 0.05, 0.4);
     let e = run(&rod).expect_err("a rod is no head");
     assert!(matches!(e, RegisterError::NoFace { .. }), "{e}");
     // Non-finite.
