@@ -79,7 +79,12 @@ impl<'a> GltfAsset<'a> {
         }
         if let Some(ext) = root.extensions_required.iter().find(|e| GEOMETRY_EXTENSIONS.contains(&e.as_str()))
         {
-            return Err(E::Unsupported { what: format!("required extension {ext}") });
+            return Err(E::Unsupported {
+                what: format!(
+                    "required extension {ext} (compressed geometry: decompress it first with \
+                     `npx @gltf-transform/cli copy IN.glb OUT.glb`)"
+                ),
+            });
         }
         let buffers = root.buffers.iter().map(|_| OnceCell::new()).collect();
         Ok(Self { root, format, bin, external, buffers })

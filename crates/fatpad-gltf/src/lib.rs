@@ -48,8 +48,11 @@
 //!   accessors itself with checked arithmetic.
 //! - **Required extensions** that change how geometry is stored
 //!   (`KHR_draco_mesh_compression`, `EXT_meshopt_compression`) are
-//!   [`ImportError::Unsupported`]; other extensions do not affect geometry and are
-//!   ignored.
+//!   [`ImportError::Unsupported`], whose message says how to decompress the file
+//!   (`npx @gltf-transform/cli copy IN.glb OUT.glb` decodes both: measured with
+//!   gltf-transform 4.5.1 on the default face; of the Rust Draco crates looked at,
+//!   `draco_decoder` binds the C++ library and `draco-oxide`'s decoder is unfinished);
+//!   other extensions do not affect geometry and are ignored.
 //! - **OBJ**: `v x y z [w] [r g b]` (extra numbers ignored), `vt`, `vn`, `f` with
 //!   `v`, `v/vt`, `v//vn`, `v/vt/vn` corners, negative (relative) indices, positive
 //!   indices may refer forward. Polygons are fan-triangulated from their first

@@ -414,7 +414,7 @@ fn invalid_json_and_unsupported() {
     let mut doc = cube_json();
     doc["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
     doc["extensionsUsed"] = json!(["KHR_draco_mesh_compression"]);
-    assert_eq!(err(&bytes(&doc)).to_string(), "unsupported: required extension KHR_draco_mesh_compression");
+    assert_eq!(err(&bytes(&doc)).to_string(), "unsupported: required extension KHR_draco_mesh_compression (compressed geometry: decompress it first with `npx @gltf-transform/cli copy IN.glb OUT.glb`)");
     let mut doc = cube_json();
     doc["asset"]["version"] = json!("1.0");
     assert!(matches!(err(&bytes(&doc)), ImportError::Unsupported { .. }));
