@@ -23,6 +23,10 @@
 //! Everything is deterministic: no clock, no thread, no randomness beyond a seeded
 //! generator.
 
+// `!(x > 0.0)` is deliberate throughout: it is true for NaN, which must be refused
+// like a non-positive value; small dense matrices are indexed by row and column.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 mod frame;
 mod nicp;
 pub mod similarity;
