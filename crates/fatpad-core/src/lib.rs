@@ -15,9 +15,11 @@ pub mod geodesic;
 pub mod green;
 pub mod hausdorff;
 pub mod mesh;
+pub mod remesh;
 pub mod rig;
 pub mod rng;
 pub mod shapes;
+pub mod transfer;
 
 pub use glam::DVec3;
 pub use mesh::{weld_by_position, MeshError, MeshWarning, Topology, TriMesh, WeldedMesh};

@@ -1,0 +1,969 @@
+//! Carrying the fat pad template over onto a face of any topology (docs/transfer.md).
+//!
+//! Input: the template face (its welded mesh, its pads as [`PadSpec`]s on its own
+//! vertices, its expression units as per-vertex offsets), the template's vertices
+//! fitted onto the user's surface (`deformed`, from a registration; the template's own
+//! positions when the user's mesh is the template's surface remeshed), and the user's
+//! welded mesh. Output: pads, handles and movable borders as [`PadSpec`]s on the
+//! *user's* vertices (ready for [`crate::rig::bake`]) and the units as offsets of the
+//! user's vertices. Nothing is resampled: the user's vertex order is kept.
+//!
+//! Per user vertex, the closest point of the deformed template (a triangle and
+//! barycentric coordinates) is its correspondence. Then:
+//! - **pads**: the pad indicator (1 on the template pad's vertices) interpolated at the
+//!   correspondence, ≥ [`TransferParams::membership`]; each pad is kept as its largest
+//!   edge-connected patch of pad triangles (islands are dropped and counted);
+//! - **movable borders** on an opening (lips, eyelids): each template opening (a
+//!   boundary loop holding movable vertices) is matched to a boundary loop of the
+//!   user's mesh; the movable indicator is interpolated along the template loop at each
+//!   user loop vertex. No matching loop (lips or eyelids fused in a sculpt): those
+//!   borders become fixed and [`PadTransfer::fused`] says so. Movable borders not on
+//!   an opening (HM08's nostril rims) go to the user pad's border vertices within half
+//!   a rim edge of the template rim;
+//! - **handles**: the user pad's interior vertex nearest the deformed template handle
+//!   point (two handles of one cage never share a vertex);
+//! - **units**: offsets interpolated barycentrically, rotated by the triangle's frame
+//!   change from template rest to deformed ([`TransferParams::rotate_units`]).
+//!
+//! User vertices farther than [`TransferParams::max_distance`] from the deformed
+//! template, or facing away from it, correspond to nothing: static, no unit offset.
+
+use std::collections::{HashMap, HashSet};
+
+use glam::{DMat3, DVec3};
+
+use crate::attenuation::PadSurface;
+use crate::green::Cage;
+use crate::hausdorff::TriangleBvh;
+use crate::mesh::{MeshError, Topology, TriMesh};
+use crate::rig::{HandleSpec, PadSpec, Rig, RigCage, RigError};
+
+/// Why a transfer cannot be made.
+#[derive(Debug, thiserror::Error)]
+pub enum TransferError {
+    /// The template's or the user's mesh is unusable.
+    #[error("{which} mesh: {source}")]
+    Mesh {
+        /// `"template"`, `"deformed template"` or `"user"`.
+        which: &'static str,
+        /// Cause.
+        source: MeshError,
+    },
+    /// `deformed` or a unit does not have one entry per template vertex.
+    #[error("{what} has {found} entries for {expected} template vertices")]
+    Count {
+        /// What.
+        what: String,
+        /// Template vertices.
+        expected: usize,
+        /// Entries given.
+        found: usize,
+    },
+    /// A pad of the template refers to a vertex the template does not have.
+    #[error("template pad `{pad}`: vertex {vertex} out of range")]
+    TemplatePad {
+        /// Pad name.
+        pad: String,
+        /// The vertex.
+        vertex: u32,
+    },
+    /// A pad has no triangle on the user's mesh: the mesh does not cover that part of the face.
+    #[error("pad `{0}` came out empty: the mesh does not cover that part of the face")]
+    EmptyPad(String),
+    /// A pad has no interior vertex to put its handles on.
+    #[error("pad `{0}` has no interior vertex for its handles (too coarse or too small there)")]
+    NoHandleVertex(String),
+}
+
+/// The template side of a transfer.
+#[derive(Clone, Copy, Debug)]
+pub struct TemplateFace<'a> {
+    /// The template's welded mesh at rest (the frame its units are in).
+    pub mesh: &'a TriMesh,
+    /// Its pads on its welded vertices.
+    pub pads: &'a [PadSpec],
+    /// Its expression units: a name and an offset per welded vertex.
+    pub units: &'a [(String, Vec<DVec3>)],
+}
+
+/// Transfer settings; lengths in the meshes' units.
+#[derive(Clone, Debug)]
+pub struct TransferParams {
+    /// User vertices farther than this from the deformed template correspond to
+    /// nothing. Default 1 cm.
+    pub max_distance: f64,
+    /// Smallest cosine between a user vertex's normal and the normal of the template
+    /// triangle it corresponds to (so the inside of a mouth does not take the lips').
+    /// Default 0 (facing the same half-space).
+    pub min_normal_dot: f64,
+    /// Interpolated pad indicator at which a user vertex joins a pad. Default 0.5.
+    pub membership: f64,
+    /// A user boundary loop matches a template opening when the mean distance of
+    /// each loop's vertices to the other loop is below this. Default 5 mm.
+    pub opening_distance: f64,
+    /// Rotate unit offsets by each template triangle's frame change. Default true.
+    pub rotate_units: bool,
+}
+
+impl Default for TransferParams {
+    fn default() -> Self {
+        Self {
+            max_distance: 0.01,
+            min_normal_dot: 0.0,
+            membership: 0.5,
+            opening_distance: 0.005,
+            rotate_units: true,
+        }
+    }
+}
+
+/// Where a user vertex lands on the deformed template.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Correspondence {
+    /// The template triangle.
+    pub triangle: u32,
+    /// Barycentric coordinates on it (non-negative, summing to 1).
+    pub bary: [f64; 3],
+    /// Distance from the user vertex to the point.
+    pub distance: f64,
+    /// Whether the vertex takes part (near enough and facing the same way).
+    pub matched: bool,
+}
+
+/// What happened to one pad.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PadTransfer {
+    /// Pad name.
+    pub name: String,
+    /// Vertices on the template.
+    pub template_vertices: usize,
+    /// Vertices on the user's mesh.
+    pub vertices: usize,
+    /// Vertices dropped because they were not on the pad's largest patch.
+    pub dropped: usize,
+    /// Movable-border vertices on the template and on the user's mesh.
+    pub template_movable: usize,
+    /// Movable-border vertices on the user's mesh.
+    pub movable: usize,
+    /// The pad's movable border was on an opening the user's mesh does not have
+    /// (fused lips or eyelids): it is fixed.
+    pub fused: bool,
+}
+
+/// What happened to one handle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandleTransfer {
+    /// Handle name.
+    pub name: String,
+    /// Its user vertex.
+    pub vertex: u32,
+    /// Distance from that vertex to the deformed template handle point.
+    pub distance: f64,
+}
+
+/// A template opening and the user boundary loop it was matched to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OpeningMatch {
+    /// Template vertices of the opening loop.
+    pub template_loop: Vec<u32>,
+    /// Pads with movable vertices on it.
+    pub pads: Vec<String>,
+    /// The matched user loop, if any.
+    pub user_loop: Option<Vec<u32>>,
+    /// Mean distance between the two loops (the larger way); infinite if none.
+    pub distance: f64,
+}
+
+/// The result of [`transfer`].
+#[derive(Clone, Debug)]
+pub struct Transfer {
+    /// Pads on the user's welded vertices, in template order, for [`crate::rig::bake`].
+    pub pads: Vec<PadSpec>,
+    /// Units as offsets of the user's welded vertices, in template order.
+    pub units: Vec<(String, Vec<DVec3>)>,
+    /// Per user vertex.
+    pub correspondence: Vec<Correspondence>,
+    /// Per pad, in template order.
+    pub pad_report: Vec<PadTransfer>,
+    /// Per handle, in template order.
+    pub handle_report: Vec<HandleTransfer>,
+    /// Template openings (boundary loops with movable vertices).
+    pub openings: Vec<OpeningMatch>,
+    /// Mean length of the template's movable-border edges over the user's (1 where
+    /// either has none): how many user edges span one template edge along a border.
+    pub border_edge_ratio: f64,
+}
+
+impl Transfer {
+    /// `base` with the movable-border ramp measured in the user's edges, so it spans the
+    /// same length on the skin as `base.movable_ramp_edges` template edges.
+    pub fn bake_params(&self, base: &crate::rig::BakeParams) -> crate::rig::BakeParams {
+        let edges = (base.movable_ramp_edges as f64 * self.border_edge_ratio).round();
+        crate::rig::BakeParams {
+            movable_ramp_edges: if edges.is_finite() {
+                edges.clamp(1.0, 64.0) as usize
+            } else {
+                base.movable_ramp_edges
+            },
+            ..base.clone()
+        }
+    }
+}
+
+/// Mean length of the mesh edges whose two ends are movable in one pad.
+fn movable_edge_length(mesh: &TriMesh, positions: &[DVec3], pads: &[PadSpec]) -> Option<f64> {
+    let (mut sum, mut count) = (0.0, 0usize);
+    for p in pads {
+        let m: HashSet<u32> = p.movable_border.iter().copied().collect();
+        if m.is_empty() {
+            continue;
+        }
+        let mut seen = HashSet::new();
+        for t in &mesh.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                if m.contains(&a) && m.contains(&b) && seen.insert((a.min(b), a.max(b))) {
+                    sum += (positions[a as usize] - positions[b as usize]).length();
+                    count += 1;
+                }
+            }
+        }
+    }
+    (count > 0).then(|| sum / count as f64)
+}
+
+/// Barycentric coordinates of `p` (a point of the triangle) on `a, b, c`, clamped
+/// non-negative and normalised; the nearest corner for a degenerate triangle.
+pub fn barycentric(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> [f64; 3] {
+    let (v0, v1, v2) = (b - a, c - a, p - a);
+    let (d00, d01, d11) = (v0.dot(v0), v0.dot(v1), v1.dot(v1));
+    let (d20, d21) = (v2.dot(v0), v2.dot(v1));
+    let den = d00 * d11 - d01 * d01;
+    if den.is_finite() && den > 1e-30 * (d00 * d11).max(f64::MIN_POSITIVE) {
+        let v = (d11 * d20 - d01 * d21) / den;
+        let w = (d00 * d21 - d01 * d20) / den;
+        let l = [(1.0 - v - w).max(0.0), v.max(0.0), w.max(0.0)];
+        let s = l[0] + l[1] + l[2];
+        if s > 0.0 && s.is_finite() {
+            return l.map(|x| x / s);
+        }
+    }
+    let d = [a, b, c].map(|q| (q - p).length_squared());
+    let k = (0..3).min_by(|&i, &j| d[i].total_cmp(&d[j])).unwrap_or(0);
+    let mut l = [0.0; 3];
+    l[k] = 1.0;
+    l
+}
+
+fn triangle_normal(m: &[DVec3], t: [u32; 3]) -> DVec3 {
+    let [a, b, c] = t.map(|i| m[i as usize]);
+    (b - a).cross(c - a).normalize_or_zero()
+}
+
+/// An orthonormal frame of a triangle: first edge, in-plane normal to it, face normal.
+fn triangle_frame(m: &[DVec3], t: [u32; 3]) -> Option<DMat3> {
+    let [a, b, c] = t.map(|i| m[i as usize]);
+    let e = (b - a).normalize_or_zero();
+    let n = (b - a).cross(c - a).normalize_or_zero();
+    if e == DVec3::ZERO || n == DVec3::ZERO {
+        return None;
+    }
+    Some(DMat3::from_cols(e, n.cross(e), n))
+}
+
+/// Carries the template over onto the user's mesh (module documentation).
+pub fn transfer(
+    template: &TemplateFace<'_>,
+    deformed: &[DVec3],
+    user: &TriMesh,
+    params: &TransferParams,
+) -> Result<Transfer, TransferError> {
+    let tm = template.mesh;
+    tm.validate().map_err(|source| TransferError::Mesh { which: "template", source })?;
+    user.validate().map_err(|source| TransferError::Mesh { which: "user", source })?;
+    let nt = tm.positions.len();
+    if deformed.len() != nt {
+        return Err(TransferError::Count {
+            what: "the deformed template".into(),
+            expected: nt,
+            found: deformed.len(),
+        });
+    }
+    for (name, u) in template.units {
+        if u.len() != nt {
+            return Err(TransferError::Count {
+                what: format!("unit `{name}`"),
+                expected: nt,
+                found: u.len(),
+            });
+        }
+    }
+    for p in template.pads {
+        let bad = p.vertices.iter().chain(&p.movable_border).chain(p.handles.iter().map(|h| &h.vertex));
+        if let Some(&v) = bad.into_iter().find(|&&v| v as usize >= nt) {
+            return Err(TransferError::TemplatePad { pad: p.name.clone(), vertex: v });
+        }
+    }
+    let dmesh = TriMesh::new(deformed.to_vec(), tm.triangles.clone());
+    let bvh = TriangleBvh::new(&dmesh)
+        .map_err(|source| TransferError::Mesh { which: "deformed template", source })?;
+
+    // Correspondence of every user vertex.
+    let user_normals = user.vertex_normals();
+    let correspondence: Vec<Correspondence> = user
+        .positions
+        .iter()
+        .zip(&user_normals)
+        .map(|(&p, &n)| {
+            let sp = bvh.closest_point(p);
+            let t = tm.triangles[sp.triangle as usize];
+            let [a, b, c] = t.map(|i| deformed[i as usize]);
+            let bary = barycentric(sp.point, a, b, c);
+            let facing = n == DVec3::ZERO || triangle_normal(deformed, t).dot(n) >= params.min_normal_dot;
+            Correspondence {
+                triangle: sp.triangle,
+                bary,
+                distance: sp.distance,
+                matched: sp.distance <= params.max_distance && facing,
+            }
+        })
+        .collect();
+    let interpolate = |c: &Correspondence, f: &dyn Fn(u32) -> f64| -> f64 {
+        let t = tm.triangles[c.triangle as usize];
+        (0..3).map(|k| c.bary[k] * f(t[k])).sum()
+    };
+
+    let user_topology = Topology::new(user);
+    let user_loops = user_topology.boundary_loops(user);
+    let template_loops = Topology::new(tm).boundary_loops(tm);
+
+    // Pads: interpolated indicator, largest edge-connected patch.
+    let mut pads: Vec<PadSpec> = Vec::with_capacity(template.pads.len());
+    let mut pad_report = Vec::with_capacity(template.pads.len());
+    for p in template.pads {
+        let members: HashSet<u32> = p.vertices.iter().copied().collect();
+        let chosen: Vec<bool> = correspondence
+            .iter()
+            .map(|c| {
+                c.matched
+                    && interpolate(c, &|v| f64::from(u8::from(members.contains(&v)))) >= params.membership
+            })
+            .collect();
+        let (kept, total) = largest_patch(user, &chosen);
+        if kept.is_empty() {
+            return Err(TransferError::EmptyPad(p.name.clone()));
+        }
+        pad_report.push(PadTransfer {
+            name: p.name.clone(),
+            template_vertices: p.vertices.len(),
+            vertices: kept.len(),
+            dropped: total - kept.len(),
+            template_movable: p.movable_border.len(),
+            movable: 0,
+            fused: false,
+        });
+        pads.push(PadSpec {
+            name: p.name.clone(),
+            cage: p.cage,
+            vertices: kept,
+            movable_border: vec![],
+            handles: vec![],
+        });
+    }
+
+    // Openings: template loops holding movable vertices, matched to user loops.
+    let mut on_template_loop: HashMap<u32, usize> = HashMap::new();
+    for (l, lp) in template_loops.iter().enumerate() {
+        for &v in lp {
+            on_template_loop.insert(v, l);
+        }
+    }
+    let mut openings = Vec::new();
+    let mut opening_of_loop: HashMap<usize, usize> = HashMap::new();
+    for (l, lp) in template_loops.iter().enumerate() {
+        let with: Vec<String> = template
+            .pads
+            .iter()
+            .filter(|p| p.movable_border.iter().any(|v| on_template_loop.get(v) == Some(&l)))
+            .map(|p| p.name.clone())
+            .collect();
+        if with.is_empty() {
+            continue;
+        }
+        let tpoints: Vec<DVec3> = lp.iter().map(|&v| deformed[v as usize]).collect();
+        let mut best: Option<(usize, f64)> = None;
+        for (u, ul) in user_loops.iter().enumerate() {
+            let upoints: Vec<DVec3> = ul.iter().map(|&v| user.positions[v as usize]).collect();
+            let d = mean_distance_to_polyline(&tpoints, &upoints)
+                .max(mean_distance_to_polyline(&upoints, &tpoints));
+            if d < params.opening_distance && best.is_none_or(|(_, bd)| d < bd) {
+                best = Some((u, d));
+            }
+        }
+        opening_of_loop.insert(l, openings.len());
+        openings.push(OpeningMatch {
+            template_loop: lp.clone(),
+            pads: with,
+            user_loop: best.map(|(u, _)| user_loops[u].clone()),
+            distance: best.map_or(f64::INFINITY, |(_, d)| d),
+        });
+    }
+
+    // Movable borders.
+    for (pi, p) in template.pads.iter().enumerate() {
+        if p.movable_border.is_empty() {
+            continue;
+        }
+        let movable: HashSet<u32> = p.movable_border.iter().copied().collect();
+        let in_pad: HashSet<u32> = pads[pi].vertices.iter().copied().collect();
+        let mut out: Vec<u32> = Vec::new();
+        // On openings.
+        let mut loops_used: Vec<usize> =
+            p.movable_border.iter().filter_map(|v| on_template_loop.get(v).copied()).collect();
+        loops_used.sort_unstable();
+        loops_used.dedup();
+        for l in loops_used {
+            let opening = &openings[opening_of_loop[&l]];
+            let Some(ul) = &opening.user_loop else {
+                pad_report[pi].fused = true;
+                continue;
+            };
+            let tl = &opening.template_loop;
+            let tpoints: Vec<DVec3> = tl.iter().map(|&v| deformed[v as usize]).collect();
+            let ind: Vec<f64> = tl.iter().map(|v| f64::from(u8::from(movable.contains(v)))).collect();
+            for &v in ul.iter().filter(|v| in_pad.contains(v)) {
+                let (seg, t) = nearest_on_closed_polyline(user.positions[v as usize], &tpoints);
+                let m = ind[seg] * (1.0 - t) + ind[(seg + 1) % ind.len()] * t;
+                if m >= params.membership {
+                    out.push(v);
+                }
+            }
+        }
+        // Off openings (rims of closed pits): the pad border near the template rim.
+        let rim: Vec<u32> =
+            p.movable_border.iter().copied().filter(|v| !on_template_loop.contains_key(v)).collect();
+        if !rim.is_empty() {
+            let rim_set: HashSet<u32> = rim.iter().copied().collect();
+            let mut segments: Vec<(DVec3, DVec3)> = Vec::new();
+            for t in &tm.triangles {
+                for k in 0..3 {
+                    let (a, b) = (t[k], t[(k + 1) % 3]);
+                    if a < b && rim_set.contains(&a) && rim_set.contains(&b) {
+                        segments.push((deformed[a as usize], deformed[b as usize]));
+                    }
+                }
+            }
+            let mean_edge = if segments.is_empty() {
+                0.0
+            } else {
+                segments.iter().map(|(a, b)| (*a - *b).length()).sum::<f64>() / segments.len() as f64
+            };
+            let tolerance = 0.5 * mean_edge.max(1e-9);
+            let on_user_loop: HashSet<u32> = user_loops.iter().flatten().copied().collect();
+            if let Ok(surface) = PadSurface::new(user, &pads[pi].vertices) {
+                for (k, &b) in surface.border_vertices().iter().enumerate() {
+                    let v = surface.to_face[k];
+                    if !b || on_user_loop.contains(&v) {
+                        continue;
+                    }
+                    let q = user.positions[v as usize];
+                    let d = segments
+                        .iter()
+                        .map(|&(a, b)| (segment_point(q, a, b) - q).length())
+                        .chain(rim.iter().map(|&r| (deformed[r as usize] - q).length()))
+                        .fold(f64::INFINITY, f64::min);
+                    if d <= tolerance {
+                        out.push(v);
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        pad_report[pi].movable = out.len();
+        pads[pi].movable_border = out;
+    }
+
+    // Handles: nearest interior pad vertex, never shared within a cage.
+    let mut taken: HashSet<(u8, u32)> = HashSet::new();
+    let mut handle_report = Vec::new();
+    for (pi, p) in template.pads.iter().enumerate() {
+        let surface =
+            PadSurface::new(user, &pads[pi].vertices).map_err(|_| TransferError::EmptyPad(p.name.clone()))?;
+        let border = surface.border_vertices();
+        let interior: Vec<u32> =
+            (0..surface.to_face.len()).filter(|&k| !border[k]).map(|k| surface.to_face[k]).collect();
+        let cage = u8::from(p.cage == crate::cage::CageRegion::Lower);
+        for h in &p.handles {
+            let target = deformed[h.vertex as usize];
+            let best = interior
+                .iter()
+                .copied()
+                .filter(|&v| !taken.contains(&(cage, v)))
+                .map(|v| (v, (user.positions[v as usize] - target).length()))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .ok_or_else(|| TransferError::NoHandleVertex(p.name.clone()))?;
+            taken.insert((cage, best.0));
+            handle_report.push(HandleTransfer { name: h.name.clone(), vertex: best.0, distance: best.1 });
+            pads[pi].handles.push(HandleSpec { name: h.name.clone(), vertex: best.0, twin: h.twin.clone() });
+        }
+    }
+
+    // Units: barycentric offsets, rotated by the triangle's frame change.
+    let rotations: Vec<DMat3> = tm
+        .triangles
+        .iter()
+        .map(|&t| {
+            if !params.rotate_units {
+                return DMat3::IDENTITY;
+            }
+            match (triangle_frame(&tm.positions, t), triangle_frame(deformed, t)) {
+                (Some(r), Some(d)) => d * r.transpose(),
+                _ => DMat3::IDENTITY,
+            }
+        })
+        .collect();
+    let units = template
+        .units
+        .iter()
+        .map(|(name, offsets)| {
+            let per_user = correspondence
+                .iter()
+                .map(|c| {
+                    if !c.matched {
+                        return DVec3::ZERO;
+                    }
+                    let t = tm.triangles[c.triangle as usize];
+                    let o: DVec3 = (0..3).map(|k| offsets[t[k] as usize] * c.bary[k]).sum();
+                    rotations[c.triangle as usize] * o
+                })
+                .collect();
+            (name.clone(), per_user)
+        })
+        .collect();
+
+    let border_edge_ratio = match (
+        movable_edge_length(tm, deformed, template.pads),
+        movable_edge_length(user, &user.positions, &pads),
+    ) {
+        (Some(t), Some(u)) if u > 0.0 => t / u,
+        _ => 1.0,
+    };
+    Ok(Transfer { pads, units, correspondence, pad_report, handle_report, openings, border_edge_ratio })
+}
+
+/// The vertices of the largest (by area) edge-connected patch of triangles whose
+/// corners are all chosen, ascending, and the number of chosen vertices.
+fn largest_patch(mesh: &TriMesh, chosen: &[bool]) -> (Vec<u32>, usize) {
+    let total = chosen.iter().filter(|&&c| c).count();
+    let tris: Vec<usize> = (0..mesh.triangles.len())
+        .filter(|&t| mesh.triangles[t].iter().all(|&v| chosen[v as usize]))
+        .collect();
+    let mut parent: Vec<usize> = (0..tris.len()).collect();
+    fn find(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    let mut by_edge: HashMap<(u32, u32), usize> = HashMap::new();
+    for (k, &t) in tris.iter().enumerate() {
+        let tri = mesh.triangles[t];
+        for e in 0..3 {
+            let (a, b) = (tri[e], tri[(e + 1) % 3]);
+            match by_edge.entry((a.min(b), a.max(b))) {
+                std::collections::hash_map::Entry::Occupied(o) => {
+                    let (ra, rb) = (find(&mut parent, *o.get()), find(&mut parent, k));
+                    parent[ra] = rb;
+                }
+                std::collections::hash_map::Entry::Vacant(slot) => {
+                    slot.insert(k);
+                }
+            }
+        }
+    }
+    let mut area: HashMap<usize, f64> = HashMap::new();
+    for (k, &t) in tris.iter().enumerate() {
+        let [a, b, c] = mesh.triangles[t].map(|v| mesh.positions[v as usize]);
+        *area.entry(find(&mut parent, k)).or_default() += 0.5 * (b - a).cross(c - a).length();
+    }
+    let Some(root) = area.iter().max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(a.0))).map(|(&r, _)| r) else {
+        return (Vec::new(), total);
+    };
+    let mut out: Vec<u32> = Vec::new();
+    for (k, &t) in tris.iter().enumerate() {
+        if find(&mut parent, k) == root {
+            out.extend(mesh.triangles[t]);
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    (out, total)
+}
+
+/// The point of segment `a b` nearest to `p`.
+fn segment_point(p: DVec3, a: DVec3, b: DVec3) -> DVec3 {
+    let d = b - a;
+    let dd = d.length_squared();
+    let t = if dd > 0.0 { ((p - a).dot(d) / dd).clamp(0.0, 1.0) } else { 0.0 };
+    a + d * t
+}
+
+/// Mean distance of `points` to the closed polyline through `line`.
+fn mean_distance_to_polyline(points: &[DVec3], line: &[DVec3]) -> f64 {
+    if points.is_empty() || line.is_empty() {
+        return f64::INFINITY;
+    }
+    let sum: f64 = points
+        .iter()
+        .map(|&p| {
+            let (s, t) = nearest_on_closed_polyline(p, line);
+            let q = line[s].lerp(line[(s + 1) % line.len()], t);
+            (q - p).length()
+        })
+        .sum();
+    sum / points.len() as f64
+}
+
+/// The segment (from vertex `s` to `s + 1`, closed) of the polyline nearest to `p`,
+/// and the parameter of the nearest point on it.
+fn nearest_on_closed_polyline(p: DVec3, line: &[DVec3]) -> (usize, f64) {
+    let n = line.len();
+    let mut best = (0, 0.0, f64::INFINITY);
+    for s in 0..n {
+        let (a, b) = (line[s], line[(s + 1) % n]);
+        let d = b - a;
+        let dd = d.length_squared();
+        let t = if dd > 0.0 { ((p - a).dot(d) / dd).clamp(0.0, 1.0) } else { 0.0 };
+        let q = a + d * t;
+        let dist = (q - p).length_squared();
+        if dist < best.2 {
+            best = (s, t, dist);
+        }
+    }
+    (best.0, best.1)
+}
+
+/// A similarity `x ↦ scale · rotation · x + translation` (rotation proper, scale > 0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Similarity {
+    /// Uniform scale.
+    pub scale: f64,
+    /// Rotation (orthonormal, determinant +1).
+    pub rotation: DMat3,
+    /// Translation.
+    pub translation: DVec3,
+}
+
+impl Default for Similarity {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl Similarity {
+    /// The identity.
+    pub const IDENTITY: Self = Self { scale: 1.0, rotation: DMat3::IDENTITY, translation: DVec3::ZERO };
+
+    /// Applies it to a point.
+    pub fn apply(&self, p: DVec3) -> DVec3 {
+        self.rotation * p * self.scale + self.translation
+    }
+
+    /// Applies its linear part to an offset.
+    pub fn apply_vector(&self, v: DVec3) -> DVec3 {
+        self.rotation * v * self.scale
+    }
+
+    /// The inverse map.
+    pub fn inverse(&self) -> Self {
+        let r = self.rotation.transpose();
+        Self { scale: 1.0 / self.scale, rotation: r, translation: -(r * self.translation) / self.scale }
+    }
+
+    /// Whether it is usable: finite, positive scale, proper rotation.
+    pub fn is_valid(&self) -> bool {
+        let r = self.rotation;
+        self.scale.is_finite()
+            && self.scale > 0.0
+            && self.translation.is_finite()
+            && r.is_finite()
+            && (r * r.transpose() - DMat3::IDENTITY).to_cols_array().iter().all(|x| x.abs() < 1e-9)
+            && (r.determinant() - 1.0).abs() < 1e-9
+    }
+}
+
+/// A rig baked in one frame moved into another: `frame` maps the frame it was baked
+/// in to the new one, and `rest` are the rest positions in the new frame (the file's
+/// own, kept bit for bit). Cage vertices are mapped, ψ scales with the length unit, φ
+/// and the weights are unchanged: Green coordinates are similarity-invariant, so a
+/// pose offset `δ'` in the new frame deforms exactly as `frame⁻¹(δ')` did in the old.
+pub fn map_rig(rig: Rig, frame: &Similarity, rest: Vec<DVec3>) -> Result<Rig, RigError> {
+    if rest.len() != rig.rest.len() {
+        return Err(RigError::Spec(format!(
+            "{} rest positions for a rig of {} vertices",
+            rest.len(),
+            rig.rest.len()
+        )));
+    }
+    if !frame.is_valid() {
+        return Err(RigError::Spec("the frame is not a proper similarity".into()));
+    }
+    let cages = rig
+        .cages
+        .into_iter()
+        .map(|rc| {
+            let vertices = rc.cage.vertices().iter().map(|&p| frame.apply(p)).collect();
+            let cage = Cage::new(TriMesh::new(vertices, rc.cage.triangles().to_vec()))?;
+            Ok(RigCage { name: rc.name, cage, fixed: rc.fixed })
+        })
+        .collect::<Result<Vec<_>, RigError>>()?;
+    let coordinates = rig
+        .coordinates
+        .into_iter()
+        .map(|mut c| {
+            for x in &mut c.psi {
+                *x *= frame.scale;
+            }
+            c
+        })
+        .collect();
+    Ok(Rig { rest, triangles: rig.triangles, pads: rig.pads, handles: rig.handles, cages, coordinates })
+}
+
+/// Area of the part of pad region `a` (vertices of mesh `ma`) that lies in pad
+/// region `b` (vertices of mesh `mb`, the same surface), estimated both ways by
+/// triangle centroids, and the Jaccard index `|a ∩ b| / |a ∪ b|` of the two regions'
+/// areas. A region's area is that of its triangles with all three corners in it.
+pub fn pad_area_jaccard(ma: &TriMesh, a: &[u32], mb: &TriMesh, b: &[u32]) -> Result<f64, MeshError> {
+    let region = |m: &TriMesh, vs: &[u32]| -> Vec<bool> {
+        let set: HashSet<u32> = vs.iter().copied().collect();
+        m.triangles.iter().map(|t| t.iter().all(|v| set.contains(v))).collect()
+    };
+    let (ra, rb) = (region(ma, a), region(mb, b));
+    let area = |m: &TriMesh, t: [u32; 3]| {
+        let [p, q, r] = t.map(|v| m.positions[v as usize]);
+        0.5 * (q - p).cross(r - p).length()
+    };
+    let (bvh_a, bvh_b) = (TriangleBvh::new(ma)?, TriangleBvh::new(mb)?);
+    // Area of `from`'s region whose centroids land in `to`'s region.
+    let inside = |from: &TriMesh, rf: &[bool], to: &TriangleBvh, rt: &[bool]| -> (f64, f64) {
+        let (mut total, mut shared) = (0.0, 0.0);
+        for (t, &tri) in from.triangles.iter().enumerate() {
+            if !rf[t] {
+                continue;
+            }
+            let s = area(from, tri);
+            total += s;
+            let c = tri.iter().map(|&v| from.positions[v as usize]).sum::<DVec3>() / 3.0;
+            if rt[to.closest_point(c).triangle as usize] {
+                shared += s;
+            }
+        }
+        (total, shared)
+    };
+    let (area_a, a_in_b) = inside(ma, &ra, &bvh_b, &rb);
+    let (area_b, b_in_a) = inside(mb, &rb, &bvh_a, &ra);
+    let shared = 0.5 * (a_in_b + b_in_a);
+    let union = area_a + area_b - shared;
+    Ok(if union > 0.0 { shared / union } else { 1.0 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::remesh::subdivide;
+    use crate::rig::{bake, dome_fixture, BakeParams, Pose};
+
+    /// The dome with a slot cut between the lower pads' movable rows and the upper pads
+    /// (an opening), and a unit that lifts the lower half.
+    fn dome_with_mouth() -> (TriMesh, Vec<PadSpec>, Vec<(String, Vec<DVec3>)>) {
+        let (face, pads) = dome_fixture(41);
+        // Remove the triangles of the grid row strip between rows 19 and 20, columns 8..32.
+        let n = 41u32;
+        let triangles: Vec<[u32; 3]> = face
+            .triangles
+            .iter()
+            .copied()
+            .filter(|t| {
+                let rows: Vec<u32> = t.iter().map(|v| v / n).collect();
+                let cols: Vec<u32> = t.iter().map(|v| v % n).collect();
+                let in_slot = rows.iter().all(|&r| (19..=20).contains(&r))
+                    && cols.iter().all(|&c| (8..=32).contains(&c));
+                !in_slot
+            })
+            .collect();
+        let face = TriMesh::new(face.positions, triangles);
+        let unit =
+            face.positions.iter().map(|p| DVec3::new(0.0, 0.004 * (-p.y / 0.08).max(0.0), 0.0)).collect();
+        (face, pads, vec![("jawOpen".to_string(), unit)])
+    }
+
+    fn movable_on_slot(face: &TriMesh, pads: &mut [PadSpec]) {
+        // The lower pads' movable rows are on the slot's lower edge (row 19, columns 8..32).
+        let loops = Topology::new(face).boundary_loops(face);
+        let on_loop: HashSet<u32> = loops.iter().filter(|l| l.len() < 100).flatten().copied().collect();
+        for p in pads.iter_mut() {
+            p.movable_border.retain(|v| on_loop.contains(v));
+        }
+    }
+
+    #[test]
+    fn the_identity_transfer_gives_the_template_back() {
+        let (face, mut pads, units) = dome_with_mouth();
+        movable_on_slot(&face, &mut pads);
+        assert!(pads.iter().any(|p| !p.movable_border.is_empty()));
+        let t = TemplateFace { mesh: &face, pads: &pads, units: &units };
+        let out = transfer(&t, &face.positions, &face, &TransferParams::default()).expect("transfer");
+        for (a, b) in out.pads.iter().zip(&pads) {
+            let mut want = b.vertices.clone();
+            want.sort_unstable();
+            assert_eq!(a.vertices, want, "pad {}", a.name);
+            let mut m = b.movable_border.clone();
+            m.sort_unstable();
+            assert_eq!(a.movable_border, m, "pad {} movable", a.name);
+            for (ha, hb) in a.handles.iter().zip(&b.handles) {
+                assert_eq!((ha.vertex, &ha.twin), (hb.vertex, &hb.twin));
+            }
+        }
+        for (v, o) in out.units[0].1.iter().enumerate() {
+            assert!((*o - units[0].1[v]).length() < 1e-12, "vertex {v}");
+        }
+        assert!(out.openings.iter().all(|o| o.user_loop.is_some()));
+        assert!(out.pad_report.iter().all(|p| !p.fused && p.dropped == 0));
+    }
+
+    #[test]
+    fn a_subdivided_copy_gets_the_same_pads_handles_units_and_poses() {
+        let (face, mut pads, units) = dome_with_mouth();
+        movable_on_slot(&face, &mut pads);
+        let fine = subdivide(&face);
+        let t = TemplateFace { mesh: &face, pads: &pads, units: &units };
+        let out = transfer(&t, &face.positions, &fine, &TransferParams::default()).expect("transfer");
+        for (a, b) in out.pads.iter().zip(&pads) {
+            let j = pad_area_jaccard(&fine, &a.vertices, &face, &b.vertices).expect("jaccard");
+            assert!(j >= 0.85, "pad {}: Jaccard {j}", a.name);
+            // Subdivision keeps the original vertices: handles land on the same points.
+            for (ha, hb) in a.handles.iter().zip(&b.handles) {
+                let d = (fine.positions[ha.vertex as usize] - face.positions[hb.vertex as usize]).length();
+                assert!(d < 1e-12, "handle {}: {d}", ha.name);
+            }
+            // Movable borders double (edge midpoints join) and stay on the opening.
+            if !b.movable_border.is_empty() {
+                assert!(a.movable_border.len() >= 2 * b.movable_border.len() - 2, "pad {}", a.name);
+            }
+        }
+        assert!((out.border_edge_ratio - 2.0).abs() < 1e-2, "{}", out.border_edge_ratio);
+        // Units are linear on the surface: exact on the midpoints.
+        for (v, o) in out.units[0].1.iter().enumerate() {
+            let p = fine.positions[v];
+            let want = DVec3::new(0.0, 0.004 * (-p.y / 0.08).max(0.0), 0.0);
+            assert!((*o - want).length() < 2e-4, "vertex {v}: {o} vs {want}");
+        }
+        // The two rigs pose the shared vertices alike.
+        let params = BakeParams::default();
+        let coarse = bake(&face, &pads, &params, &mut |_, _, _| {}).expect("coarse bake");
+        let dense = bake(&fine, &out.pads, &out.bake_params(&params), &mut |_, _, _| {}).expect("dense bake");
+        let pose = Pose {
+            offsets: [("u.L.a", DVec3::new(0.0, 0.006, 0.002)), ("l.R.b", DVec3::new(0.0, -0.005, 0.0))]
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), v))
+                .collect(),
+        };
+        let (pc, pd) = (coarse.deform(&pose).expect("pose"), dense.deform(&pose).expect("pose"));
+        let mut worst: f64 = 0.0;
+        for v in 0..face.positions.len() {
+            worst = worst.max((pc[v] - pd[v]).length());
+        }
+        let moved = (0..face.positions.len()).map(|v| (pc[v] - coarse.rest[v]).length()).fold(0.0, f64::max);
+        assert!(moved > 0.001, "the pose moves the face ({moved})");
+        assert!(worst < 0.15 * moved, "shared vertices pose alike: {worst} of {moved}");
+    }
+
+    #[test]
+    fn a_fused_opening_fixes_its_borders_and_says_so() {
+        let (face, mut pads, units) = dome_with_mouth();
+        movable_on_slot(&face, &mut pads);
+        let (closed, _) = dome_fixture(41);
+        let t = TemplateFace { mesh: &face, pads: &pads, units: &units };
+        let out = transfer(&t, &face.positions, &closed, &TransferParams::default()).expect("transfer");
+        assert!(out.openings.iter().all(|o| o.user_loop.is_none()));
+        for (r, p) in out.pad_report.iter().zip(&pads) {
+            assert_eq!(r.fused, !p.movable_border.is_empty(), "pad {}", r.name);
+            assert_eq!(r.movable, 0);
+        }
+        bake(&closed, &out.pads, &BakeParams::default(), &mut |_, _, _| {})
+            .expect("bakes with fixed borders");
+    }
+
+    #[test]
+    fn a_moved_and_scaled_copy_maps_back_exactly() {
+        let (face, pads) = dome_fixture(21);
+        let rig = bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("bake");
+        let frame = Similarity {
+            scale: 100.0,                                                   // centimetres
+            rotation: DMat3::from_rotation_x(-std::f64::consts::FRAC_PI_2), // Z up
+            translation: DVec3::new(3.0, -2.0, 150.0),
+        };
+        assert!(frame.is_valid());
+        let back = frame.inverse();
+        let p = DVec3::new(0.01, 0.02, -0.03);
+        assert!((back.apply(frame.apply(p)) - p).length() < 1e-15);
+        let rest: Vec<DVec3> = rig.rest.iter().map(|&p| frame.apply(p)).collect();
+        let mapped = map_rig(rig.clone(), &frame, rest.clone()).expect("map");
+        assert_eq!(mapped.deform(&Pose::default()).expect("rest"), rest);
+        let d = DVec3::new(0.001, 0.004, 0.002);
+        let a = rig.deform(&Pose { offsets: [("u.L.a".to_string(), d)].into() }).expect("pose");
+        let b = mapped
+            .deform(&Pose { offsets: [("u.L.a".to_string(), frame.apply_vector(d))].into() })
+            .expect("pose");
+        for (x, y) in a.iter().zip(&b) {
+            assert!((frame.apply(*x) - *y).length() < 1e-9, "{x} {y}");
+        }
+        assert!(map_rig(rig.clone(), &Similarity { scale: -1.0, ..frame }, rest.clone()).is_err());
+        assert!(map_rig(rig, &frame, rest[1..].to_vec()).is_err());
+    }
+
+    #[test]
+    fn far_and_back_facing_vertices_take_nothing_and_bad_input_is_typed() {
+        let (face, pads, units) = dome_with_mouth();
+        let t = TemplateFace { mesh: &face, pads: &pads, units: &units };
+        // A copy 5 cm in front: nothing matches, pads come out empty.
+        let far: Vec<DVec3> = face.positions.iter().map(|p| *p + DVec3::new(0.0, 0.0, 0.05)).collect();
+        let err = transfer(
+            &t,
+            &face.positions,
+            &TriMesh::new(far, face.triangles.clone()),
+            &TransferParams::default(),
+        );
+        assert!(matches!(err, Err(TransferError::EmptyPad(_))), "{err:?}");
+        // Flipped triangles face away.
+        let flipped =
+            TriMesh::new(face.positions.clone(), face.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect());
+        assert!(matches!(
+            transfer(&t, &face.positions, &flipped, &TransferParams::default()),
+            Err(TransferError::EmptyPad(_))
+        ));
+        assert!(matches!(
+            transfer(&t, &face.positions[1..], &face, &TransferParams::default()),
+            Err(TransferError::Count { .. })
+        ));
+        let mut bad = pads.clone();
+        bad[0].vertices.push(1_000_000);
+        let tb = TemplateFace { mesh: &face, pads: &bad, units: &units };
+        assert!(matches!(
+            transfer(&tb, &face.positions, &face, &TransferParams::default()),
+            Err(TransferError::TemplatePad { .. })
+        ));
+    }
+
+    #[test]
+    fn barycentric_coordinates_reproduce_the_point() {
+        let (a, b, c) = (DVec3::ZERO, DVec3::X, DVec3::Y);
+        let p = DVec3::new(0.2, 0.3, 0.0);
+        let l = barycentric(p, a, b, c);
+        assert!((a * l[0] + b * l[1] + c * l[2] - p).length() < 1e-15);
+        assert_eq!(barycentric(DVec3::X, DVec3::ZERO, DVec3::ZERO, DVec3::X), [0.0, 0.0, 1.0]);
+    }
+}
