@@ -31,22 +31,44 @@ pub struct FaceInput {
 /// Reads a face file, its base.obj vertex map and its morph targets.
 pub fn load_face(path: &Path) -> Result<FaceInput> {
     let mesh = fatpad_gltf::load_mesh(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let base_vertex = base_vertex_map(path, &mesh)?;
-    let targets = morph_targets(path, &mesh)?;
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let resolve = move |uri: &str| fatpad_gltf::file_resolver(&base, uri);
+    face_from(mesh, &bytes, &resolve, path)
+}
+
+/// A face from the bytes of a self-contained `.glb` (the built-in default face);
+/// `label` names it in messages.
+pub fn load_face_bytes(bytes: &[u8], label: &Path) -> Result<FaceInput> {
+    let mesh = fatpad_gltf::read_gltf(bytes, &fatpad_gltf::no_external, fatpad_gltf::MeshSelector::First)
+        .with_context(|| format!("cannot read {}", label.display()))?;
+    face_from(mesh, bytes, &fatpad_gltf::no_external, label)
+}
+
+fn face_from(
+    mesh: ImportedMesh,
+    bytes: &[u8],
+    resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
+    path: &Path,
+) -> Result<FaceInput> {
+    let base_vertex = base_vertex_map(path, &mesh, bytes, resolve)?;
+    let targets = morph_targets(path, &mesh, bytes, resolve)?;
     Ok(FaceInput { mesh, base_vertex, targets })
 }
 
 /// The morph targets of the face's (single) primitive, mapped to render vertices,
 /// named by `mesh.extras.targetNames` (else `target <i>`). Sparse accessors are
 /// applied by the reader.
-fn morph_targets(path: &Path, mesh: &ImportedMesh) -> Result<Vec<(String, Vec<DVec3>)>> {
+fn morph_targets(
+    path: &Path,
+    mesh: &ImportedMesh,
+    bytes: &[u8],
+    resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
+) -> Result<Vec<(String, Vec<DVec3>)>> {
     if mesh.format == fatpad_gltf::MeshFormat::Obj {
         return Ok(Vec::new());
     }
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let resolve = move |uri: &str| fatpad_gltf::file_resolver(&base, uri);
-    let asset = fatpad_gltf::GltfAsset::parse(&bytes, &resolve)?;
+    let asset = fatpad_gltf::GltfAsset::parse(bytes, resolve)?;
     let Some(gltf_mesh) = asset.root().meshes.first() else { return Ok(Vec::new()) };
     let with_targets: Vec<_> =
         gltf_mesh.primitives.iter().filter_map(|p| p.targets.as_ref().filter(|t| !t.is_empty())).collect();
@@ -88,7 +110,12 @@ fn morph_targets(path: &Path, mesh: &ImportedMesh) -> Result<Vec<(String, Vec<DV
     Ok(out)
 }
 
-fn base_vertex_map(path: &Path, mesh: &ImportedMesh) -> Result<Vec<u32>> {
+fn base_vertex_map(
+    path: &Path,
+    mesh: &ImportedMesh,
+    bytes: &[u8],
+    resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
+) -> Result<Vec<u32>> {
     let accessor = mesh
         .extras
         .as_ref()
@@ -100,10 +127,7 @@ fn base_vertex_map(path: &Path, mesh: &ImportedMesh) -> Result<Vec<u32>> {
                 path.display()
             )
         })?;
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let resolve = move |uri: &str| fatpad_gltf::file_resolver(&base, uri);
-    let asset = fatpad_gltf::GltfAsset::parse(&bytes, &resolve)?;
+    let asset = fatpad_gltf::GltfAsset::parse(bytes, resolve)?;
     let data = asset.read_accessor(accessor as usize)?;
     if data.count != mesh.file_positions.len() || data.components != 1 {
         bail!(
@@ -156,12 +180,12 @@ pub fn bake_face(face: &FaceInput, template: &Template, params: &BakeParams) -> 
 }
 
 /// A terminal progress bar (indicatif), silent when stderr is not a terminal.
-struct Progress {
+pub(crate) struct Progress {
     bar: indicatif::ProgressBar,
 }
 
 impl Progress {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         use std::io::IsTerminal;
         let bar = if std::io::stderr().is_terminal() {
             indicatif::ProgressBar::new(1)
@@ -176,18 +200,28 @@ impl Progress {
         Self { bar }
     }
 
-    fn update(&self, stage: BakeStage, done: usize, total: usize) {
+    pub(crate) fn update(&self, stage: BakeStage, done: usize, total: usize) {
         let msg = match stage {
             BakeStage::Cages => "cages",
             BakeStage::Weights => "weights",
             BakeStage::Coordinates => "coordinates",
         };
+        self.stage(msg, done, total);
+    }
+
+    /// Any named stage, `done` of `total` steps.
+    pub(crate) fn stage(&self, msg: &'static str, done: usize, total: usize) {
         self.bar.set_message(msg);
         self.bar.set_length(total as u64);
         self.bar.set_position(done as u64);
     }
 
-    fn finish(&self, seconds: f64) {
+    /// Removes the bar.
+    pub(crate) fn clear(&self) {
+        self.bar.finish_and_clear();
+    }
+
+    pub(crate) fn finish(&self, seconds: f64) {
         self.bar.finish_and_clear();
         eprintln!("baked in {seconds:.2} s");
     }

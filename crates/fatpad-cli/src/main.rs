@@ -20,6 +20,7 @@ mod bake;
 mod expression;
 mod face;
 mod fit;
+mod rig_cmd;
 mod template;
 
 #[derive(Parser)]
@@ -129,6 +130,8 @@ enum Command {
     Expression(expression::ExpressionArgs),
     /// Fits handle offsets to a target face of the same topology (Fat Pad or plain GC).
     Fit(fit::FitArgs),
+    /// Rigs a head of any topology: fits the template, carries the pads over, bakes.
+    Rig(rig_cmd::RigArgs),
 }
 
 fn main() -> ExitCode {
@@ -184,6 +187,7 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Face(args) => face::run(&args),
         Command::Expression(args) => expression::run(&args),
         Command::Fit(args) => fit::run(&args, out),
+        Command::Rig(args) => rig_cmd::run(&args, out),
         Command::Pose { rig, pose, output, mode } => pose_command(&rig, &pose, &output, mode),
         Command::Convert { input, output, weld } => convert(&input, &output, weld),
         Command::Bake { face, template, output, falloff } => {
@@ -543,9 +547,24 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
     if !weak.is_empty() {
         lines.push(format!("weak        φ_h < 0.05 (hard to drag directly): {}", weak.join(", ")));
     }
+    let handles: Vec<serde_json::Value> = rig
+        .handles
+        .iter()
+        .map(|h| {
+            serde_json::json!({
+                "name": h.name,
+                "twin": h.twin.and_then(|t| rig.handles.get(t as usize)).map(|t| t.name.clone()),
+                "pad": rig.pads.get(h.pad as usize).map(|p| p.name.clone()),
+                "position": rig.rest[h.vertex as usize].to_array(),
+                "skin_factor": h.skin_factor,
+            })
+        })
+        .collect();
+    let transfer = m.extras.as_ref().and_then(|e| e.get("fatpadTransfer"));
     let json = serde_json::json!({
         "pads": rig.pads.len(),
-        "handles": rig.handles.len(),
+        "handles": handles,
+        "landmarks": transfer.and_then(|t| t.get("landmarks")).cloned().unwrap_or(serde_json::Value::Null),
         "cages": cages,
         "weak_handles": weak,
     });

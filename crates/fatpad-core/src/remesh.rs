@@ -99,6 +99,24 @@ impl PartialOrd for Candidate {
 /// a boundary or leave a sliver are refused. Deterministic. Unused vertices are
 /// dropped from the output; vertex order follows the input's.
 pub fn decimate(mesh: &TriMesh, target_vertices: usize) -> TriMesh {
+    collapse(mesh, target_vertices, false)
+}
+
+/// The same surface in another topology of about `target_vertices` vertices: the mesh
+/// subdivided once, decimated with every collapse to the edge's midpoint (so vertices
+/// move off the input's own vertices), then every vertex projected onto the input's
+/// surface (closest point). Unlike [`decimate`] of a subdivided mesh, which undoes the
+/// subdivision exactly on flat parts, this gives new vertices everywhere.
+pub fn remesh(mesh: &TriMesh, target_vertices: usize) -> Result<TriMesh, crate::mesh::MeshError> {
+    let bvh = crate::hausdorff::TriangleBvh::new(mesh)?;
+    let mut out = collapse(&subdivide(mesh), target_vertices, true);
+    for p in &mut out.positions {
+        *p = bvh.closest_point(*p).point;
+    }
+    Ok(out)
+}
+
+fn collapse(mesh: &TriMesh, target_vertices: usize, midpoints: bool) -> TriMesh {
     let n = mesh.positions.len();
     let mut pos = mesh.positions.clone();
     let mut tris: Vec<[u32; 3]> = mesh.triangles.clone();
@@ -151,8 +169,10 @@ pub fn decimate(mesh: &TriMesh, target_vertices: usize) -> TriMesh {
         let mut q = quadric[a as usize];
         q.add(&quadric[b as usize]);
         let (pa, pb) = (pos[a as usize], pos[b as usize]);
-        [pa, pb, (pa + pb) * 0.5]
-            .into_iter()
+        let choices: &[DVec3] = if midpoints { &[(pa + pb) * 0.5] } else { &[pa, pb, (pa + pb) * 0.5] };
+        choices
+            .iter()
+            .copied()
             .map(|p| (q.error(p).max(0.0), p))
             .min_by(|x, y| x.0.total_cmp(&y.0))
             .unwrap_or((f64::INFINITY, pa))
@@ -338,5 +358,21 @@ mod tests {
             .count();
         assert_eq!(outward, d.triangles.len());
         assert_eq!(decimate(&sphere, 500).positions, d.positions, "deterministic");
+    }
+
+    #[test]
+    fn a_remesh_has_new_vertices_on_the_same_surface() {
+        let m = subdivide(&icosphere(2, 1.0));
+        let r = remesh(&m, m.positions.len()).expect("remesh");
+        assert!(r.validate().expect("valid").is_empty());
+        let n = r.positions.len();
+        assert!(n <= m.positions.len() && n > m.positions.len() * 9 / 10, "{n}");
+        let kept = r.positions.iter().filter(|p| m.positions.contains(p)).count();
+        assert!(kept < n / 5, "{kept} of {n} vertices are the input's");
+        let h = hausdorff(&m, &r).expect("hausdorff");
+        assert!(h.rms < 0.01 && h.max < 0.05, "{} {}", h.rms, h.max);
+        for p in &r.positions {
+            assert!((p.length() - 1.0).abs() < 0.02, "on the surface: {}", p.length());
+        }
     }
 }

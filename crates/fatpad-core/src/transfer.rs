@@ -96,7 +96,10 @@ pub struct TransferParams {
     /// triangle it corresponds to (so the inside of a mouth does not take the lips').
     /// Default 0 (facing the same half-space).
     pub min_normal_dot: f64,
-    /// Interpolated pad indicator at which a user vertex joins a pad. Default 0.5.
+    /// Interpolated pad indicator at which a user vertex joins a pad. Default 0.75: a
+    /// pad's area is its triangles with three pad corners, and an edge midpoint between
+    /// a pad vertex and another has 0.5, so any refinement of the template's own
+    /// triangles gets exactly the template's pad areas.
     pub membership: f64,
     /// A user boundary loop matches a template opening when the mean distance of
     /// each loop's vertices to the other loop is below this. Default 5 mm.
@@ -110,7 +113,7 @@ impl Default for TransferParams {
         Self {
             max_distance: 0.01,
             min_normal_dot: 0.0,
-            membership: 0.5,
+            membership: 0.75,
             opening_distance: 0.005,
             rotate_units: true,
         }

@@ -1,0 +1,249 @@
+//! `fatpad rig` against known truth: the default face remeshed into other
+//! topologies (subdivided, decimated, subdivided then decimated back to its own
+//! density), rigged without landmarks and compared with the HM08 rig of the same
+//! surface (`public/rig.glb`): handle skin points, pad areas, transferred expression
+//! units and a pose (docs/transfer.md). Fixtures are generated here with
+//! `fatpad_core::remesh`; nothing is committed.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use fatpad_core::hausdorff::hausdorff;
+use fatpad_core::remesh::{decimate, remesh, subdivide};
+use fatpad_core::rig::{Pose, Rig};
+use fatpad_core::transfer::pad_area_jaccard;
+use fatpad_core::{DVec3, TriMesh};
+use fatpad_gltf::rig::RiggedFace;
+
+fn fatpad(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
+}
+
+fn ok(o: &Output) -> String {
+    assert!(o.status.success(), "fatpad failed: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("fatpad-rig-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn read_rig(path: &Path) -> (RiggedFace, Rig) {
+    let bytes = std::fs::read(path).expect("rig file");
+    fatpad_gltf::rig::read_rig_glb(&bytes).expect("a rig")
+}
+
+/// The default face's welded mesh (the HM08 rig's rest).
+fn hm08() -> (RiggedFace, Rig) {
+    read_rig(&repo().join("public/rig.glb"))
+}
+
+fn write_glb(path: &Path, m: &TriMesh) {
+    let bytes = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh {
+        positions: m.positions.clone(),
+        triangles: m.triangles.clone(),
+        normals: Some(m.vertex_normals()),
+        ..Default::default()
+    })
+    .expect("glb");
+    std::fs::write(path, bytes).expect("write");
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Per welded vertex, a unit's offset (first render vertex of each).
+fn welded_unit(face: &RiggedFace, rig: &Rig, name: &str) -> Vec<DVec3> {
+    let (_, per_render) = face.targets.iter().find(|(n, _)| n == name).expect("unit");
+    let mut out = vec![DVec3::ZERO; rig.rest.len()];
+    for (r, &w) in face.render_to_welded.iter().enumerate().rev() {
+        out[w as usize] = per_render[r];
+    }
+    out
+}
+
+struct Figures {
+    handle_max_mm: f64,
+    handle_median_mm: f64,
+    jaccard_min: f64,
+    unit_rms_max_mm: f64,
+    pose_rms_mm: f64,
+    pose_max_mm: f64,
+}
+
+/// Rigs `mesh` (the default face's surface in another topology) and compares with HM08.
+fn rig_and_compare(name: &str, mesh: &TriMesh) -> Figures {
+    let dir = scratch(name);
+    let input = dir.join("head.glb");
+    write_glb(&input, mesh);
+    let output = dir.join("rig.glb");
+    let report: serde_json::Value = serde_json::from_str(
+        ok(&fatpad(&["rig", &input.display().to_string(), "-o", &output.display().to_string(), "--json"]))
+            .trim(),
+    )
+    .expect("JSON report");
+    assert_eq!(report["handles"].as_array().map(Vec::len), Some(55), "{report}");
+    assert_eq!(report["empty_pads"].as_array().map(Vec::len), Some(0));
+
+    let inspect: serde_json::Value =
+        serde_json::from_str(ok(&fatpad(&["inspect", &output.display().to_string(), "--json"])).trim())
+            .expect("JSON");
+    let r = &inspect["rig"];
+    for c in r["cages"].as_array().expect("cages") {
+        for key in ["closed", "manifold", "outward", "handles_present"] {
+            assert_eq!(c[key], true, "{name}: {key}: {c}");
+        }
+        assert_eq!(c["skin_crossings"], 0, "{name}: {c}");
+    }
+    let listed = r["handles"].as_array().expect("handles listed");
+    assert_eq!(listed.len(), 55);
+    for h in listed {
+        assert!(h["name"].is_string() && h["twin"].is_string() && h["pad"].is_string(), "{h}");
+        assert_eq!(h["position"].as_array().map(Vec::len), Some(3), "{h}");
+        assert!(h["skin_factor"].as_f64().is_some_and(|f| f > 0.0), "{h}");
+    }
+    assert!(r["landmarks"].is_array(), "the landmarks the rig was made from: {r}");
+
+    let (ref_face, reference) = hm08();
+    let (face, rig) = read_rig(&output);
+    assert_eq!(rig.rest.len(), mesh.positions.len(), "the head's own vertices");
+    let ref_mesh = TriMesh::new(reference.rest.clone(), reference.triangles.clone());
+    let own = TriMesh::new(rig.rest.clone(), rig.triangles.clone());
+
+    // Handles.
+    let mut d = Vec::new();
+    for h in &reference.handles {
+        let i = rig.handle_index(&h.name).expect("every handle");
+        d.push((rig.rest[rig.handles[i].vertex as usize] - reference.rest[h.vertex as usize]).length() * 1e3);
+        if d[d.len() - 1] > 3.0 {
+            eprintln!("{name}: handle {} {:.2} mm", h.name, d[d.len() - 1]);
+        }
+    }
+    let handle_max_mm = d.iter().copied().fold(0.0, f64::max);
+    let handle_median_mm = median(d);
+
+    // Pads.
+    let mut jaccard_min: f64 = 1.0;
+    for p in &reference.pads {
+        let q = rig.pads.iter().find(|q| q.name == p.name).expect("every pad");
+        let j = pad_area_jaccard(&own, &q.vertices, &ref_mesh, &p.vertices).expect("jaccard");
+        jaccard_min = jaccard_min.min(j);
+        if j < 0.85 {
+            eprintln!(
+                "{name}: pad {} Jaccard {j:.3} ({} vs {} vertices)",
+                p.name,
+                q.vertices.len(),
+                p.vertices.len()
+            );
+        }
+    }
+
+    // Units: the transferred expressions against the originals, as surfaces.
+    let mut unit_rms_max_mm: f64 = 0.0;
+    for unit in ["jawOpen", "mouthSmileLeft", "browInnerUp", "eyeBlinkLeft", "cheekPuff"] {
+        let a = welded_unit(&face, &rig, unit);
+        let b = welded_unit(&ref_face, &reference, unit);
+        let ma = TriMesh::new(rig.rest.iter().zip(&a).map(|(p, o)| *p + *o).collect(), rig.triangles.clone());
+        let mb = TriMesh::new(
+            reference.rest.iter().zip(&b).map(|(p, o)| *p + *o).collect(),
+            reference.triangles.clone(),
+        );
+        let h = hausdorff(&ma, &mb).expect("hausdorff");
+        unit_rms_max_mm = unit_rms_max_mm.max(h.rms * 1e3);
+    }
+
+    // A pose with handles all over the face.
+    let offsets: Vec<(&str, DVec3)> = vec![
+        ("upperLip.L.corner", DVec3::new(0.004, 0.004, 0.0)),
+        ("upperLip.R.corner", DVec3::new(-0.004, 0.004, 0.0)),
+        ("brow.L.middle", DVec3::new(0.0, 0.005, 0.0)),
+        ("lowerLip.L.inner", DVec3::new(0.0, -0.004, 0.0)),
+        ("chin.center", DVec3::new(0.0, -0.004, 0.002)),
+        ("middleCheek.R.upper", DVec3::new(0.0, 0.003, 0.002)),
+    ];
+    let pose = Pose { offsets: offsets.iter().map(|(k, v)| (k.to_string(), *v)).collect() };
+    for k in pose.offsets.keys() {
+        assert!(reference.handle_index(k).is_some(), "{k}");
+    }
+    let pa = TriMesh::new(rig.deform(&pose).expect("pose"), rig.triangles.clone());
+    let pb = TriMesh::new(reference.deform(&pose).expect("pose"), reference.triangles.clone());
+    let h = hausdorff(&pa, &pb).expect("hausdorff");
+    let f = Figures {
+        handle_max_mm,
+        handle_median_mm,
+        jaccard_min,
+        unit_rms_max_mm,
+        pose_rms_mm: h.rms * 1e3,
+        pose_max_mm: h.max * 1e3,
+    };
+    eprintln!(
+        "{name}: {} vertices; handles max {:.2} mm median {:.2} mm; pad Jaccard min {:.3}; units RMS ≤ {:.3} mm; pose RMS {:.3} mm max {:.3} mm",
+        mesh.positions.len(),
+        f.handle_max_mm,
+        f.handle_median_mm,
+        f.jaccard_min,
+        f.unit_rms_max_mm,
+        f.pose_rms_mm,
+        f.pose_max_mm
+    );
+    f
+}
+
+fn default_surface() -> TriMesh {
+    let (_, r) = hm08();
+    TriMesh::new(r.rest, r.triangles)
+}
+
+#[test]
+fn a_subdivided_default_face_rigs_like_the_hm08_rig() {
+    let f = rig_and_compare("subdivided", &subdivide(&default_surface()));
+    assert!(f.handle_max_mm < 1e-3, "subdivision keeps the handle vertices");
+    assert!(f.jaccard_min >= 0.85);
+    assert!(f.unit_rms_max_mm <= 0.3);
+    assert!(f.pose_rms_mm <= 0.5);
+}
+
+#[test]
+fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
+    let m = default_surface();
+    let n = m.positions.len();
+    let f = rig_and_compare("remeshed", &remesh(&m, n).expect("remesh"));
+    // A handle lands on the nearest vertex of the head (nothing is resampled): on this
+    // remesh, whose quadric decimation thins the dense eyelids and the temple, that is
+    // up to 6.5 mm off (docs/transfer.md, limits); small pads lose area at their edges.
+    assert!(f.handle_max_mm <= 7.0 && f.handle_median_mm <= 2.0);
+    assert!(f.jaccard_min >= 0.7);
+    assert!(f.unit_rms_max_mm <= 0.3);
+    assert!(f.pose_rms_mm <= 0.5);
+}
+
+#[test]
+fn a_decimated_default_face_rigs() {
+    let f = rig_and_compare("decimated", &decimate(&default_surface(), 2000));
+    assert!(f.handle_max_mm <= 7.0 && f.handle_median_mm <= 1.0);
+    assert!(f.jaccard_min >= 0.75);
+    assert!(f.unit_rms_max_mm <= 0.3);
+    assert!(f.pose_rms_mm <= 0.5);
+}
+
+#[test]
+fn a_mesh_that_is_not_the_face_is_refused_with_exit_2() {
+    let dir = scratch("sphere");
+    let input = dir.join("ball.glb");
+    write_glb(&input, &fatpad_core::shapes::icosphere(3, 0.1));
+    let output = dir.join("rig.glb");
+    let o = fatpad(&["rig", &input.display().to_string(), "-o", &output.display().to_string()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(!output.exists(), "no rig written");
+}
