@@ -697,6 +697,52 @@ pub fn smoothed_normals(mesh: &TriMesh, radius: f64) -> Vec<DVec3> {
         .collect()
 }
 
+/// [`smoothed_normals`] at the vertices `at` only (in that order), bit for bit the
+/// same values: neighbours are summed in the order the grid of the full version visits
+/// them. What the bake needs (handle normals) without the cost of every vertex on a
+/// dense head.
+pub fn smoothed_normals_at(mesh: &TriMesh, radius: f64, at: &[u32]) -> Vec<DVec3> {
+    let count = mesh.positions.len();
+    let mut weighted = vec![DVec3::ZERO; count];
+    for t in &mesh.triangles {
+        if t.iter().any(|&i| i as usize >= count) {
+            continue;
+        }
+        let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+        let n = (b - a).cross(c - a);
+        for &i in t {
+            weighted[i as usize] += n;
+        }
+    }
+    let plain = !(radius > 0.0 && radius.is_finite());
+    let cell = |p: DVec3| (p / radius).floor().as_i64vec3().to_array();
+    let r2 = radius * radius;
+    at.iter()
+        .map(|&v| {
+            let Some(&p) = mesh.positions.get(v as usize) else { return DVec3::ZERO };
+            if plain {
+                return weighted[v as usize].normalize_or_zero();
+            }
+            if !p.is_finite() {
+                return DVec3::ZERO;
+            }
+            let c = cell(p);
+            let mut near: Vec<([i64; 3], u32)> = mesh
+                .positions
+                .iter()
+                .enumerate()
+                .filter(|(_, q)| q.is_finite() && q.distance_squared(p) <= r2)
+                .map(|(j, q)| {
+                    let d = cell(*q);
+                    ([d[0] - c[0], d[1] - c[1], d[2] - c[2]], j as u32)
+                })
+                .collect();
+            near.sort_unstable();
+            near.iter().fold(DVec3::ZERO, |s, &(_, j)| s + weighted[j as usize]).normalize_or_zero()
+        })
+        .collect()
+}
+
 // ---------------------------------------------------------------------------
 // Construction steps
 
@@ -1312,6 +1358,22 @@ fn min_angle([a, b, c]: [DVec3; 3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn smoothed_normals_at_some_vertices_are_the_full_ones_bit_for_bit() {
+        let mesh = crate::shapes::icosphere(3, 0.1);
+        for radius in [0.0, 0.015, 0.05] {
+            let all = smoothed_normals(&mesh, radius);
+            let at: Vec<u32> = (0..mesh.positions.len() as u32).step_by(7).collect();
+            let some = smoothed_normals_at(&mesh, radius, &at);
+            for (k, &v) in at.iter().enumerate() {
+                assert_eq!(
+                    some[k].to_array().map(f64::to_bits),
+                    all[v as usize].to_array().map(f64::to_bits)
+                );
+            }
+        }
+    }
     use crate::rng::SplitMix64;
     use crate::shapes;
 

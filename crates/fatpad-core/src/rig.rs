@@ -22,7 +22,8 @@ use glam::{DMat3, DVec3};
 
 use crate::attenuation::{attenuation_on, movable_ramp, AttenuationError, Falloff, PadRegion, PadSurface};
 use crate::cage::{
-    build_cage, smoothed_normals, BuiltCage, CageError, CageHandle, CageParams, CageRegion, OffsetRule,
+    build_cage, smoothed_normals, smoothed_normals_at, BuiltCage, CageError, CageHandle, CageParams,
+    CageRegion, OffsetRule,
 };
 use crate::green::{Cage, CoordinateTable, DeformedCage, GreenError};
 use crate::mesh::{MeshError, Topology, TriMesh};
@@ -234,7 +235,13 @@ pub fn bake(
 ) -> Result<Rig, RigError> {
     face.validate()?;
     let n = face.positions.len();
-    let normals = smoothed_normals(face, params.normal_radius);
+    // Smoothed normals are needed at the handles only (cages and cutting planes).
+    let mut at: Vec<u32> =
+        spec.iter().flat_map(|p| p.handles.iter().map(|h| h.vertex)).filter(|&v| (v as usize) < n).collect();
+    at.sort_unstable();
+    at.dedup();
+    let normals: HashMap<u32, DVec3> =
+        at.iter().copied().zip(smoothed_normals_at(face, params.normal_radius, &at)).collect();
 
     // Handles, in template order, with their pads.
     let mut handles: Vec<Handle> = Vec::new();
@@ -287,7 +294,7 @@ pub fn bake(
             .map(|&h| {
                 let v = handles[h].vertex as usize;
                 let rule = offset_rule(&spec[handles[h].pad as usize].name);
-                CageHandle::new(handles[h].name.clone(), face.positions[v], normals[v], rule)
+                CageHandle::new(handles[h].name.clone(), face.positions[v], normals[&(v as u32)], rule)
             })
             .collect();
         let name = if ci == 0 { "upper" } else { "lower" };
@@ -319,7 +326,7 @@ pub fn bake(
             ));
         }
         let (surface, region) = &surfaces[&h.pad];
-        let map = attenuation_on(surface, region, h.vertex, normals[h.vertex as usize])
+        let map = attenuation_on(surface, region, h.vertex, normals[&h.vertex])
             .map_err(|source| RigError::Attenuation { pad: p.name.clone(), source })?;
         let kept: Vec<(u32, f64)> =
             map.vertices.iter().copied().zip(map.weights).filter(|&(_, w)| w > 0.0).collect();

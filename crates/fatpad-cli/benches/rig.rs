@@ -1,0 +1,100 @@
+//! `fatpad rig` benchmarks (a `--bench` harness that prints figures): the default face
+//! in three topologies (its own 3.3k vertices, a 20k remesh, a 52k subdivision), each
+//! rigged by the whole command (I/O included), beside `fatpad bake` of the default face
+//! in the same run; then per rig the file size and one deform with every handle moved
+//! (what a drag costs natively), medians over repeats. Read ratios: the machine is shared.
+//!
+//! `cargo bench -p fatpad-cli --bench rig`
+
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
+use fatpad_core::remesh::{remesh, subdivide};
+use fatpad_core::rig::Pose;
+use fatpad_core::{DVec3, TriMesh};
+
+fn median(mut t: Vec<f64>) -> f64 {
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+fn timed_ms(repeat: usize, mut f: impl FnMut()) -> f64 {
+    median(
+        (0..repeat)
+            .map(|_| {
+                let start = Instant::now();
+                f();
+                start.elapsed().as_secs_f64() * 1e3
+            })
+            .collect(),
+    )
+}
+
+fn run(args: &[&str]) {
+    let o = Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn main() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = std::env::temp_dir().join(format!("fatpad-bench-rig-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let face = root.join("public/face.glb");
+    let bytes = std::fs::read(&face).expect("public/face.glb");
+    let imported =
+        fatpad_gltf::read_gltf(&bytes, &fatpad_gltf::no_external, Default::default()).expect("face");
+    let surface = imported.welded.mesh.clone();
+    let repeat: usize = std::env::var("FATPAD_BENCH_REPEAT").ok().and_then(|r| r.parse().ok()).unwrap_or(3);
+
+    let out = dir.join("baked.glb");
+    let (f, o) = (face.display().to_string(), out.display().to_string());
+    let bake_ms = timed_ms(repeat, || run(&["bake", &f, "-o", &o]));
+    println!("baseline: fatpad bake public/face.glb: median {bake_ms:.0} ms");
+
+    let heads: Vec<(&str, TriMesh)> = vec![
+        ("3k (default face itself)", surface.clone()),
+        ("20k (remeshed)", remesh(&subdivide(&surface), 20_000).expect("remesh")),
+        ("50k (subdivided twice)", subdivide(&subdivide(&surface))),
+    ];
+    for (name, mesh) in &heads {
+        let input = dir.join("head.glb");
+        let glb = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh {
+            positions: mesh.positions.clone(),
+            triangles: mesh.triangles.clone(),
+            normals: Some(mesh.vertex_normals()),
+            ..Default::default()
+        })
+        .expect("glb");
+        std::fs::write(&input, glb).expect("write");
+        let rig_path = dir.join("rig.glb");
+        let (i, r) = (input.display().to_string(), rig_path.display().to_string());
+        let rig_ms = timed_ms(repeat, || run(&["rig", &i, "-o", &r]));
+        let file = std::fs::read(&rig_path).expect("rig file");
+        let (_, rig) = fatpad_gltf::rig::read_rig_glb(&file).expect("rig reads");
+        let pad_vertices: usize = rig.pads.iter().map(|p| p.vertices.len()).sum();
+        let pairs: usize = rig.coordinates.iter().map(|c| c.vertices.len()).sum();
+        let all = Pose {
+            offsets: rig
+                .handles
+                .iter()
+                .enumerate()
+                .map(|(k, h)| (h.name.clone(), DVec3::new(0.0005 * (k % 5) as f64, 0.003, 0.001)))
+                .collect(),
+        };
+        let deform_ms = timed_ms(21, || {
+            std::hint::black_box(rig.deform(&all).expect("pose"));
+        });
+        println!(
+            "{name}: {} vertices, {} triangles; fatpad rig median {rig_ms:.0} ms ({:.1}× bake); \
+             rig file {:.2} MB; {pad_vertices} pad vertices, {pairs} vertex-handle pairs; \
+             deform, all {} handles moved: median {deform_ms:.2} ms",
+            mesh.positions.len(),
+            mesh.triangles.len(),
+            rig_ms / bake_ms,
+            file.len() as f64 / 1e6,
+            rig.handles.len()
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
