@@ -15,10 +15,12 @@ pub mod geodesic;
 pub mod green;
 pub mod hausdorff;
 pub mod mesh;
+pub mod register;
 pub mod remesh;
 pub mod rig;
 pub mod rng;
 pub mod shapes;
+pub mod subdivide;
 pub mod transfer;
 
 pub use glam::DVec3;
