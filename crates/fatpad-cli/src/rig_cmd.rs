@@ -12,13 +12,12 @@
 //! back ([`fatpad_core::transfer::map_rig`]): rest positions are the file's own, bit for
 //! bit; cages, Green coordinates and units are moved by the similarity.
 
-use std::collections::HashSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use fatpad_core::hausdorff::TriangleBvh;
+use fatpad_core::register::{register, vertices_near_boundary, Landmark, RegisterParams};
 use fatpad_core::rig::{bake, BakeParams, PadSpec};
 use fatpad_core::transfer::{map_rig, transfer, Similarity, TemplateFace, Transfer, TransferParams};
 use fatpad_core::{DVec3, TriMesh};
@@ -114,36 +113,52 @@ pub struct Fit {
     pub landmarks: Vec<(String, DVec3)>,
 }
 
-/// Registers the template onto the head. Until the non-rigid registration lands this
-/// is the identity: the head must lie on the template's surface in its frame (a
-/// remeshed default face); anything else is refused, never rigged wrong.
+/// The template's landmarks (`public/templates/hm08/landmarks.json`, docs/landmarks.md).
+pub const LANDMARKS_JSON: &str = include_str!("../../../public/templates/hm08/landmarks.json");
+
+/// The template's landmarks as (name, welded vertex of the default face).
+pub fn template_landmarks() -> Result<Vec<(String, u32)>> {
+    let doc: Value = serde_json::from_str(LANDMARKS_JSON).context("built-in landmarks.json")?;
+    doc["landmarks"]
+        .as_array()
+        .context("built-in landmarks.json: no landmarks")?
+        .iter()
+        .map(|l| {
+            let name = l["name"].as_str().context("landmark without a name")?;
+            let v = l["vertex"].as_u64().and_then(|v| u32::try_from(v).ok()).context("landmark without a vertex")?;
+            Ok((name.to_string(), v))
+        })
+        .collect()
+}
+
+/// Registers the template onto the head (`fatpad_core::register`: the head's frame,
+/// then non-rigid ICP), from the user's landmarks if given. Free template vertices:
+/// one ring round every opening and the neck cut.
 pub fn register_head(
     template: &TemplateRig,
     head: &TriMesh,
     landmarks: Option<&[(String, DVec3)]>,
+    bar: &Progress,
 ) -> Result<Fit> {
-    if landmarks.is_some() {
-        bail!("--landmarks needs the automatic registration, which this build does not have yet");
-    }
-    let bvh = TriangleBvh::new(head).context("the head mesh")?;
-    let face: HashSet<u32> = template.pads.iter().flat_map(|p| p.vertices.iter().copied()).collect();
-    let d: Vec<f64> =
-        face.iter().map(|&v| bvh.closest_point(template.mesh().positions[v as usize]).distance).collect();
-    let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
-    let max = d.iter().copied().fold(0.0, f64::max);
-    if !(rms <= 0.002) {
-        bail!(
-            "the mesh is not the template's face in its frame (face vertices {:.1} mm RMS off the surface): \
-             this build rigs remeshed default faces only (+Y up, +Z front, metres)",
-            rms * 1e3
-        );
-    }
+    let names = template_landmarks()?;
+    let free = vertices_near_boundary(template.mesh(), 1);
+    let given: Option<Vec<Landmark>> =
+        landmarks.map(|l| l.iter().map(|(name, position)| Landmark { name: name.clone(), position: *position }).collect());
+    let r = register(
+        template.mesh(),
+        &names,
+        &free,
+        head,
+        given.as_deref(),
+        &RegisterParams::default(),
+        &mut |stage, f| bar.stage(stage.label(), (f.clamp(0.0, 1.0) * 100.0) as usize, 100),
+    )?;
     Ok(Fit {
-        deformed: template.mesh().positions.clone(),
-        to_template: Similarity::IDENTITY,
-        residual_rms_m: rms,
-        residual_max_m: max,
-        landmarks: Vec::new(),
+        deformed: r.deformed,
+        to_template: r.frame.to_template,
+        residual_rms_m: r.residual_rms_m,
+        residual_max_m: r.residual_max_m,
+        landmarks: r.landmarks.into_iter().map(|l| (l.name, l.position)).collect(),
     })
 }
 
@@ -246,7 +261,7 @@ pub fn rig_head(
 ) -> Result<RigResult> {
     let user = &head.welded.mesh;
     bar.stage("register", 0, 1);
-    let fit = register_head(template, user, landmarks)?;
+    let fit = register_head(template, user, landmarks, bar)?;
     bar.stage("transfer", 0, 1);
     let to_t = fit.to_template;
     let user_t =

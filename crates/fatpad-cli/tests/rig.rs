@@ -11,7 +11,9 @@ use std::process::{Command, Output};
 use fatpad_core::hausdorff::hausdorff;
 use fatpad_core::remesh::{decimate, remesh, subdivide};
 use fatpad_core::rig::{Pose, Rig};
+use fatpad_core::register::Similarity;
 use fatpad_core::transfer::pad_area_jaccard;
+use glam::{DMat3, DQuat};
 use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::rig::RiggedFace;
 
@@ -80,11 +82,21 @@ struct Figures {
     pose_max_mm: f64,
 }
 
-/// Rigs `mesh` (the default face's surface in another topology) and compares with HM08.
-fn rig_and_compare(name: &str, mesh: &TriMesh) -> Figures {
+/// Template frame → a Z-up, −Y-facing frame in `scale` units per metre, tilted and moved.
+fn z_up(scale: f64) -> Similarity {
+    let axes = DMat3::from_cols(DVec3::X, DVec3::Z, -DVec3::Y);
+    let tilt = DMat3::from_quat(DQuat::from_euler(glam::EulerRot::XYZ, 0.05, -0.08, 0.03));
+    Similarity { scale, rotation: tilt * axes, translation: DVec3::new(0.2, -0.9, 1.1) * scale }
+}
+
+/// Rigs `mesh` (the default face's surface in another topology) moved into the file
+/// frame `truth`, and compares with HM08 in the template's frame.
+fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     let dir = scratch(name);
     let input = dir.join("head.glb");
-    write_glb(&input, mesh);
+    let moved = TriMesh::new(mesh.positions.iter().map(|&p| truth.apply(p)).collect(), mesh.triangles.clone());
+    write_glb(&input, &moved);
+    let back = truth.inverse();
     let output = dir.join("rig.glb");
     let report: serde_json::Value = serde_json::from_str(
         ok(&fatpad(&["rig", &input.display().to_string(), "-o", &output.display().to_string(), "--json"]))
@@ -116,14 +128,17 @@ fn rig_and_compare(name: &str, mesh: &TriMesh) -> Figures {
     let (ref_face, reference) = hm08();
     let (face, rig) = read_rig(&output);
     assert_eq!(rig.rest.len(), mesh.positions.len(), "the head's own vertices");
+    assert_eq!(rig.rest, moved.positions, "the file's frame, bit for bit");
+    // Everything compared in the template's frame.
+    let rest: Vec<DVec3> = rig.rest.iter().map(|&p| back.apply(p)).collect();
     let ref_mesh = TriMesh::new(reference.rest.clone(), reference.triangles.clone());
-    let own = TriMesh::new(rig.rest.clone(), rig.triangles.clone());
+    let own = TriMesh::new(rest.clone(), rig.triangles.clone());
 
     // Handles.
     let mut d = Vec::new();
     for h in &reference.handles {
         let i = rig.handle_index(&h.name).expect("every handle");
-        d.push((rig.rest[rig.handles[i].vertex as usize] - reference.rest[h.vertex as usize]).length() * 1e3);
+        d.push((rest[rig.handles[i].vertex as usize] - reference.rest[h.vertex as usize]).length() * 1e3);
         if d[d.len() - 1] > 3.0 {
             eprintln!("{name}: handle {} {:.2} mm", h.name, d[d.len() - 1]);
         }
@@ -150,9 +165,9 @@ fn rig_and_compare(name: &str, mesh: &TriMesh) -> Figures {
     // Units: the transferred expressions against the originals, as surfaces.
     let mut unit_rms_max_mm: f64 = 0.0;
     for unit in ["jawOpen", "mouthSmileLeft", "browInnerUp", "eyeBlinkLeft", "cheekPuff"] {
-        let a = welded_unit(&face, &rig, unit);
+        let a: Vec<DVec3> = welded_unit(&face, &rig, unit).iter().map(|&o| back.apply_vector(o)).collect();
         let b = welded_unit(&ref_face, &reference, unit);
-        let ma = TriMesh::new(rig.rest.iter().zip(&a).map(|(p, o)| *p + *o).collect(), rig.triangles.clone());
+        let ma = TriMesh::new(rest.iter().zip(&a).map(|(p, o)| *p + *o).collect(), rig.triangles.clone());
         let mb = TriMesh::new(
             reference.rest.iter().zip(&b).map(|(p, o)| *p + *o).collect(),
             reference.triangles.clone(),
@@ -174,7 +189,9 @@ fn rig_and_compare(name: &str, mesh: &TriMesh) -> Figures {
     for k in pose.offsets.keys() {
         assert!(reference.handle_index(k).is_some(), "{k}");
     }
-    let pa = TriMesh::new(rig.deform(&pose).expect("pose"), rig.triangles.clone());
+    let file_pose = Pose { offsets: pose.offsets.iter().map(|(k, v)| (k.clone(), truth.apply_vector(*v))).collect() };
+    let posed: Vec<DVec3> = rig.deform(&file_pose).expect("pose").iter().map(|&p| back.apply(p)).collect();
+    let pa = TriMesh::new(posed, rig.triangles.clone());
     let pb = TriMesh::new(reference.deform(&pose).expect("pose"), reference.triangles.clone());
     let h = hausdorff(&pa, &pb).expect("hausdorff");
     let f = Figures {
@@ -205,7 +222,7 @@ fn default_surface() -> TriMesh {
 
 #[test]
 fn a_subdivided_default_face_rigs_like_the_hm08_rig() {
-    let f = rig_and_compare("subdivided", &subdivide(&default_surface()));
+    let f = rig_and_compare("subdivided", &subdivide(&default_surface()), &z_up(100.0));
     assert!(f.handle_max_mm < 1e-3, "subdivision keeps the handle vertices");
     assert!(f.jaccard_min >= 0.85);
     assert!(f.unit_rms_max_mm <= 0.3);
@@ -216,7 +233,7 @@ fn a_subdivided_default_face_rigs_like_the_hm08_rig() {
 fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
     let m = default_surface();
     let n = m.positions.len();
-    let f = rig_and_compare("remeshed", &remesh(&m, n).expect("remesh"));
+    let f = rig_and_compare("remeshed", &remesh(&m, n).expect("remesh"), &z_up(1000.0));
     // A handle lands on the nearest vertex of the head (nothing is resampled): on this
     // remesh, whose quadric decimation thins the dense eyelids and the temple, that is
     // up to 6.5 mm off (docs/transfer.md, limits); small pads lose area at their edges.
@@ -228,7 +245,7 @@ fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
 
 #[test]
 fn a_decimated_default_face_rigs() {
-    let f = rig_and_compare("decimated", &decimate(&default_surface(), 2000));
+    let f = rig_and_compare("decimated", &decimate(&default_surface(), 2000), &Similarity::IDENTITY);
     assert!(f.handle_max_mm <= 7.0 && f.handle_median_mm <= 1.0);
     assert!(f.jaccard_min >= 0.75);
     assert!(f.unit_rms_max_mm <= 0.3);

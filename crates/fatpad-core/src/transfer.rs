@@ -648,53 +648,13 @@ fn nearest_on_closed_polyline(p: DVec3, line: &[DVec3]) -> (usize, f64) {
     (best.0, best.1)
 }
 
-/// A similarity `x ↦ scale · rotation · x + translation` (rotation proper, scale > 0).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Similarity {
-    /// Uniform scale.
-    pub scale: f64,
-    /// Rotation (orthonormal, determinant +1).
-    pub rotation: DMat3,
-    /// Translation.
-    pub translation: DVec3,
-}
+pub use crate::register::Similarity;
 
-impl Default for Similarity {
-    fn default() -> Self {
-        Self::IDENTITY
-    }
-}
-
-impl Similarity {
-    /// The identity.
-    pub const IDENTITY: Self = Self { scale: 1.0, rotation: DMat3::IDENTITY, translation: DVec3::ZERO };
-
-    /// Applies it to a point.
-    pub fn apply(&self, p: DVec3) -> DVec3 {
-        self.rotation * p * self.scale + self.translation
-    }
-
-    /// Applies its linear part to an offset.
-    pub fn apply_vector(&self, v: DVec3) -> DVec3 {
-        self.rotation * v * self.scale
-    }
-
-    /// The inverse map.
-    pub fn inverse(&self) -> Self {
-        let r = self.rotation.transpose();
-        Self { scale: 1.0 / self.scale, rotation: r, translation: -(r * self.translation) / self.scale }
-    }
-
-    /// Whether it is usable: finite, positive scale, proper rotation.
-    pub fn is_valid(&self) -> bool {
-        let r = self.rotation;
-        self.scale.is_finite()
-            && self.scale > 0.0
-            && self.translation.is_finite()
-            && r.is_finite()
-            && (r * r.transpose() - DMat3::IDENTITY).to_cols_array().iter().all(|x| x.abs() < 1e-9)
-            && (r.determinant() - 1.0).abs() < 1e-9
-    }
+fn proper_similarity(s: &Similarity) -> bool {
+    let r = s.rotation;
+    s.is_valid()
+        && (r * r.transpose() - DMat3::IDENTITY).to_cols_array().iter().all(|x| x.abs() < 1e-9)
+        && (r.determinant() - 1.0).abs() < 1e-9
 }
 
 /// A rig baked in one frame moved into another: `frame` maps the frame it was baked
@@ -710,7 +670,7 @@ pub fn map_rig(rig: Rig, frame: &Similarity, rest: Vec<DVec3>) -> Result<Rig, Ri
             rig.rest.len()
         )));
     }
-    if !frame.is_valid() {
+    if !proper_similarity(frame) {
         return Err(RigError::Spec("the frame is not a proper similarity".into()));
     }
     let cages = rig
@@ -909,7 +869,7 @@ mod tests {
             rotation: DMat3::from_rotation_x(-std::f64::consts::FRAC_PI_2), // Z up
             translation: DVec3::new(3.0, -2.0, 150.0),
         };
-        assert!(frame.is_valid());
+        assert!(proper_similarity(&frame));
         let back = frame.inverse();
         let p = DVec3::new(0.01, 0.02, -0.03);
         assert!((back.apply(frame.apply(p)) - p).length() < 1e-15);
