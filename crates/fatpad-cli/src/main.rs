@@ -483,7 +483,10 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let (_, rig) = fatpad_gltf::rig::read_rig_glb(&bytes)
         .with_context(|| format!("cannot read the rig of {}", path.display()))?;
-    let skin = TriMesh::new(rig.rest.clone(), rig.triangles.clone());
+    // Cages are checked in the template's frame (front = +Z): a rig made by `fatpad rig`
+    // in another frame is mapped there first.
+    let to_template = rig_cmd::stored_frame(m.extras.as_ref()).unwrap_or_default();
+    let skin = TriMesh::new(rig.rest.iter().map(|&p| to_template.apply(p)).collect(), rig.triangles.clone());
     let mut cages = Vec::new();
     let mut lines = vec![format!("rig         {} pads, {} handles", rig.pads.len(), rig.handles.len())];
     for (ci, rc) in rig.cages.iter().enumerate() {
@@ -495,7 +498,7 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
             } else {
                 fatpad_core::cage::CageRegion::Lower
             },
-            vertices: rc.cage.vertices().to_vec(),
+            vertices: rc.cage.vertices().iter().map(|&p| to_template.apply(p)).collect(),
             triangles: rc.cage.triangles().to_vec(),
             fixed: rc.fixed.clone(),
             handle_vertex: members.iter().map(|h| h.cage_vertex).collect(),
@@ -505,7 +508,7 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
             .map(|h| {
                 fatpad_core::cage::CageHandle::new(
                     h.name.clone(),
-                    rig.rest[h.vertex as usize],
+                    skin.positions[h.vertex as usize],
                     DVec3::Z,
                     fatpad_core::cage::OffsetRule::Normal,
                 )

@@ -125,7 +125,10 @@ pub fn template_landmarks() -> Result<Vec<(String, u32)>> {
         .iter()
         .map(|l| {
             let name = l["name"].as_str().context("landmark without a name")?;
-            let v = l["vertex"].as_u64().and_then(|v| u32::try_from(v).ok()).context("landmark without a vertex")?;
+            let v = l["vertex"]
+                .as_u64()
+                .and_then(|v| u32::try_from(v).ok())
+                .context("landmark without a vertex")?;
             Ok((name.to_string(), v))
         })
         .collect()
@@ -142,8 +145,9 @@ pub fn register_head(
 ) -> Result<Fit> {
     let names = template_landmarks()?;
     let free = vertices_near_boundary(template.mesh(), 1);
-    let given: Option<Vec<Landmark>> =
-        landmarks.map(|l| l.iter().map(|(name, position)| Landmark { name: name.clone(), position: *position }).collect());
+    let given: Option<Vec<Landmark>> = landmarks.map(|l| {
+        l.iter().map(|(name, position)| Landmark { name: name.clone(), position: *position }).collect()
+    });
     let r = register(
         template.mesh(),
         &names,
@@ -447,6 +451,21 @@ fn with_transfer_extras(glb: &[u8], report: &Value) -> Result<Vec<u8>> {
         }),
     );
     Ok(fatpad_gltf::assemble_glb(&serde_json::to_vec(&doc)?, bin)?)
+}
+
+/// The similarity from a rig's file frame to the template's frame, as `fatpad rig`
+/// stores it (`mesh.extras.fatpadTransfer.frame.to_template`); `None` for other rigs.
+pub fn stored_frame(extras: Option<&Value>) -> Option<Similarity> {
+    let f = extras?.pointer("/fatpadTransfer/frame/to_template")?;
+    let nums = |v: &Value| -> Option<Vec<f64>> { v.as_array()?.iter().map(Value::as_f64).collect() };
+    let r = nums(&f["rotation"]).filter(|r| r.len() == 9)?;
+    let t = nums(&f["translation"]).filter(|t| t.len() == 3)?;
+    let s = Similarity {
+        scale: f["scale"].as_f64()?,
+        rotation: fatpad_core::transfer::DMat3::from_cols_slice(&r),
+        translation: DVec3::new(t[0], t[1], t[2]),
+    };
+    s.is_valid().then_some(s)
 }
 
 /// The JSON and BIN chunks of a glb the project wrote.

@@ -9,13 +9,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use fatpad_core::hausdorff::hausdorff;
+use fatpad_core::register::Similarity;
 use fatpad_core::remesh::{decimate, remesh, subdivide};
 use fatpad_core::rig::{Pose, Rig};
-use fatpad_core::register::Similarity;
 use fatpad_core::transfer::pad_area_jaccard;
-use glam::{DMat3, DQuat};
 use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::rig::RiggedFace;
+use glam::{DMat3, DQuat};
 
 fn fatpad(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
@@ -94,7 +94,8 @@ fn z_up(scale: f64) -> Similarity {
 fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     let dir = scratch(name);
     let input = dir.join("head.glb");
-    let moved = TriMesh::new(mesh.positions.iter().map(|&p| truth.apply(p)).collect(), mesh.triangles.clone());
+    let moved =
+        TriMesh::new(mesh.positions.iter().map(|&p| truth.apply(p)).collect(), mesh.triangles.clone());
     write_glb(&input, &moved);
     let back = truth.inverse();
     let output = dir.join("rig.glb");
@@ -128,7 +129,8 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     let (ref_face, reference) = hm08();
     let (face, rig) = read_rig(&output);
     assert_eq!(rig.rest.len(), mesh.positions.len(), "the head's own vertices");
-    assert_eq!(rig.rest, moved.positions, "the file's frame, bit for bit");
+    let file = fatpad_gltf::load_mesh(&input).expect("the head file");
+    assert!(rig.rest == file.welded.mesh.positions, "the file's own positions, bit for bit");
     // Everything compared in the template's frame.
     let rest: Vec<DVec3> = rig.rest.iter().map(|&p| back.apply(p)).collect();
     let ref_mesh = TriMesh::new(reference.rest.clone(), reference.triangles.clone());
@@ -189,7 +191,8 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     for k in pose.offsets.keys() {
         assert!(reference.handle_index(k).is_some(), "{k}");
     }
-    let file_pose = Pose { offsets: pose.offsets.iter().map(|(k, v)| (k.clone(), truth.apply_vector(*v))).collect() };
+    let file_pose =
+        Pose { offsets: pose.offsets.iter().map(|(k, v)| (k.clone(), truth.apply_vector(*v))).collect() };
     let posed: Vec<DVec3> = rig.deform(&file_pose).expect("pose").iter().map(|&p| back.apply(p)).collect();
     let pa = TriMesh::new(posed, rig.triangles.clone());
     let pb = TriMesh::new(reference.deform(&pose).expect("pose"), reference.triangles.clone());

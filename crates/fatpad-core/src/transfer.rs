@@ -30,7 +30,8 @@
 
 use std::collections::{HashMap, HashSet};
 
-use glam::{DMat3, DVec3};
+pub use glam::DMat3;
+use glam::DVec3;
 
 use crate::attenuation::PadSurface;
 use crate::green::Cage;
