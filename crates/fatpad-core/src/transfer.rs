@@ -742,7 +742,9 @@ mod tests {
 
     /// The dome with a slot cut between the lower pads' movable rows and the upper pads
     /// (an opening), and a unit that lifts the lower half.
-    fn dome_with_mouth() -> (TriMesh, Vec<PadSpec>, Vec<(String, Vec<DVec3>)>) {
+    type Units = Vec<(String, Vec<DVec3>)>;
+
+    fn dome_with_mouth() -> (TriMesh, Vec<PadSpec>, Units) {
         let (face, pads) = dome_fixture(41);
         // Remove the triangles of the grid row strip between rows 19 and 20, columns 8..32.
         let n = 41u32;
