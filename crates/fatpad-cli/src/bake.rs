@@ -13,7 +13,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use fatpad_core::cage::CageRegion;
 use fatpad_core::rig::{bake, BakeParams, BakeStage, HandleSpec, PadSpec, Rig};
-use fatpad_core::TriMesh;
+use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::{ImportedMesh, SourceDocument};
 
 use crate::template::{CageSide, Template};
@@ -24,6 +24,8 @@ pub struct FaceInput {
     pub mesh: ImportedMesh,
     /// For each render (file) vertex, its HM08 base.obj vertex.
     pub base_vertex: Vec<u32>,
+    /// The face's morph targets (the expression units), an offset per render vertex.
+    pub targets: Vec<(String, Vec<DVec3>)>,
     /// The whole source document, which the rig file keeps.
     pub document: SourceDocument,
 }
@@ -40,7 +42,24 @@ pub fn load_face(path: &Path) -> Result<FaceInput> {
     let bytes = fatpad_gltf::read_model_file(path)?;
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let resolve = move |uri: &str| fatpad_gltf::file_resolver(&base, uri);
-    let asset = fatpad_gltf::GltfAsset::parse(&bytes, &resolve)?;
+    face_from(mesh, &bytes, &resolve, path)
+}
+
+/// A face from the bytes of a self-contained `.glb` (the built-in default face);
+/// `label` names it in messages.
+pub fn load_face_bytes(bytes: &[u8], label: &Path) -> Result<FaceInput> {
+    let mesh = fatpad_gltf::read_gltf(bytes, &fatpad_gltf::no_external, fatpad_gltf::MeshSelector::First)
+        .with_context(|| format!("cannot read {}", label.display()))?;
+    face_from(mesh, bytes, &fatpad_gltf::no_external, label)
+}
+
+fn face_from(
+    mesh: ImportedMesh,
+    bytes: &[u8],
+    resolve: &fatpad_gltf::External<'_>,
+    path: &Path,
+) -> Result<FaceInput> {
+    let asset = fatpad_gltf::GltfAsset::parse(bytes, resolve)?;
     let base_vertex = fatpad_gltf::rig::read_base_vertex_map(&asset, &mesh, 0)
         .with_context(|| format!("{}: the base.obj vertex map", path.display()))?
         .with_context(|| {
@@ -49,9 +68,12 @@ pub fn load_face(path: &Path) -> Result<FaceInput> {
                 path.display()
             )
         })?;
+    let targets =
+        fatpad_gltf::rig::read_targets(&asset, 0, mesh.extras.as_ref(), mesh.render.file_vertex.len())
+            .with_context(|| format!("{}: morph targets", path.display()))?;
     let document =
-        SourceDocument::parse(&bytes, &resolve).with_context(|| format!("cannot read {}", path.display()))?;
-    Ok(FaceInput { mesh, base_vertex, document })
+        SourceDocument::parse(bytes, resolve).with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(FaceInput { mesh, base_vertex, targets, document })
 }
 
 /// The template mapped onto the face's welded vertices, as the core's pad specification.
@@ -93,12 +115,12 @@ pub fn bake_face(face: &FaceInput, template: &Template, params: &BakeParams) -> 
 }
 
 /// A terminal progress bar (indicatif), silent when stderr is not a terminal.
-struct Progress {
+pub(crate) struct Progress {
     bar: indicatif::ProgressBar,
 }
 
 impl Progress {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         use std::io::IsTerminal;
         let bar = if std::io::stderr().is_terminal() {
             indicatif::ProgressBar::new(1)
@@ -113,15 +135,25 @@ impl Progress {
         Self { bar }
     }
 
-    fn update(&self, stage: BakeStage, done: usize, total: usize) {
+    pub(crate) fn update(&self, stage: BakeStage, done: usize, total: usize) {
         let msg = match stage {
             BakeStage::Cages => "cages",
             BakeStage::Weights => "weights",
             BakeStage::Coordinates => "coordinates",
         };
+        self.stage(msg, done, total);
+    }
+
+    /// Any named stage, `done` of `total` steps.
+    pub(crate) fn stage(&self, msg: &'static str, done: usize, total: usize) {
         self.bar.set_message(msg);
         self.bar.set_length(total as u64);
         self.bar.set_position(done as u64);
+    }
+
+    /// Removes the bar.
+    pub(crate) fn clear(&self) {
+        self.bar.finish_and_clear();
     }
 
     fn finish(&self) {

@@ -31,6 +31,7 @@ mod library;
 mod output;
 mod study;
 mod report;
+mod rig_cmd;
 mod template;
 
 #[derive(Parser)]
@@ -161,6 +162,8 @@ enum Command {
     /// Replays the paper's user study: a scripted person drags one handle at a time
     /// toward a reference (Fat Pad or plain GC), undoing drags that do not help.
     Study(study::StudyArgs),
+    /// Rigs a head of any topology: fits the template, carries the pads over, bakes.
+    Rig(rig_cmd::RigArgs),
 }
 
 fn main() -> ExitCode {
@@ -214,6 +217,7 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Library(args) => library::run(&args, out),
         Command::Arkit(args) => arkit::run(&args, out),
         Command::Study(args) => study::run(&args, out),
+        Command::Rig(args) => rig_cmd::run(&args, out),
         Command::Convert { input, output, weld } => convert(&input, &output, weld),
         Command::Bake { face, template, output, falloff, cage_offset } => {
             if !(cage_offset.is_finite() && cage_offset > 0.0) {
@@ -573,7 +577,10 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
         }
         Err(e) => return Err(e).with_context(|| format!("cannot read the rig of {}", path.display())),
     };
-    let skin = TriMesh::new(rig.rest.clone(), rig.triangles.clone());
+    // Cages are checked in the template's frame (front = +Z): a rig made by `fatpad rig`
+    // in another frame is mapped there first.
+    let to_template = rig_cmd::stored_frame(m.extras.as_ref()).unwrap_or_default();
+    let skin = TriMesh::new(rig.rest.iter().map(|&p| to_template.apply(p)).collect(), rig.triangles.clone());
     let mut cages = Vec::new();
     let mut lines = vec![format!("rig         {} pads, {} handles", rig.pads.len(), rig.handles.len())];
     for (ci, rc) in rig.cages.iter().enumerate() {
@@ -585,7 +592,7 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
             } else {
                 fatpad_core::cage::CageRegion::Lower
             },
-            vertices: rc.cage.vertices().to_vec(),
+            vertices: rc.cage.vertices().iter().map(|&p| to_template.apply(p)).collect(),
             triangles: rc.cage.triangles().to_vec(),
             fixed: rc.fixed.clone(),
             handle_vertex: members.iter().map(|h| h.cage_vertex).collect(),
@@ -595,7 +602,7 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
             .map(|h| {
                 fatpad_core::cage::CageHandle::new(
                     h.name.clone(),
-                    rig.rest[h.vertex as usize],
+                    skin.positions[h.vertex as usize],
                     DVec3::Z,
                     fatpad_core::cage::OffsetRule::Normal,
                 )
@@ -637,9 +644,24 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
     if !weak.is_empty() {
         lines.push(format!("weak        φ_h < 0.05 (hard to drag directly): {}", weak.join(", ")));
     }
+    let handles: Vec<serde_json::Value> = rig
+        .handles
+        .iter()
+        .map(|h| {
+            serde_json::json!({
+                "name": h.name,
+                "twin": h.twin.and_then(|t| rig.handles.get(t as usize)).map(|t| t.name.clone()),
+                "pad": rig.pads.get(h.pad as usize).map(|p| p.name.clone()),
+                "position": rig.rest[h.vertex as usize].to_array(),
+                "skin_factor": h.skin_factor,
+            })
+        })
+        .collect();
+    let transfer = m.extras.as_ref().and_then(|e| e.get("fatpadTransfer"));
     let json = serde_json::json!({
         "pads": rig.pads.len(),
-        "handles": rig.handles.len(),
+        "handles": handles,
+        "landmarks": transfer.and_then(|t| t.get("landmarks")).cloned().unwrap_or(serde_json::Value::Null),
         "cages": cages,
         "weak_handles": weak,
     });

@@ -17,11 +17,13 @@ pub mod green;
 pub mod hausdorff;
 pub mod mesh;
 pub mod register;
+pub mod remesh;
 pub mod rig;
 pub mod rng;
 pub mod shapes;
 pub mod study;
 pub mod subdivide;
+pub mod transfer;
 
 pub use glam::DVec3;
 pub use mesh::{weld_by_position, MeshError, MeshWarning, Topology, TriMesh, WeldedMesh};

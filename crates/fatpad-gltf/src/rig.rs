@@ -998,7 +998,7 @@ pub fn read_rig_glb(bytes: &[u8]) -> Result<(RiggedFace, Rig), RigFileError> {
 /// Mesh `mesh`'s morph targets, concatenated over its triangle primitives in
 /// the importer's order; names from `mesh.extras.targetNames` (else `target <i>`).
 /// A target without `POSITION` offsets nothing.
-pub(crate) fn read_targets(
+pub fn read_targets(
     asset: &GltfAsset<'_>,
     mesh: usize,
     extras: Option<&Value>,
