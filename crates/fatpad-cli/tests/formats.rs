@@ -49,9 +49,12 @@ fn rig() -> PathBuf {
     repo().join("public/rig.glb")
 }
 
-/// Two poses made as known mixes of units: `fatpad expression`, then `fatpad fit`.
-fn fitted_poses() -> &'static (PathBuf, Vec<(String, Vec<(String, f64)>, PathBuf)>) {
-    static POSES: OnceLock<(PathBuf, Vec<(String, Vec<(String, f64)>, PathBuf)>)> = OnceLock::new();
+/// A pose made as a known mix: its name, the units and weights, the pose file.
+type KnownPose = (String, Vec<(String, f64)>, PathBuf);
+
+/// Poses made as known mixes of units: `fatpad expression`, then `fatpad fit`.
+fn fitted_poses() -> &'static (PathBuf, Vec<KnownPose>) {
+    static POSES: OnceLock<(PathBuf, Vec<KnownPose>)> = OnceLock::new();
     POSES.get_or_init(|| {
         let dir = scratch("poses");
         let mixes = [

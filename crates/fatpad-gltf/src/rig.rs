@@ -670,7 +670,7 @@ fn index_attribute(
             matches!(p.mode, Checked::Valid(Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan))
         })
         .collect();
-    if kept.iter().all(|p| p.attributes.get(&semantic).is_none()) {
+    if kept.iter().all(|p| !p.attributes.contains_key(&semantic)) {
         return Ok(None);
     }
     let mut out = Vec::with_capacity(count);
