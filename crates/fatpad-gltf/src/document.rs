@@ -142,7 +142,11 @@ fn for_each_accessor_ref(doc: &mut Value, f: &mut dyn FnMut(&mut Value)) {
     if let Some(meshes) = doc.get_mut("meshes").and_then(Value::as_array_mut) {
         for mesh in meshes {
             for prim in mesh.get_mut("primitives").and_then(Value::as_array_mut).into_iter().flatten() {
-                if let Some(a) = prim.get_mut("attributes").and_then(Value::as_object_mut) {
+                // Only triangle primitives get new vertex data; lines and points keep theirs.
+                let triangles = is_triangles(prim);
+                if let Some(a) =
+                    prim.get_mut("attributes").and_then(Value::as_object_mut).filter(|_| triangles)
+                {
                     a.values_mut().for_each(&mut *f);
                 }
                 if let Some(i) = prim.get_mut("indices") {
@@ -361,7 +365,11 @@ impl SourceDocument {
                 .map(|t| mesh.pointer(&format!("/weights/{t}")).and_then(Value::as_f64).unwrap_or(0.0))
                 .collect();
             for prim in mesh.get_mut("primitives").and_then(Value::as_array_mut).into_iter().flatten() {
-                if let Some(a) = prim.get_mut("attributes").and_then(Value::as_object_mut) {
+                // Only triangle primitives get new vertex data; lines and points keep theirs.
+                let triangles = is_triangles(prim);
+                if let Some(a) =
+                    prim.get_mut("attributes").and_then(Value::as_object_mut).filter(|_| triangles)
+                {
                     if edit.positions.is_some() {
                         a.remove("POSITION");
                     }
