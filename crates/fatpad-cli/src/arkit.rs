@@ -43,7 +43,7 @@ pub fn run(args: &ArkitArgs, out: &mut impl std::io::Write) -> Result<()> {
     if face.targets.is_empty() {
         bail!("{} has no expression units (morph targets) to mix", args.rig.display());
     }
-    let pose = crate::read_pose(&args.pose)?;
+    let pose = crate::read_pose(&args.pose, rig)?;
     let posed = rig.deform(&pose)?;
     // Welded vertices, each once (seams do not count twice): its first render vertex.
     let mut first = vec![usize::MAX; rig.rest.len()];

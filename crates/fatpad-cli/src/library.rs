@@ -44,7 +44,7 @@ pub fn run(args: &LibraryArgs, out: &mut impl std::io::Write) -> Result<()> {
         if library.get(name).is_some() {
             bail!("two expressions are named {name:?}");
         }
-        let pose = crate::read_pose(std::path::Path::new(path))?;
+        let pose = crate::read_pose(std::path::Path::new(path), &input.rig)?;
         library.poses.push(fatpad_gltf::NamedPose { name: name.to_string(), pose });
     }
     if let Some(path) = &args.save_library {

@@ -418,9 +418,9 @@ fn bake_command(
 
 /// Reads a pose file `{"handles": {"NAME": [dx, dy, dz]}}` (the one parser of
 /// `fatpad_gltf::pose`; exact `f64`s).
-fn read_pose(path: &Path) -> Result<fatpad_core::rig::Pose> {
+fn read_pose(path: &Path, rig: &fatpad_core::rig::Rig) -> Result<fatpad_core::rig::Pose> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    fatpad_gltf::parse_pose(&text, None).with_context(|| format!("in {}", path.display()))
+    fatpad_gltf::parse_pose(&text, Some(rig)).with_context(|| format!("in {}", path.display()))
 }
 
 fn pose_command(
@@ -432,7 +432,7 @@ fn pose_command(
 ) -> Result<()> {
     let input = output::read_rig_input(rig_path)?;
     let rig = &input.rig;
-    let pose = read_pose(pose_path)?;
+    let pose = read_pose(pose_path, rig)?;
     let welded = match mode {
         PoseMode::Fatpad => rig.deform(&pose)?,
         PoseMode::Gc => {
