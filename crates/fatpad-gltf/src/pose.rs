@@ -22,6 +22,16 @@ pub enum PoseFileError {
     /// An offset that is NaN, infinite or `null` (what `JSON.stringify(NaN)` writes).
     #[error("the offset of handle {0} is not a finite number")]
     NotFinite(String),
+    /// An offset beyond the supported coordinate range ([`fatpad_core::mesh::MAX_COORDINATE`]).
+    #[error("the offset {value:e} of handle {name} is beyond ±{limit:e} model units, the supported range")]
+    OutOfRange {
+        /// The handle.
+        name: String,
+        /// The offending component.
+        value: f64,
+        /// The range.
+        limit: f64,
+    },
 }
 
 /// Reads the pose of a JSON object `{"handles": {...}}` (a pose file, or one pose
@@ -50,6 +60,10 @@ pub fn pose_from_value(value: &Value, rig: Option<&Rig>) -> Result<Pose, PoseFil
                 _ => return Err(PoseFileError::Shape(format!("{name}: not an array of three numbers"))),
             }
             .ok_or_else(|| PoseFileError::NotFinite(name.clone()))?;
+        }
+        let limit = fatpad_core::mesh::MAX_COORDINATE;
+        if let Some(&value) = xyz.iter().find(|d| d.abs() > limit) {
+            return Err(PoseFileError::OutOfRange { name: name.clone(), value, limit });
         }
         let offset = DVec3::from_array(xyz);
         if offset != DVec3::ZERO {
