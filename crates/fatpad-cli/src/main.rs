@@ -29,9 +29,9 @@ mod face;
 mod fit;
 mod library;
 mod output;
-mod study;
 mod report;
 mod rig_cmd;
+mod study;
 mod template;
 
 #[derive(Parser)]

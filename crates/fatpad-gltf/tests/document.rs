@@ -53,7 +53,9 @@ fn source() -> (Vec<u8>, Vec<u8>) {
 fn one_mesh_is_edited_and_the_rest_is_kept() {
     let (gltf, bin) = source();
     let resolve = move |uri: &str| {
-        (uri == "quad.bin").then(|| bin.clone()).ok_or(fatpad_gltf::ResourceError::NotAvailable { uri: uri.into() })
+        (uri == "quad.bin")
+            .then(|| bin.clone())
+            .ok_or(fatpad_gltf::ResourceError::NotAvailable { uri: uri.into() })
     };
     let src = SourceDocument::parse(&gltf, &resolve).expect("parses");
     let moved: Vec<DVec3> = [[0.0, 0.0, 0.5], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]]

@@ -56,7 +56,8 @@ impl Embed {
     }
 
     fn upload(&mut self) {
-        self.face.refresh();
+        // The embed deforms with Fat Pad cages only: the plain-GC fallback error cannot arise.
+        let _ = self.face.refresh();
         let positions = self.shape.as_deref().unwrap_or(self.face.positions());
         let _ = self.renderer.update_positions(&self.gpu.queue, positions);
     }
@@ -122,7 +123,7 @@ impl Embed {
         }
         let anchor = self.face.handle_point(handle);
         self.held.retain(|h| h.pointer != e.pointer_id());
-        self.held.push(Held { pointer: e.pointer_id(), handle, anchor });
+        self.held.push(Held { pointer: e.pointer_id(), handle, anchor, touch: e.pointer_type() == "touch" });
         true
     }
 
@@ -209,6 +210,9 @@ impl Embed {
     }
 }
 
+/// A resize observer of the element and the closure it calls.
+type ResizeWatch = (web_sys::ResizeObserver, Closure<dyn FnMut(js_sys::Array)>);
+
 /// The view's state, shared with its listeners and animation-frame callback.
 #[derive(Default)]
 struct Shared {
@@ -216,7 +220,7 @@ struct Shared {
     frame_requested: Cell<bool>,
     raf: RefCell<Option<Closure<dyn FnMut()>>>,
     listeners: RefCell<Vec<Listener>>,
-    resize: RefCell<Option<(web_sys::ResizeObserver, Closure<dyn FnMut(js_sys::Array)>)>>,
+    resize: RefCell<Option<ResizeWatch>>,
 }
 
 impl Shared {

@@ -9,7 +9,7 @@ use fatpad_gltf::library::{NamedPose, PoseLibrary as LibraryFile, RigMatch};
 use fatpad_render::OrbitCamera;
 use wasm_bindgen::prelude::*;
 
-use super::{finish, storage, App, WebHandle, AUTOSAVE_PREFIX};
+use super::{finish, App, WebHandle, AUTOSAVE_PREFIX};
 use crate::face::OpenFace;
 
 /// localStorage key prefix of the autosaved library; the model's URL or file name follows
@@ -66,7 +66,7 @@ pub(crate) fn from_file(text: &str, face: &OpenFace) -> Result<(Library, Option<
 /// library stored in the file (a library `.glb`). An autosave that no longer fits the face is
 /// left alone and the library starts empty.
 pub(crate) fn restore(face: &mut OpenFace, pose_key: &str) {
-    match storage().and_then(|s| s.get_item(&library_key(pose_key)).ok().flatten()) {
+    match crate::storage::read(&library_key(pose_key)) {
         Some(text) => {
             if let Ok((library, _)) = from_file(&text, face) {
                 face.library = library;
@@ -86,9 +86,8 @@ impl App {
     /// Writes the library to localStorage beside the pose.
     fn save_library(&self) {
         let Some(face) = &self.face else { return };
-        if let Some(storage) = storage() {
-            let _ = storage.set_item(&library_key(&self.autosave_key), &to_file(face).to_json());
-        }
+        // A full or refused storage leaves the library on screen intact.
+        let _ = crate::storage::write(&library_key(&self.autosave_key), &to_file(face).to_json());
     }
 
     /// Draws the face posed as `welded` (the rig's vertices) from the front, skin only, into the
