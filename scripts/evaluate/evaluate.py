@@ -11,6 +11,7 @@ target, point to surface, and the time taken).
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 
@@ -399,15 +400,17 @@ def main():
             stats["smooth_half"] += sm <= 0.5 * gc
         print(name, fp, gc, file=sys.stderr)
     units = "\n".join(lines)
-    fp_t = [r["fatpad"]["seconds"] for r in results.values()]
-    gc_t = [r["gc"]["seconds"] for r in results.values()]
+    # The units table's rows only (not the headline expressions), as tests/evaluation/check_doc.py reads them.
+    unit_results = [results[n] for n in unit_names(args.fatpad, args.rig)]
+    fp_t = [r["fatpad"]["seconds"] for r in unit_results]
+    gc_t = [r["gc"]["seconds"] for r in unit_results]
     summary = (
         f"Of the {stats['units']} units, {stats['moving']} move the skin (unposed RMS ≥ {NO_MOTION * 1000:.2f} mm). "
         f"On those, Fat Pad's best fit is at most half of GC's on **{stats['half']}**, better than GC's on "
         f"**{stats['better']}**, and below 1 mm on **{stats['below_1mm']}**; with the smooth fall-off, better "
         f"than GC's on **{stats['smooth_better']}** and at most half on **{stats['smooth_half']}**. "
-        f"Fit time: Fat Pad median {sorted(fp_t)[len(fp_t) // 2]:.3f} s (max {max(fp_t):.3f} s), "
-        f"GC median {sorted(gc_t)[len(gc_t) // 2]:.2f} s (max {max(gc_t):.2f} s)."
+        f"Fit time: Fat Pad median {statistics.median(fp_t):.3f} s (max {max(fp_t):.3f} s), "
+        f"GC median {statistics.median(gc_t):.3f} s (max {max(gc_t):.2f} s)."
     )
     text = open(args.template).read()
     text = text.replace("{HEADLINE}", headline).replace("{UNITS}", units).replace("{SUMMARY}", summary)
