@@ -91,7 +91,9 @@ fn a_pose_moves_only_the_moved_handles_pads() {
 /// docs/evaluation.md's headline row `label`: (Fat Pad RMS, GC RMS) in mm.
 fn documented(label: &str) -> (f64, f64) {
     let doc = std::fs::read_to_string(repo().join("docs/evaluation.md")).expect("docs/evaluation.md");
-    let row = doc.lines().find(|l| l.starts_with(&format!("| {label} |"))).expect("headline row");
+    // The best-fit table (the study's table above it has the same row names).
+    let fits = doc.split("## The four headline expressions").nth(1).expect("the headline section");
+    let row = fits.lines().find(|l| l.starts_with(&format!("| {label} |"))).expect("headline row");
     let cells: Vec<f64> = row.split('|').skip(2).take(3).map(|c| c.trim().parse().expect("number")).collect();
     (cells[1], cells[2])
 }
