@@ -34,7 +34,7 @@ tmp = sys.argv[1]
 fits = {n: json.load(open(f"{tmp}/{n}.fit.json")) for n in ("smile", "surprise", "sadness")}
 inspect = json.load(open(f"{tmp}/inspect.json"))
 handles = sorted(set().union(*(f["pose"]["handles"].keys() for f in fits.values())))
-assert len(handles) == inspect["rig"]["handles"], (len(handles), inspect["rig"]["handles"])
+assert len(handles) == len(inspect["rig"]["handles"]), (len(handles), len(inspect["rig"]["handles"]))
 library = {
     "fatpadLibrary": 1,
     "rig": {"handles": handles, "weldedVertices": inspect["welded_vertices"],
