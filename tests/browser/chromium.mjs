@@ -26,3 +26,16 @@ export const WEBGPU_FLAGS = [
   "--use-angle=swiftshader",
   "--enable-unsafe-swiftshader",
 ];
+
+/**
+ * ANGLE's own performance hints ("GL Driver Message (OpenGL, Performance, …)"), which Chromium
+ * prints as console warnings when its command-buffer bookkeeping runs low in a long session
+ * (e.g. "Running out of reserved outsideRenderPass queueSerial"). They describe the browser's
+ * driver's bookkeeping, not an error of the page; every other
+ * warning still fails. Errors of the driver ("GL Driver Message (OpenGL, Error, …)") still fail.
+ */
+export const DRIVER_PERFORMANCE_HINT = /^\[\.WebGL-[0-9a-fx]+\]GL Driver Message \(OpenGL, Performance,/;
+
+/** Whether a Playwright console message fails a test: any error, any warning but a driver performance hint. */
+export const consoleProblem = (m) =>
+  m.type() === "error" || (m.type() === "warning" && !DRIVER_PERFORMANCE_HINT.test(m.text()));

@@ -10,7 +10,7 @@ import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 import validator from "gltf-validator";
 
-import { BASE_FLAGS, CHROMIUM, WEBGL_FLAGS, WEBGPU_FLAGS } from "./chromium.mjs";
+import { BASE_FLAGS, CHROMIUM, WEBGL_FLAGS, WEBGPU_FLAGS, consoleProblem } from "./chromium.mjs";
 import { writeFixtures } from "./fixtures.mjs";
 import { decodePng, pixel } from "./png.mjs";
 import { serve } from "./server.mjs";
@@ -52,7 +52,7 @@ async function open(flags, viewport = { width: 960, height: 600 }) {
   const page = context.pages()[0] ?? (await context.newPage());
   const messages = [];
   page.on("console", (m) => {
-    if (m.type() === "error" || m.type() === "warning") messages.push(`${m.type()}: ${m.text()}${/^Failed to load resource/.test(m.text()) ? ` (${m.location()?.url})` : ""}`);
+    if (consoleProblem(m)) messages.push(`${m.type()}: ${m.text()}${/^Failed to load resource/.test(m.text()) ? ` (${m.location()?.url})` : ""}`);
   });
   page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
   const cdp = await context.newCDPSession(page);

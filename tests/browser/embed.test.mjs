@@ -11,7 +11,7 @@ import { fileURLToPath } from "node:url";
 import { gzipSync } from "node:zlib";
 import { chromium } from "playwright-core";
 
-import { BASE_FLAGS, CHROMIUM, WEBGPU_FLAGS } from "./chromium.mjs";
+import { BASE_FLAGS, CHROMIUM, WEBGPU_FLAGS, consoleProblem } from "./chromium.mjs";
 import { decodePng } from "./png.mjs";
 import { serve } from "./server.mjs";
 
@@ -138,7 +138,7 @@ async function open(viewport = { width: 960, height: 600 }) {
   const page = context.pages()[0] ?? (await context.newPage());
   const messages = [];
   page.on("console", (m) => {
-    if (m.type() === "error" || m.type() === "warning") messages.push(`${m.type()}: ${m.text()}`);
+    if (consoleProblem(m)) messages.push(`${m.type()}: ${m.text()}`);
   });
   page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
   return { context, page, messages, cdp: await context.newCDPSession(page) };

@@ -12,7 +12,7 @@ import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 import validator from "gltf-validator";
 
-import { BASE_FLAGS, CHROMIUM, WEBGPU_FLAGS } from "./chromium.mjs";
+import { BASE_FLAGS, CHROMIUM, WEBGPU_FLAGS, consoleProblem } from "./chromium.mjs";
 import { decodePng } from "./png.mjs";
 import { serve } from "./server.mjs";
 
@@ -43,7 +43,7 @@ async function open(query = "") {
   const page = context.pages()[0] ?? (await context.newPage());
   const messages = [];
   page.on("console", (m) => {
-    if (m.type() === "error" || m.type() === "warning") messages.push(`${m.type()}: ${m.text()}`);
+    if (consoleProblem(m)) messages.push(`${m.type()}: ${m.text()}`);
   });
   page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
   await page.goto(server.url + query);

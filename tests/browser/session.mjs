@@ -7,7 +7,7 @@ import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 
-import { BASE_FLAGS, CHROMIUM, WEBGL_FLAGS, WEBGPU_FLAGS } from "./chromium.mjs";
+import { BASE_FLAGS, CHROMIUM, WEBGL_FLAGS, WEBGPU_FLAGS, consoleProblem } from "./chromium.mjs";
 import { decodePng } from "./png.mjs";
 
 export const ROOT = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
@@ -33,7 +33,7 @@ export async function openBrowser(flags = GL_FLAGS, { viewport = { width: 960, h
   const page = context.pages()[0] ?? (await context.newPage());
   const messages = [];
   page.on("console", (m) => {
-    if (m.type() === "error" || m.type() === "warning") messages.push({ type: m.type(), text: m.text(), url: m.location()?.url ?? "" });
+    if (consoleProblem(m)) messages.push({ type: m.type(), text: m.text(), url: m.location()?.url ?? "" });
   });
   page.on("pageerror", (e) => messages.push({ type: "pageerror", text: e.message, url: "" }));
   const cdp = await context.newCDPSession(page);

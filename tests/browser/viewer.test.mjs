@@ -8,7 +8,7 @@ import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 
-import { BASE_FLAGS, CHROMIUM, WEBGL_FLAGS, WEBGPU_FLAGS } from "./chromium.mjs";
+import { BASE_FLAGS, CHROMIUM, WEBGL_FLAGS, WEBGPU_FLAGS, consoleProblem } from "./chromium.mjs";
 import { writeFixtures } from "./fixtures.mjs";
 import { coverage, decodePng, pixel } from "./png.mjs";
 import { serve } from "./server.mjs";
@@ -53,7 +53,7 @@ async function open(flags, { deviceScaleFactor = 1 } = {}) {
   const page = context.pages()[0] ?? (await context.newPage());
   const messages = [];
   page.on("console", (m) => {
-    if (m.type() === "error" || m.type() === "warning") messages.push(`${m.type()}: ${m.text()}${/^Failed to load resource/.test(m.text()) ? ` (${m.location()?.url})` : ""}`);
+    if (consoleProblem(m)) messages.push(`${m.type()}: ${m.text()}${/^Failed to load resource/.test(m.text()) ? ` (${m.location()?.url})` : ""}`);
   });
   page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
   return { context, page, messages };
