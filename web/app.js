@@ -132,8 +132,12 @@ window.fatpad = {
    * the page). Resolves once the face is drawn with that deformation. */
   setMode: (mode) => setMode(String(mode)),
   mode: () => call((h) => h.mode()),
-  /** The posed face as .glb or .obj bytes ("glb" | "obj"). */
-  exportMesh: (format) => call((h) => h.export_mesh(String(format))),
+  /** The posed face as .glb or .obj bytes ("glb" | "obj"), baked; `{ asTarget: NAME }` (.glb
+   * only): the rest face with the pose as a morph target NAME of weight 1. */
+  exportMesh: (format, { asTarget } = {}) =>
+    asTarget === undefined
+      ? call((h) => h.export_mesh(String(format)))
+      : call((h) => h.export_glb_as_target(String(asTarget))),
   /** [{ id, label, group }]: the reference expressions on offer. */
   references: () => call((h) => h.references()),
   /** Chooses a reference by id ("" for none); resolves with [rms, max] metres, or null. */
@@ -561,6 +565,10 @@ function download(bytes, name, type) {
 $("export-glb").addEventListener("click", () => {
   const bytes = call((h) => h.export_mesh("glb"));
   if (bytes) download(bytes, "posed-face.glb", "model/gltf-binary");
+});
+$("export-glb-target").addEventListener("click", () => {
+  const bytes = call((h) => h.export_glb_as_target("pose"));
+  if (bytes) download(bytes, "posed-face-as-target.glb", "model/gltf-binary");
 });
 $("export-obj").addEventListener("click", () => {
   const bytes = call((h) => h.export_mesh("obj"));

@@ -16,9 +16,12 @@
 // Methods: `getPose()`, `setPose(pose)`; `expressions()`, `stats()` once loaded.
 //
 // Every element of a page shares one wasm instance (the editor's wasm, found through
-// fatpad-wasm.json beside this file) and one download per `src`. Each live element holds one
-// GPU context; past MAX_LIVE, the one out of view longest is put to sleep (its context
-// released, its pose kept) and woken when it is scrolled back. Shadow DOM keeps its CSS in;
+// fatpad-wasm.json beside this file) and one download per `src`. Elements start only when
+// scrolled near the view or touched. Each live element holds one GPU context; past MAX_LIVE,
+// the one out of view longest is put to sleep (its last frame kept as its poster, its context
+// released — a WebGL context explicitly, with WEBGL_lose_context, so Chromium's limit of 16
+// never evicts one — its pose kept) and woken when it is scrolled back. Past HARD_LIVE (all
+// of them on screen at once) the least recently used is put to sleep even in view. Shadow DOM keeps its CSS in;
 // no inline script, no eval (the wasm needs 'wasm-unsafe-eval'); nothing it does throws into
 // the host page.
 
@@ -26,6 +29,8 @@ const HERE = import.meta.url;
 
 /** Live GPU contexts kept at most (browsers allow about 16 WebGL contexts per page). */
 export const MAX_LIVE = 8;
+/** Live contexts kept even when every one of them is in view (below Chromium's 16). */
+export const HARD_LIVE = 12;
 
 let glue = null;
 /** The loaded wasm-bindgen module (for the panic message after a trap). */
@@ -111,7 +116,7 @@ function styleFor(shadow) {
   }
 }
 
-/** Elements holding a GPU context, oldest use first. */
+/** Elements holding a GPU context (or about to), least recently used first. */
 const live = new Set();
 /** Whether the wasm trapped (a Rust panic): every element then says so. */
 let crashed = null;
@@ -136,6 +141,9 @@ export class FatpadFace extends HTMLElement {
   #error;
   #status;
   #loaded = false;
+  #backend = null; // "WebGPU" | "WebGL2" of the live view
+  #sleeping = false; // a sleep is waiting for its last frame
+  #wake = false; // scrolled back into view while falling asleep
 
   constructor() {
     super();
@@ -158,7 +166,10 @@ export class FatpadFace extends HTMLElement {
     this.#status.hidden = true;
     shadow.append(this.#canvas, this.#poster, this.#handles, this.#status, this.#error);
     // A touch or a click starts a face that is not started yet.
-    this.addEventListener("pointerdown", () => this.#start(), { passive: true });
+    this.addEventListener("pointerdown", () => {
+      this.#used();
+      this.#start();
+    }, { passive: true });
     this.addEventListener("focus", () => this.#start());
   }
 
@@ -259,7 +270,16 @@ export class FatpadFace extends HTMLElement {
 
   _visible(on) {
     this.#visible = on;
-    if (on) this.#start();
+    if (on) {
+      this.#used();
+      if (this.#sleeping) this.#wake = true;
+      this.#start();
+    }
+  }
+
+  /** Moves this element to the recently used end of `live`. */
+  #used() {
+    if (live.delete(this)) live.add(this);
   }
 
   #showPoster() {
@@ -311,31 +331,60 @@ export class FatpadFace extends HTMLElement {
         // Already gone.
       }
       this.#view = null;
+      // A WebGL context lives until garbage collection unless lost on purpose; Chromium then
+      // counts it among its 16 and evicts the oldest live one ("too many active WebGL
+      // contexts"). Only a WebGL2 view's canvas is asked: getContext on another would create one.
+      if (this.#backend === "WebGL2") {
+        try {
+          this.#canvas.getContext("webgl2")?.getExtension("WEBGL_lose_context")?.loseContext();
+        } catch {
+          // Lost already.
+        }
+      }
+      this.#backend = null;
     }
     this.#handles.replaceChildren();
   }
 
-  /** Releases the GPU context of the element out of view longest when too many are live. */
+  /** Releases the GPU context of the element out of view longest when too many are live
+   * (past HARD_LIVE, of the least recently used one even in view). */
   #makeRoom() {
     if (live.size < MAX_LIVE) return;
-    for (const other of live) {
-      if (other !== this && !other.#visible && !other.#starting) {
-        other.#sleep();
-        return;
-      }
-    }
+    const idle = (other) => other !== this && other.#view && !other.#starting && !other.#sleeping;
+    let victim = [...live].find((other) => idle(other) && !other.#visible);
+    if (!victim && live.size >= HARD_LIVE) victim = [...live].find(idle);
+    victim?.#sleep();
   }
 
+  /** Puts the view to sleep: its next frame becomes the poster (a canvas is readable only in
+   * the task that drew it), then the view and its context are released. It no longer counts
+   * as live from now on. */
   #sleep() {
-    // Keep what is on screen as the poster until it wakes.
+    const view = this.#view;
+    const generation = this.#generation;
+    this.#sleeping = true;
+    this.#wake = false;
+    live.delete(this);
     try {
-      this.#poster.src = this.#canvas.toDataURL();
-      this.#poster.hidden = false;
+      view.stats(); // any call asks the view for a frame; this callback runs right after it
     } catch {
-      // A canvas that cannot be read: blank until it wakes.
+      // A broken view is released below all the same.
     }
-    this.#loaded = false;
-    this.#stop(true);
+    requestAnimationFrame(() => {
+      this.#sleeping = false;
+      if (generation !== this.#generation || this.#view !== view) return;
+      try {
+        this.#poster.src = this.#canvas.toDataURL();
+        this.#poster.hidden = false;
+      } catch {
+        // A canvas that cannot be read: blank until it wakes.
+      }
+      this.#loaded = false;
+      this.#stop(true);
+      // Scrolled back while it was falling asleep: wake it again.
+      if (this.#wake && this.#visible) this.#start();
+      this.#wake = false;
+    });
   }
 
   #start() {
@@ -374,6 +423,7 @@ export class FatpadFace extends HTMLElement {
         return;
       }
       this.#view = view;
+      this.#backend = view.backend();
       const orbit = this.getAttribute("camera-orbit");
       if (orbit) view.set_camera_orbit(...parseOrbit(orbit));
       const pose = this.#pose ?? this.getAttribute("pose");

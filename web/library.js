@@ -1,6 +1,8 @@
 // The pose library panel of the editor: save the pose under a name, a strip of thumbnails
 // (tap to apply, one undo step), rename, delete, reorder with arrows, a blend slider (one
-// saved expression layered on the pose at 0–150 %, one undo step per slider gesture),
+// saved expression layered on the pose at 0–150 %, one undo step per slider gesture), reorder by
+// dragging a thumbnail along the strip (mouse and pen at once, touch after a short hold, so a
+// swipe still scrolls the strip),
 // import / export as one JSON file, and the File menu's library .glb and ARKit weights.
 //
 // The model and the file format are Rust (fatpad_editor::Library, fatpad_gltf::library); the
@@ -10,6 +12,10 @@
 // text only.
 
 const THUMB = 96;
+/** A touch must hold this long (ms) on a thumbnail before it drags it. */
+export const DRAG_HOLD_MS = 350;
+/** A press travelling further than this (CSS px) is a drag (mouse, pen) or a swipe (touch). */
+const DRAG_SLOP_PX = 8;
 
 /** Adds the library to `fatpad` (window.fatpad) and wires the panel. */
 export function installLibrary(fatpad, { call, fail, after, download, worker }) {
@@ -96,6 +102,7 @@ export function installLibrary(fatpad, { call, fail, after, download, worker }) 
       apply.title = `Apply “${name}” (one undo step)`;
       const img = document.createElement("img");
       img.alt = "";
+      img.draggable = false;
       img.width = 76;
       img.height = 76;
       const url = thumbnails.get(lib.poses[i]);
@@ -105,6 +112,7 @@ export function installLibrary(fatpad, { call, fail, after, download, worker }) 
       label.textContent = name;
       apply.append(img, label);
       apply.addEventListener("click", () => quiet(() => fatpad.applyExpression(i)));
+      apply.addEventListener("pointerdown", (e) => startDrag(e, apply, item, i));
       const tools = document.createElement("div");
       tools.className = "tools";
       tools.append(
@@ -129,6 +137,76 @@ export function installLibrary(fatpad, { call, fail, after, download, worker }) 
     $("library-blend").hidden = lib.names.length === 0;
     if (selected < 0 && lib.names.length > 0) selected = 0;
     if (selected >= 0) which.value = String(selected);
+  }
+
+  /** The position an expression dragged to `x` (client px) takes among the others. */
+  function dropIndex(x, dragged) {
+    let to = 0;
+    for (const other of strip.children) {
+      if (other === dragged) continue;
+      const r = other.getBoundingClientRect();
+      if (r.left + r.width / 2 < x) to++;
+    }
+    return to;
+  }
+
+  /** A press on a thumbnail: a tap applies it (the click); a drag along the strip moves it. */
+  function startDrag(e, apply, item, from) {
+    if (e.pointerType === "mouse" && e.button !== 0) return;
+    const touch = e.pointerType === "touch";
+    const drag = { id: e.pointerId, x0: e.clientX, y0: e.clientY, on: false, to: from };
+    let timer = null;
+    const begin = () => {
+      drag.on = true;
+      item.classList.add("dragging");
+      try {
+        apply.setPointerCapture(drag.id);
+      } catch {
+        // The pointer is gone already; the up event ends the drag.
+      }
+    };
+    const stop = () => {
+      clearTimeout(timer);
+      window.removeEventListener("pointermove", move);
+      window.removeEventListener("pointerup", up);
+      window.removeEventListener("pointercancel", up);
+      window.removeEventListener("touchmove", holdStill);
+    };
+    const move = (ev) => {
+      if (ev.pointerId !== drag.id) return;
+      const dx = ev.clientX - drag.x0;
+      if (!drag.on) {
+        if (Math.hypot(dx, ev.clientY - drag.y0) <= DRAG_SLOP_PX) return;
+        if (touch) return stop(); // a swipe: the strip scrolls
+        begin();
+      }
+      item.style.transform = `translateX(${dx}px)`;
+      drag.to = dropIndex(ev.clientX, item);
+    };
+    // Once a touch drags, the strip must not scroll under it.
+    const holdStill = (ev) => {
+      if (drag.on && ev.cancelable) ev.preventDefault();
+    };
+    const up = (ev) => {
+      if (ev.pointerId !== drag.id) return;
+      stop();
+      if (!drag.on) return;
+      item.classList.remove("dragging");
+      item.style.transform = "";
+      // The click that ends a drag does not apply the expression.
+      const swallow = (c) => {
+        c.stopPropagation();
+        c.preventDefault();
+      };
+      window.addEventListener("click", swallow, { capture: true, once: true });
+      setTimeout(() => window.removeEventListener("click", swallow, { capture: true }), 100);
+      if (ev.type === "pointerup" && drag.to !== from) quiet(() => fatpad.moveExpression(from, drag.to));
+    };
+    if (touch) timer = setTimeout(begin, DRAG_HOLD_MS);
+    window.addEventListener("pointermove", move);
+    window.addEventListener("pointerup", up);
+    window.addEventListener("pointercancel", up);
+    window.addEventListener("touchmove", holdStill, { passive: false });
   }
 
   function startRename(item, i, name) {

@@ -30,6 +30,9 @@ const POSE = {
   },
 };
 
+/** Faces on the many-embeds page (Chromium keeps at most 16 WebGL contexts per page). */
+const MANY = 20;
+
 let server;
 let other; // a second origin, for the postMessage origin checks
 let fixtures;
@@ -46,6 +49,8 @@ ${script ? `<script type="module" src="/fixtures/${script}"></script>` : ""}</he
 .grid fatpad-face { width: 460px; height: 280px; }
 .full { display: block; width: 100vw; height: 100vh; border-radius: 0; }
 .spacer { height: 2000px; }
+.column { display: flex; flex-direction: column; gap: 24px; padding: 10px; }
+.column fatpad-face { width: 320px; height: 240px; }
 iframe { width: 480px; height: 360px; border: 0; }
 model-viewer { width: 600px; height: 600px; background: #111; }\n`);
   // Records what every element tells the page, and CSP violations.
@@ -67,6 +72,11 @@ if (q.get("src")) document.getElementById("face").setAttribute("src", q.get("src
     `<fatpad-face id="d" src="/public/rig.glb" interactive></fatpad-face>`,
   ];
   writeFileSync(join(dir, "four.html"), page("four", `<div class="grid">${faces.join("")}</div>`, "record.js"));
+  // More faces than Chromium's 16 WebGL contexts, on WebGL2 (the backend with that limit), in a
+  // column taller than the window: every other one posed, the rest at rest.
+  const many = Array.from({ length: MANY }, (_, i) =>
+    `<fatpad-face id="m${i}" src="/public/rig.glb" backend="webgl2"${i % 2 ? ` pose='${JSON.stringify(POSE)}'` : ""}></fatpad-face>`);
+  writeFileSync(join(dir, "many.html"), page("many", `<div class="column">${many.join("")}</div>`, "record.js"));
   writeFileSync(join(dir, "lazy.html"), page("lazy",
     `<fatpad-face id="top" src="/public/rig.glb"></fatpad-face><div class="spacer"></div><fatpad-face id="below" src="/public/rig.glb"></fatpad-face>`, "record.js"));
   writeFileSync(join(dir, "same.html"), page("same", `<fatpad-face id="face" class="full" loading="eager"></fatpad-face>`, "record.js"));
@@ -153,6 +163,20 @@ function loaded(page, ids, timeout = 90_000) {
     ids,
     { timeout, polling: 100 },
   );
+}
+
+/** The share of `clip` (default: all) in skin tones: red above 120 and above blue (not the dark
+ * background, not white). */
+function skin(png, clip = { x: 0, y: 0, width: png.width, height: png.height }) {
+  let n = 0;
+  for (let y = clip.y; y < clip.y + clip.height; y++) {
+    for (let x = clip.x; x < clip.x + clip.width; x++) {
+      const i = 4 * (y * png.width + x);
+      const [r, g, b] = [png.data[i], png.data[i + 1], png.data[i + 2]];
+      if (r > 120 && r > b + 20 && g > 60) n++;
+    }
+  }
+  return n / (clip.width * clip.height);
 }
 
 const errorsOf = (page) => page.evaluate(() => window.events.filter((e) => e.type === "error"));
@@ -295,6 +319,67 @@ describe("<fatpad-face>", () => {
       await page.evaluate(() => document.getElementById("below").scrollIntoView());
       await loaded(page, ["below"]);
       assert.ok(await page.evaluate(() => document.getElementById("below").loaded));
+      assert.deepEqual(messages, []);
+    } finally {
+      await context.close();
+    }
+  });
+
+  test("twenty on one page (WebGL2, 16 contexts at most): start when scrolled to, release when scrolled away, all show their face", async () => {
+    const { context, page, messages } = await open({ width: 900, height: 600 });
+    try {
+      await page.goto(`${server.url}fixtures/many.html`);
+      const ids = Array.from({ length: MANY }, (_, i) => `m${i}`);
+      const state = () => page.evaluate((ids) => ids.map((id) => {
+        const f = document.getElementById(id);
+        const poster = f.shadowRoot.querySelector(".poster");
+        return { id, live: f.stats() !== null, loaded: f.loaded, poster: poster.hidden ? null : poster.src };
+      }), ids);
+      await loaded(page, ["m0"]);
+      await page.waitForTimeout(300);
+      const atTop = await state();
+      assert.ok(atTop.filter((s) => s.live).length <= 4, `only the faces near the view start (${atTop.filter((s) => s.live).map((s) => s.id)})`);
+      assert.equal(atTop[MANY - 1].live, false);
+
+      // Scroll down one face at a time; each face loads when it comes into view, and no more
+      // than HARD_LIVE contexts are held at any time.
+      let mostLive = 0;
+      for (let i = 0; i < MANY; i++) {
+        await page.evaluate((id) => document.getElementById(id).scrollIntoView({ block: "center" }), ids[i]);
+        await page.waitForFunction((id) => document.getElementById(id).loaded, ids[i], { timeout: 90_000, polling: 100 });
+        mostLive = Math.max(mostLive, (await state()).filter((s) => s.live).length);
+      }
+      await frame(page);
+      const atBottom = await state();
+      console.log(`# ${MANY} embeds on WebGL2, scrolled through: at most ${mostLive} live views at once, ${atBottom.filter((s) => s.live).length} live at the bottom`);
+      assert.ok(mostLive <= 12, `${mostLive} live views`);
+      // The ones scrolled away were released and show their last frame as the poster: a face.
+      const asleep = atBottom.filter((s) => !s.live);
+      assert.ok(asleep.length >= MANY - 8, `${asleep.length} released`);
+      for (const s of asleep) {
+        assert.ok(s.poster?.startsWith("data:image/png"), `${s.id} keeps its last frame as a poster`);
+        assert.ok(skin(decodePng(Buffer.from(s.poster.split(",")[1], "base64"))) > 0.15, `${s.id}'s poster shows the face`);
+      }
+
+      // Back to the top: the first faces wake, with their pose, and are drawn.
+      await page.evaluate(() => window.scrollTo(0, 0));
+      await page.waitForFunction(() => document.getElementById("m0").loaded && document.getElementById("m1").loaded, null, { timeout: 90_000, polling: 100 });
+      await frame(page);
+      assert.deepEqual(await page.evaluate(() => document.getElementById("m1").getPose()), POSE);
+      assert.deepEqual(await page.evaluate(() => document.getElementById("m0").getPose()), { handles: {} });
+      const loads = await page.evaluate(() => window.events.filter((e) => e.id === "m0" && e.type === "load").length);
+      assert.equal(loads, 2, "m0 was released and started again");
+      const png = await page.screenshot();
+      writeFileSync(join(OUT, "embed-many-top.png"), png);
+      const shot = decodePng(png);
+      const box = await page.evaluate(() => {
+        const r = document.getElementById("m1").getBoundingClientRect();
+        return { x: Math.round(r.x), y: Math.round(r.y), width: Math.round(r.width), height: Math.round(r.height) };
+      });
+      assert.ok(skin(shot, box) > 0.15, "m1 shows its face again");
+      assert.deepEqual(await errorsOf(page), []);
+      // Chromium warns "Too many active WebGL contexts. Oldest context will be lost." when a page
+      // holds more than 16: any warning fails here.
       assert.deepEqual(messages, []);
     } finally {
       await context.close();

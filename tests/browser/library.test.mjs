@@ -5,7 +5,7 @@
 // the ARKit weights from the worker. Build first: scripts/build-web.
 import { after, before, describe, test } from "node:test";
 import assert from "node:assert/strict";
-import { mkdirSync, mkdtempSync, rmSync, writeFileSync } from "node:fs";
+import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
@@ -67,7 +67,115 @@ function somePose(names, seed, scale = 0.003) {
   return { handles };
 }
 
+/** The JSON and binary chunk of a .glb. */
+function readGlb(bytes) {
+  const buf = Buffer.from(bytes);
+  assert.equal(buf.readUInt32LE(0), 0x46546c67, "glTF magic");
+  const jsonLength = buf.readUInt32LE(12);
+  const json = JSON.parse(buf.subarray(20, 20 + jsonLength).toString("utf8"));
+  const binStart = 20 + jsonLength;
+  const bin = binStart < buf.length ? buf.subarray(binStart + 8, binStart + 8 + buf.readUInt32LE(binStart)) : Buffer.alloc(0);
+  return { json, bin };
+}
+
+/** A float VEC3 accessor of a .glb as a Float32Array (dense or sparse). */
+function vec3(glb, index) {
+  const { json, bin } = glb;
+  const acc = json.accessors[index];
+  assert.equal(acc.componentType, 5126);
+  assert.equal(acc.type, "VEC3");
+  const out = new Float32Array(acc.count * 3);
+  const floats = (view, offset, n) => {
+    const bv = json.bufferViews[view];
+    const stride = bv.byteStride ?? 12;
+    const base = (bv.byteOffset ?? 0) + (offset ?? 0);
+    return (i, k) => bin.readFloatLE(base + i * stride + 4 * k);
+  };
+  if (acc.bufferView !== undefined) {
+    const at = floats(acc.bufferView, acc.byteOffset, acc.count);
+    for (let i = 0; i < acc.count; i++) for (let k = 0; k < 3; k++) out[3 * i + k] = at(i, k);
+  }
+  if (acc.sparse) {
+    const { count, indices, values } = acc.sparse;
+    const ibv = json.bufferViews[indices.bufferView];
+    const ibase = (ibv.byteOffset ?? 0) + (indices.byteOffset ?? 0);
+    const size = { 5121: 1, 5123: 2, 5125: 4 }[indices.componentType];
+    const read = { 1: (o) => bin.readUInt8(o), 2: (o) => bin.readUInt16LE(o), 4: (o) => bin.readUInt32LE(o) }[size];
+    const at = floats(values.bufferView, values.byteOffset, count);
+    for (let j = 0; j < count; j++) {
+      const i = read(ibase + j * size);
+      for (let k = 0; k < 3; k++) out[3 * i + k] = at(j, k);
+    }
+  }
+  return out;
+}
+
+/** The largest coordinate difference of two flat position arrays. */
+function maxDiff(a, b) {
+  assert.equal(a.length, b.length);
+  let m = 0;
+  for (let i = 0; i < a.length; i++) m = Math.max(m, Math.abs(a[i] - b[i]));
+  return m;
+}
+
 const poseOf = (page) => page.evaluate(() => window.fatpad.getPose());
+
+describe("Export mesh", () => {
+  test("baked and as a morph target: validator 0/0; the posed face as base, or the rest base plus a named target of weight 1", async () => {
+    const { context, page, messages } = await open();
+    try {
+      const rest = await page.evaluate(() => Array.from(window.fatpad.restPositions()));
+      await page.evaluate((p) => window.fatpad.setPose(p), POSES.surprise);
+      const posed = await page.evaluate(() => Array.from(window.fatpad.positions()));
+      assert.ok(maxDiff(posed, rest) > 0.003, "the pose moved the face");
+      const validate = async (bytes) => {
+        const report = await validator.validateBytes(new Uint8Array(bytes));
+        const issues = report.issues.messages.map((m) => `${m.code} ${m.pointer ?? ""}: ${m.message}`);
+        assert.equal(report.issues.numErrors, 0, issues.join("\n"));
+        assert.equal(report.issues.numWarnings, 0, issues.join("\n"));
+      };
+      const unitsOf = (glb) => glb.json.meshes[0].extras.targetNames;
+
+      // Baked: the posed vertices are the base; the expression units stay on top at weight 0.
+      const baked = await page.evaluate(() => Array.from(window.fatpad.exportMesh("glb")));
+      await validate(baked);
+      const b = readGlb(baked);
+      const bPrim = b.json.meshes[0].primitives[0];
+      assert.ok(maxDiff(vec3(b, bPrim.attributes.POSITION), posed) < 1e-6, "base = the posed face");
+      assert.equal(unitsOf(b).length, 52);
+      assert.ok(!unitsOf(b).includes("pose"));
+
+      // As a morph target: the rest base, the pose a target named "pose" with weight 1.
+      const asTarget = await page.evaluate(() => Array.from(window.fatpad.exportMesh("glb", { asTarget: "pose" })));
+      await validate(asTarget);
+      const t = readGlb(asTarget);
+      const mesh = t.json.meshes[0];
+      const prim = mesh.primitives[0];
+      assert.ok(maxDiff(vec3(t, prim.attributes.POSITION), rest) < 1e-6, "base = the rest face");
+      const k = unitsOf(t).indexOf("pose");
+      assert.equal(k, unitsOf(t).length - 1, "the pose after the 52 units");
+      assert.equal(mesh.weights[k], 1);
+      assert.ok(mesh.weights.slice(0, k).every((w) => w === 0), "the units stay at 0");
+      const delta = vec3(t, prim.targets[k].POSITION);
+      const shown = rest.map((r, i) => r + delta[i]);
+      const err = maxDiff(shown, posed);
+      console.log(`# as-target export: rest + "pose" target vs the page's posed face: max ${(err * 1e6).toFixed(2)} µm; sizes baked ${(baked.length / 1024).toFixed(0)} KB, as target ${(asTarget.length / 1024).toFixed(0)} KB`);
+      assert.ok(err < 1e-6, `rest + target = the pose (${err} m)`);
+
+      // The File menu offers both.
+      await page.click("#file-toggle");
+      const [d1] = await Promise.all([page.waitForEvent("download"), page.click("#export-glb")]);
+      assert.equal(d1.suggestedFilename(), "posed-face.glb");
+      await page.click("#file-toggle");
+      const [d2] = await Promise.all([page.waitForEvent("download"), page.click("#export-glb-target")]);
+      assert.equal(d2.suggestedFilename(), "posed-face-as-target.glb");
+      assert.deepEqual([...readFileSync(await d2.path())], asTarget, "the menu's file is the same bytes");
+      assert.deepEqual(messages, []);
+    } finally {
+      await context.close();
+    }
+  });
+});
 
 describe("pose library panel", () => {
   test("save with thumbnails, apply and blend as one undo step each, reorder, rename, delete, survive a reload", async () => {
@@ -160,6 +268,66 @@ describe("pose library panel", () => {
     } finally {
       await context.close();
       rmSync(profile, { recursive: true, force: true });
+    }
+  });
+
+  test("reorder by dragging a thumbnail: with the mouse at once, with a finger after a hold; a swipe and a tap do not", async () => {
+    const { context, page, messages } = await open();
+    try {
+      const names = await page.evaluate(() => window.fatpad.handles().map((h) => h.name));
+      for (const [i, n] of ["a", "b", "c"].entries()) {
+        await page.evaluate(([p, n]) => {
+          window.fatpad.setPose(p);
+          window.fatpad.saveExpression(n);
+        }, [somePose(names, i), n]);
+      }
+      await page.click("#library-toggle");
+      const pose = await poseOf(page);
+      const undos = await page.evaluate(() => window.fatpad.stats().undos);
+      const centre = async (n) => {
+        const b = await page.locator(`#library-strip li:nth-child(${n}) .apply`).boundingBox();
+        return { x: b.x + b.width / 2, y: b.y + b.height / 2 };
+      };
+      const namesNow = async () => (await page.evaluate(() => window.fatpad.library())).names;
+
+      // Mouse: press on "a", drag past "c", release: moved, not applied.
+      const a = await centre(1);
+      const c = await centre(3);
+      await page.mouse.move(a.x, a.y);
+      await page.mouse.down();
+      await page.mouse.move(a.x + 20, a.y, { steps: 4 });
+      assert.equal(await page.locator("#library-strip li.dragging").count(), 1, "the item follows the pointer");
+      await page.mouse.move(c.x + 30, c.y, { steps: 8 });
+      await page.mouse.up();
+      assert.deepEqual(await namesNow(), ["b", "c", "a"]);
+      assert.deepEqual(await poseOf(page), pose, "a drag never applies the expression");
+      assert.equal(await page.evaluate(() => window.fatpad.stats().undos), undos);
+      assert.equal(await page.locator("#library-strip li.dragging").count(), 0);
+
+      // Touch: a quick swipe over "c" toward "b" only scrolls (no reorder) …
+      const cdp = await context.newCDPSession(page);
+      const touch = (type, p) => cdp.send("Input.dispatchTouchEvent", { type, touchPoints: p ? [{ x: p.x, y: p.y, id: 1 }] : [] });
+      let from = await centre(2);
+      let to = await centre(1);
+      await touch("touchStart", from);
+      for (let k = 1; k <= 6; k++) await touch("touchMove", { x: from.x + ((to.x - 30 - from.x) * k) / 6, y: from.y });
+      await touch("touchEnd");
+      assert.deepEqual(await namesNow(), ["b", "c", "a"], "a swipe does not reorder");
+      // … a hold, then the same move, drags "c" before "b".
+      from = await centre(2);
+      to = await centre(1);
+      await touch("touchStart", from);
+      await page.waitForTimeout(700);
+      for (let k = 1; k <= 6; k++) await touch("touchMove", { x: from.x + ((to.x - 30 - from.x) * k) / 6, y: from.y });
+      await touch("touchEnd");
+      assert.deepEqual(await namesNow(), ["c", "b", "a"]);
+      assert.deepEqual(await poseOf(page), pose);
+      // A tap still applies.
+      await page.tap("#library-strip li:nth-child(3) .apply");
+      assert.deepEqual(await poseOf(page), JSON.parse((await page.evaluate(() => window.fatpad.library())).poses[2]));
+      assert.deepEqual(messages, []);
+    } finally {
+      await context.close();
     }
   });
 

@@ -1470,6 +1470,23 @@ impl WebHandle {
         finish(result.map(|bytes| js_sys::Uint8Array::from(bytes.as_slice())))
     }
 
+    /// The face as `.glb` "as a morph target": the rest face stays the base (and the rig stays
+    /// in the file), the pose is added as a morph target named `name` with weight 1 in
+    /// `mesh.weights`. A name that is empty or taken by one of the face's targets is refused.
+    pub fn export_glb_as_target(&self, name: &str) -> Result<js_sys::Uint8Array, JsValue> {
+        let name = name.trim();
+        let result = self.with_face(|app| {
+            let face = app.face.as_ref()?;
+            Some(if name.is_empty() {
+                Err("The morph target needs a name.".to_owned())
+            } else {
+                face.export_glb_as(&fatpad_gltf::PosedAs::Target(name.to_owned()))
+                    .map_err(|e| format!("Could not write the .glb: {e}"))
+            })
+        })?;
+        finish(result.map(|bytes| js_sys::Uint8Array::from(bytes.as_slice())))
+    }
+
     /// The reference expressions on offer: `[{ id, label, group }]`, the paper's
     /// combinations (`group: "combination"`) then every expression unit of the file
     /// (`group: "unit"`, id = label = the morph target's name).
