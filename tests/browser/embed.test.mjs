@@ -475,7 +475,16 @@ describe("portfolio page", () => {
       assert.notDeepEqual(poses[1], poses[2]);
       assert.deepEqual(await page.evaluate(() => document.getElementById("play").expressions()), ["smile", "surprise", "sadness"]);
       await frame(page);
-      writeFileSync(join(OUT, "portfolio.png"), await page.screenshot());
+      const shot = await page.screenshot();
+      writeFileSync(join(OUT, "portfolio.png"), shot);
+      const png = decodePng(shot);
+      for (const id of ["smile", "surprise", "play"]) {
+        const box = await page.evaluate((id) => {
+          const r = document.getElementById(id).getBoundingClientRect();
+          return { x: Math.round(r.x + r.width * 0.3), y: Math.round(r.y + r.height * 0.3), width: Math.round(r.width * 0.4), height: Math.round(r.height * 0.3) };
+        }, id);
+        assert.ok(skin(png, box) > 0.5, `${id}: a skin-coloured face in the middle of the element`);
+      }
       assert.deepEqual(messages, []);
     } finally {
       await context.close();
@@ -505,6 +514,12 @@ describe("<model-viewer> plays a saved expression", () => {
       writeFileSync(join(OUT, "model-viewer-rest.png"), rest);
       writeFileSync(join(OUT, "model-viewer-surprise.png"), surprise);
       const [a, b] = [decodePng(rest), decodePng(surprise)];
+      // The file's `skin` material reaches <model-viewer>: the face is skin-coloured, not the
+      // white of a file without a material (the forehead and cheeks, away from the eyes).
+      const tone = skin(a, { x: 220, y: 120, width: 160, height: 120 });
+      const centre = a.data.slice(4 * (180 * a.width + 300), 4 * (180 * a.width + 300) + 3);
+      console.log(`# <model-viewer> rest: ${(100 * tone).toFixed(0)} % of the forehead in skin tones (rgb ${[...centre]} at its middle)`);
+      assert.ok(tone > 0.8, `the face is skin-coloured, not white (${(100 * tone).toFixed(0)} %, rgb ${[...centre]})`);
       // The surprise pose (fitted to browInnerUp, browOuterUp, eyeWide and jawOpen 0.3) opens the
       // mouth and widens the eyes; the top of the skull (forehead pads only) moves far less.
       const mouth = diff(a, b, { x: 220, y: 430, width: 160, height: 80 });

@@ -218,6 +218,10 @@ type ResizeWatch = (web_sys::ResizeObserver, Closure<dyn FnMut(js_sys::Array)>);
 struct Shared {
     embed: RefCell<Option<Embed>>,
     frame_requested: Cell<bool>,
+    /// The pending `requestAnimationFrame` id, cancelled by `destroy` (a frame must never call
+    /// the closure after the view dropped it).
+    raf_id: Cell<Option<i32>>,
+    destroyed: Cell<bool>,
     raf: RefCell<Option<Closure<dyn FnMut()>>>,
     listeners: RefCell<Vec<Listener>>,
     resize: RefCell<Option<ResizeWatch>>,
@@ -225,7 +229,7 @@ struct Shared {
 
 impl Shared {
     fn request_redraw(self: &Rc<Self>) {
-        if super::has_panicked() || self.frame_requested.get() {
+        if super::has_panicked() || self.frame_requested.get() || self.destroyed.get() {
             return;
         }
         let Some(window) = web_sys::window() else { return };
@@ -234,6 +238,7 @@ impl Shared {
             *self.raf.borrow_mut() = Some(Closure::new(move || {
                 let Some(shared) = weak.upgrade() else { return };
                 shared.frame_requested.set(false);
+                shared.raf_id.set(None);
                 let retry =
                     shared.embed.try_borrow_mut().map_or(true, |mut e| e.as_mut().is_some_and(Embed::render));
                 if retry {
@@ -242,8 +247,9 @@ impl Shared {
             }));
         }
         if let Some(raf) = self.raf.borrow().as_ref() {
-            if window.request_animation_frame(raf.as_ref().unchecked_ref()).is_ok() {
+            if let Ok(id) = window.request_animation_frame(raf.as_ref().unchecked_ref()) {
                 self.frame_requested.set(true);
+                self.raf_id.set(Some(id));
             }
         }
     }
@@ -628,6 +634,11 @@ impl FaceView {
         if let Some((observer, _)) = self.shared.resize.borrow_mut().take() {
             observer.disconnect();
         }
+        self.shared.destroyed.set(true);
+        if let (Some(id), Some(window)) = (self.shared.raf_id.take(), web_sys::window()) {
+            let _ = window.cancel_animation_frame(id);
+        }
+        self.shared.frame_requested.set(false);
         self.shared.raf.borrow_mut().take();
         if let Ok(mut embed) = self.shared.embed.try_borrow_mut() {
             if let Some(embed) = embed.take() {
