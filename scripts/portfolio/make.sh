@@ -7,6 +7,12 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/../.."
 FATPAD=${FATPAD:-target/release/fatpad}
+# The fit's Tikhonov weight on the offsets (`fatpad fit --tikhonov`). fit's default, 1e-3, chases
+# the unit's last tenth of a millimetre with cage moves that leave lumps at the lips (a pointed
+# lower lip in "surprise", jagged corners in "sadness"); 1e-2 keeps them smooth (looked at side
+# by side with 3e-2, which flattens the smile). The sadness mix keeps the frown at 0.7 with a
+# little mouthShrugLower for the same reason; cheekSquint on the smile left bumps on the cheeks.
+TIKHONOV=${TIKHONOV:-1e-2}
 [ -x "$FATPAD" ] || cargo build --release -p fatpad-cli
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -17,12 +23,12 @@ fit() {
   local units=()
   for u in "$@"; do units+=(--unit "$u"); done
   "$FATPAD" expression public/rig.glb "${units[@]}" -o "$tmp/$name.obj" >/dev/null
-  "$FATPAD" fit public/rig.glb --target "$tmp/$name.obj" --json >"$tmp/$name.fit.json"
+  "$FATPAD" fit public/rig.glb --target "$tmp/$name.obj" --tikhonov "$TIKHONOV" --json >"$tmp/$name.fit.json"
 }
 
 fit smile mouthSmileLeft=1 mouthSmileRight=1
 fit surprise browInnerUp=1 browOuterUpLeft=1 browOuterUpRight=1 eyeWideLeft=0.6 eyeWideRight=0.6 jawOpen=0.3
-fit sadness browInnerUp=1 browDownLeft=0.5 browDownRight=0.5 mouthFrownLeft=1 mouthFrownRight=1
+fit sadness browInnerUp=1 browDownLeft=0.3 browDownRight=0.3 mouthFrownLeft=0.7 mouthFrownRight=0.7 mouthShrugLower=0.3
 
 # The library file. Its rig identity names the rig's handles (all of them move in the surprise
 # fit) with no fingerprint of its own, so `fatpad library` applies it by handle name and writes

@@ -10,6 +10,7 @@
 // 3. Per drag move in the editor: the pointermove handler with an empty library and the panel
 //    closed against 20 saved expressions and the panel open (what #10 added must cost nothing
 //    per drag).
+//    And File → Export library (.glb) of those 20 expressions: ms in the page, bytes.
 // 4. Shipped gzip of the embed (fatpad-face.js + glue + wasm) against the editor's.
 //
 //   node tests/browser/bench/embed.mjs [--runs N (5)] [--moves N (60)]     (scripts/bench-embed)
@@ -188,6 +189,20 @@ async function editorDrag(withLibrary) {
     const out = await dragIn(p, null, circle(h.x, h.y, opt.moves));
     const moved = await p.evaluate(() => Object.keys(window.fatpad.getPose().handles).length);
     if (!moved) throw new Error("the editor drag moved no handle");
+    if (withLibrary) {
+      // File → Export library (.glb) of the 20 expressions, worker warm: click-to-bytes ms.
+      Object.assign(out, await p.evaluate(async () => {
+        await window.fatpad.exportLibraryGlb();
+        const ms = [];
+        let bytes = 0;
+        for (let i = 0; i < 3; i++) {
+          const t0 = performance.now();
+          bytes = (await window.fatpad.exportLibraryGlb()).length;
+          ms.push(performance.now() - t0);
+        }
+        return { libraryMs: ms, libraryBytes: bytes };
+      }));
+    }
     return out;
   } finally {
     await close();
@@ -251,6 +266,8 @@ for (const [label, rs] of [["editor, empty library", result.editorPlain], ["edit
   const c = rs.flatMap((r) => r.handler.map((h, i) => h + r.render[i]));
   console.log(`  ${label.padEnd(37)} ${f(median(all(rs, "handler")), 2)} / ${f(quantile(all(rs, "handler"), 0.95), 2)}     ${f(median(all(rs, "render")), 2)} / ${f(quantile(all(rs, "render"), 0.95), 2)}     ${f(median(c), 2)} / ${f(quantile(c, 0.95), 2)}       ${f(median(all(rs, "interval")), 1)}`);
 }
+const lib = result.editorLibrary.flatMap((r) => r.libraryMs);
+console.log(`\nlibrary .glb of 20 expressions (File → Export library, worker warm): ${f(median(lib), 0)} ms median of ${lib.length} (target ≤ 500), ${f(result.editorLibrary[0].libraryBytes / 1024, 0)} KB (rig.glb ${f(readFileSync(join(DIST, "public", "rig.glb")).length / 1024, 0)} KB)`);
 const s = result.sizes;
 console.log(`\nshipped gzip: embed ${f(s.embed / 1024, 0)} KB (fatpad-face.js + glue + wasm), editor ${f(s.editor / 1024, 0)} KB (${s.editorFiles.join(", ")} + glue + wasm), ratio ${f(s.embed / s.editor, 3)}`);
 const noted = Object.entries(notes);
