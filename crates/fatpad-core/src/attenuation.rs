@@ -205,12 +205,23 @@ pub fn attenuation_on(
     handle: u32,
     normal: DVec3,
 ) -> Result<AttenuationMap, AttenuationError> {
+    attenuation_with(&GeodesicSolver::new(&surface.mesh)?, surface, pad, handle, normal)
+}
+
+/// As [`attenuation_on`], with the geodesic solver of `surface.mesh` built once
+/// (`GeodesicSolver::new(&surface.mesh)`) for all the handles of a pad.
+pub fn attenuation_with(
+    solver: &GeodesicSolver,
+    surface: &PadSurface,
+    pad: &PadRegion,
+    handle: u32,
+    normal: DVec3,
+) -> Result<AttenuationMap, AttenuationError> {
     let n = normal.normalize_or_zero();
     if n == DVec3::ZERO || !n.is_finite() {
         return Err(AttenuationError::BadNormal { x: normal.x, y: normal.y, z: normal.z });
     }
     let &h = surface.to_local.get(&handle).ok_or(AttenuationError::HandleNotInPad { handle })?;
-    let solver = GeodesicSolver::new(&surface.mesh)?;
     let field = solver.solve(&[h], None)?;
     let dist = field.distances();
     let p = &surface.mesh.positions;

@@ -165,6 +165,8 @@ pub struct TriangleBvh {
     corners: Vec<[DVec3; 3]>,
     /// The mesh triangle of each slot of `corners`.
     triangles: Vec<u32>,
+    /// The slot of each mesh triangle (the inverse of `triangles`).
+    slots: Vec<u32>,
 }
 
 /// A triangle during the build: its box, centroid and mesh number.
@@ -204,8 +206,12 @@ impl TriangleBvh {
             .iter()
             .map(|it| mesh.triangles[it.triangle as usize].map(|v| mesh.positions[v as usize]))
             .collect();
-        let triangles = items.iter().map(|it| it.triangle).collect();
-        Ok(Self { nodes, corners, triangles })
+        let triangles: Vec<u32> = items.iter().map(|it| it.triangle).collect();
+        let mut slots = vec![0u32; triangles.len()];
+        for (slot, &t) in triangles.iter().enumerate() {
+            slots[t as usize] = slot as u32;
+        }
+        Ok(Self { nodes, corners, triangles, slots })
     }
 
     /// Number of triangles in the hierarchy.
@@ -219,12 +225,27 @@ impl TriangleBvh {
     /// every triangle, to within ties). A non-finite `p` gives a NaN point and
     /// distance on triangle 0.
     pub fn closest_point(&self, p: DVec3) -> SurfacePoint {
+        self.closest_point_hinted(p, None)
+    }
+
+    /// [`Self::closest_point`], starting from the distance to mesh triangle `hint`
+    /// (e.g. the previous answer for a point that moved a little): the same answer
+    /// (to within ties), found visiting fewer nodes when the hint is close. A hint
+    /// that is no triangle of the mesh is ignored.
+    pub fn closest_point_hinted(&self, p: DVec3, hint: Option<u32>) -> SurfacePoint {
         if !p.is_finite() {
             return SurfacePoint { point: DVec3::NAN, triangle: 0, distance: f64::NAN };
         }
         let mut best_slot = 0;
         let mut best_point = DVec3::NAN;
         let mut best2 = f64::INFINITY;
+        if let Some(&slot) = hint.and_then(|t| self.slots.get(t as usize)) {
+            let [a, b, c] = self.corners[slot as usize];
+            let q = closest_point_on_triangle(p, a, b, c);
+            best2 = (p - q).length_squared();
+            best_point = q;
+            best_slot = slot as usize;
+        }
         let mut stack = [(0u32, 0.0f64); STACK_SIZE];
         stack[0] = (0, box_distance2(p, self.nodes[0].lo, self.nodes[0].hi));
         let mut len = 1;

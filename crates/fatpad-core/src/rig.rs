@@ -20,7 +20,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use glam::{DMat3, DVec3};
 
-use crate::attenuation::{attenuation_on, movable_ramp, AttenuationError, Falloff, PadRegion, PadSurface};
+use crate::attenuation::{attenuation_with, movable_ramp, AttenuationError, Falloff, PadRegion, PadSurface};
 use crate::cage::{
     build_cage, smoothed_normals, smoothed_normals_at, BuiltCage, CageError, CageHandle, CageParams,
     CageRegion, OffsetRule,
@@ -309,7 +309,8 @@ pub fn bake(
 
     // Weights per handle over its pad (geodesics inside the pad).
     let mut weights: Vec<(Vec<u32>, Vec<f64>)> = Vec::with_capacity(handles.len());
-    let mut surfaces: HashMap<u32, (PadSurface, PadRegion)> = HashMap::new();
+    // Per pad: its surface, region and geodesic solver (built once for its handles).
+    let mut surfaces: HashMap<u32, (PadSurface, PadRegion, crate::geodesic::GeodesicSolver)> = HashMap::new();
     for (hi, h) in handles.iter().enumerate() {
         progress(BakeStage::Weights, hi, handles.len());
         let p = &spec[h.pad as usize];
@@ -320,13 +321,17 @@ pub fn bake(
             let mut m: Vec<(u32, f64)> = movable.iter().map(|(&v, &m)| (v, m)).collect();
             m.sort_unstable_by_key(|&(v, _)| v);
             pads[h.pad as usize].movable = m;
+            let solver = crate::geodesic::GeodesicSolver::new(&surface.mesh).map_err(|e| {
+                RigError::Attenuation { pad: p.name.clone(), source: AttenuationError::from(e) }
+            })?;
             slot.insert((
                 surface,
                 PadRegion { vertices: p.vertices.clone(), movable, falloff: params.falloff },
+                solver,
             ));
         }
-        let (surface, region) = &surfaces[&h.pad];
-        let map = attenuation_on(surface, region, h.vertex, normals[&h.vertex])
+        let (surface, region, solver) = &surfaces[&h.pad];
+        let map = attenuation_with(solver, surface, region, h.vertex, normals[&h.vertex])
             .map_err(|source| RigError::Attenuation { pad: p.name.clone(), source })?;
         let kept: Vec<(u32, f64)> =
             map.vertices.iter().copied().zip(map.weights).filter(|&(_, w)| w > 0.0).collect();

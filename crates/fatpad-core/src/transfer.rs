@@ -107,6 +107,12 @@ pub struct TransferParams {
     pub opening_distance: f64,
     /// Rotate unit offsets by each template triangle's frame change. Default true.
     pub rotate_units: bool,
+    /// Unit offsets shorter than this (metres, the template's frame) become zero: the
+    /// rounding noise of interpolating and rotating a zero offset, and a fringe no one
+    /// sees, which would otherwise be stored (a morph target is stored sparse, only
+    /// the vertices it moves). Default 10 µm, 30 times below the 0.3 mm a unit must
+    /// reproduce (measured on the 50k-vertex bench head: 2 % of the stored offsets).
+    pub min_unit_offset: f64,
 }
 
 impl Default for TransferParams {
@@ -117,6 +123,7 @@ impl Default for TransferParams {
             membership: 0.75,
             opening_distance: 0.005,
             rotate_units: true,
+            min_unit_offset: 1e-5,
         }
     }
 }
@@ -314,12 +321,16 @@ pub fn transfer(
 
     // Correspondence of every user vertex.
     let user_normals = user.vertex_normals();
+    // Consecutive vertices of a mesh are mostly neighbours: each query starts from the
+    // previous vertex's triangle.
+    let mut hint = None;
     let correspondence: Vec<Correspondence> = user
         .positions
         .iter()
         .zip(&user_normals)
         .map(|(&p, &n)| {
-            let sp = bvh.closest_point(p);
+            let sp = bvh.closest_point_hinted(p, hint);
+            hint = Some(sp.triangle);
             let t = tm.triangles[sp.triangle as usize];
             let [a, b, c] = t.map(|i| deformed[i as usize]);
             let bary = barycentric(sp.point, a, b, c);
@@ -539,7 +550,12 @@ pub fn transfer(
                     }
                     let t = tm.triangles[c.triangle as usize];
                     let o: DVec3 = (0..3).map(|k| offsets[t[k] as usize] * c.bary[k]).sum();
-                    rotations[c.triangle as usize] * o
+                    let o = rotations[c.triangle as usize] * o;
+                    if o.length() < params.min_unit_offset {
+                        DVec3::ZERO
+                    } else {
+                        o
+                    }
                 })
                 .collect();
             (name.clone(), per_user)
@@ -696,39 +712,79 @@ pub fn map_rig(rig: Rig, frame: &Similarity, rest: Vec<DVec3>) -> Result<Rig, Ri
     Ok(Rig { rest, triangles: rig.triangles, pads: rig.pads, handles: rig.handles, cages, coordinates })
 }
 
-/// Area of the part of pad region `a` (vertices of mesh `ma`) that lies in pad
-/// region `b` (vertices of mesh `mb`, the same surface), estimated both ways by
-/// triangle centroids, and the Jaccard index `|a ∩ b| / |a ∪ b|` of the two regions'
-/// areas. A region's area is that of its triangles with all three corners in it.
+/// Sub-triangles per edge of each triangle in [`pad_area_jaccard`]'s lattice (16 samples per triangle).
+const JACCARD_LATTICE: usize = 4;
+
+/// The Jaccard index `|a ∩ b| / |a ∪ b|` of two pad regions on two meshes of the same
+/// surface: region `a` given by its vertices on mesh `ma`, `b` by its vertices on
+/// `mb`.
+///
+/// A pad given as a vertex set covers, on its mesh, the part of the surface where its
+/// indicator (1 on its vertices, 0 elsewhere, linear over each triangle) is at least
+/// ½: the region its vertices' triangles deform, with its border halfway between a
+/// pad vertex and the next vertex out. Measured so, a region's area does not depend on
+/// the mesh's density (counting whole triangles with three pad corners instead shrinks
+/// a pad by half an edge all round, far more on a coarse mesh than on a fine one, and
+/// penalises a coarse head for its edges rather than for where its pad lies). Each
+/// triangle is cut into a lattice of 16 sub-triangles whose centroids are tested: in
+/// `a` by `a`'s indicator there, in `b` by `b`'s indicator at the closest point of
+/// `mb`, and the other way round; the shared area is the mean of the two directions.
 pub fn pad_area_jaccard(ma: &TriMesh, a: &[u32], mb: &TriMesh, b: &[u32]) -> Result<f64, MeshError> {
-    let region = |m: &TriMesh, vs: &[u32]| -> Vec<bool> {
-        let set: HashSet<u32> = vs.iter().copied().collect();
-        m.triangles.iter().map(|t| t.iter().all(|v| set.contains(v))).collect()
+    let indicator = |m: &TriMesh, vs: &[u32]| -> Vec<f64> {
+        let mut x = vec![0.0; m.positions.len()];
+        for &v in vs {
+            if let Some(slot) = x.get_mut(v as usize) {
+                *slot = 1.0;
+            }
+        }
+        x
     };
-    let (ra, rb) = (region(ma, a), region(mb, b));
-    let area = |m: &TriMesh, t: [u32; 3]| {
-        let [p, q, r] = t.map(|v| m.positions[v as usize]);
-        0.5 * (q - p).cross(r - p).length()
-    };
+    let (xa, xb) = (indicator(ma, a), indicator(mb, b));
     let (bvh_a, bvh_b) = (TriangleBvh::new(ma)?, TriangleBvh::new(mb)?);
-    // Area of `from`'s region whose centroids land in `to`'s region.
-    let inside = |from: &TriMesh, rf: &[bool], to: &TriangleBvh, rt: &[bool]| -> (f64, f64) {
+    // (area of `from`'s region, the part of it inside `to`'s region).
+    let inside = |from: &TriMesh, xf: &[f64], to: &TriMesh, bvh: &TriangleBvh, xt: &[f64]| -> (f64, f64) {
         let (mut total, mut shared) = (0.0, 0.0);
-        for (t, &tri) in from.triangles.iter().enumerate() {
-            if !rf[t] {
+        let s = JACCARD_LATTICE;
+        let cell = 1.0 / (s * s) as f64;
+        let mut hint = None;
+        for tri in &from.triangles {
+            let c = tri.map(|v| xf[v as usize]);
+            if c.iter().all(|&x| x == 0.0) {
                 continue;
             }
-            let s = area(from, tri);
-            total += s;
-            let c = tri.iter().map(|&v| from.positions[v as usize]).sum::<DVec3>() / 3.0;
-            if rt[to.closest_point(c).triangle as usize] {
-                shared += s;
+            let [p, q, r] = tri.map(|v| from.positions[v as usize]);
+            let area = 0.5 * (q - p).cross(r - p).length() * cell;
+            // Centroids of the s² lattice sub-triangles, in barycentric coordinates.
+            for i in 0..s {
+                for j in 0..s - i {
+                    let mut centroids = vec![[(3 * i + 1) as f64, (3 * j + 1) as f64]];
+                    if i + j + 1 < s {
+                        centroids.push([(3 * i + 2) as f64, (3 * j + 2) as f64]);
+                    }
+                    for [u, v] in centroids {
+                        let (u, v) = (u / (3 * s) as f64, v / (3 * s) as f64);
+                        let w = [1.0 - u - v, u, v];
+                        if w[0] * c[0] + w[1] * c[1] + w[2] * c[2] < 0.5 {
+                            continue;
+                        }
+                        total += area;
+                        let point = w[0] * p + w[1] * q + w[2] * r;
+                        let hit = bvh.closest_point_hinted(point, hint);
+                        hint = Some(hit.triangle);
+                        let t = to.triangles[hit.triangle as usize];
+                        let [ta, tb, tc] = t.map(|k| to.positions[k as usize]);
+                        let bw = barycentric(hit.point, ta, tb, tc);
+                        if (0..3).map(|k| bw[k] * xt[t[k] as usize]).sum::<f64>() >= 0.5 {
+                            shared += area;
+                        }
+                    }
+                }
             }
         }
         (total, shared)
     };
-    let (area_a, a_in_b) = inside(ma, &ra, &bvh_b, &rb);
-    let (area_b, b_in_a) = inside(mb, &rb, &bvh_a, &ra);
+    let (area_a, a_in_b) = inside(ma, &xa, mb, &bvh_b, &xb);
+    let (area_b, b_in_a) = inside(mb, &xb, ma, &bvh_a, &xa);
     let shared = 0.5 * (a_in_b + b_in_a);
     let union = area_a + area_b - shared;
     Ok(if union > 0.0 { shared / union } else { 1.0 })

@@ -127,6 +127,8 @@ pub(crate) const FLOAT: u32 = 5126;
 pub(crate) const UNSIGNED_INT: u32 = 5125;
 /// glTF `componentType` of u8 components.
 pub(crate) const UNSIGNED_BYTE: u32 = 5121;
+/// glTF `componentType` UNSIGNED_SHORT.
+pub(crate) const UNSIGNED_SHORT: u32 = 5123;
 const ARRAY_BUFFER: u32 = 34962;
 const ELEMENT_ARRAY_BUFFER: u32 = 34963;
 
@@ -178,7 +180,8 @@ impl Buffers {
     /// A morph target's `POSITION` accessor of f32 offsets (three per vertex, finite),
     /// with `min`/`max` and an optional name. An expression moves a small part of the
     /// face: only the moved vertices are stored (a sparse accessor: u32 indices + f32
-    /// offsets) when that is smaller than the dense array. Returns its index.
+    /// offsets) when that is smaller than the dense array; the indices are u16 when every
+    /// vertex fits. Returns its index.
     pub(crate) fn position_target(&mut self, deltas: &[f32], name: Option<&str>) -> usize {
         let n = deltas.len() / 3;
         let mut fields = bounds(deltas);
@@ -187,13 +190,19 @@ impl Buffers {
         }
         let moved: Vec<usize> =
             (0..n).filter(|&v| deltas[3 * v..3 * v + 3].iter().any(|&x| x != 0.0)).collect();
-        if moved.len() * 16 >= n * 12 {
+        let index_size = if n <= usize::from(u16::MAX) + 1 { 2 } else { 4 };
+        if moved.len() * (12 + index_size) >= n * 12 {
             let data: Vec<u8> = deltas.iter().flat_map(|x| x.to_le_bytes()).collect();
             return self.accessor(&data, FLOAT, n, "VEC3", Some(ARRAY_BUFFER), fields);
         }
         let mut accessor = json!({"componentType": FLOAT, "count": n, "type": "VEC3"});
         if !moved.is_empty() {
-            let indices: Vec<u8> = moved.iter().flat_map(|&v| (v as u32).to_le_bytes()).collect();
+            // u16 indices where every vertex fits (glTF allows them for sparse indices).
+            let (indices, index_type): (Vec<u8>, u32) = if index_size == 2 {
+                (moved.iter().flat_map(|&v| (v as u16).to_le_bytes()).collect(), UNSIGNED_SHORT)
+            } else {
+                (moved.iter().flat_map(|&v| (v as u32).to_le_bytes()).collect(), UNSIGNED_INT)
+            };
             let values: Vec<u8> = moved
                 .iter()
                 .flat_map(|&v| deltas[3 * v..3 * v + 3].iter().flat_map(|x| x.to_le_bytes()))
@@ -201,7 +210,7 @@ impl Buffers {
             let (vi, vv) = (self.view(&indices, None), self.view(&values, None));
             accessor["sparse"] = json!({
                 "count": moved.len(),
-                "indices": {"bufferView": vi, "componentType": UNSIGNED_INT},
+                "indices": {"bufferView": vi, "componentType": index_type},
                 "values": {"bufferView": vv},
             });
         }
@@ -237,6 +246,25 @@ impl Buffers {
     pub(crate) fn u32_scalars(&mut self, values: &[u32], name: &str) -> usize {
         let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
         self.accessor(&data, UNSIGNED_INT, values.len(), "SCALAR", None, json!({"name": name}))
+    }
+
+    /// A `SCALAR` accessor of u16 values (not a vertex attribute, no target).
+    pub(crate) fn u16_scalars(&mut self, values: &[u16], name: &str) -> usize {
+        let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        self.accessor(&data, UNSIGNED_SHORT, values.len(), "SCALAR", None, json!({"name": name}))
+    }
+
+    /// A `SCALAR` accessor of normalized u16 values (`q / 65535` as read; no target).
+    pub(crate) fn u16_normalized(&mut self, values: &[u16], name: &str) -> usize {
+        let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        self.accessor(
+            &data,
+            UNSIGNED_SHORT,
+            values.len(),
+            "SCALAR",
+            None,
+            json!({"name": name, "normalized": true}),
+        )
     }
 
     /// A `SCALAR` accessor of u8 values (not a vertex attribute, no target).
@@ -336,10 +364,16 @@ pub(crate) fn document_with<E: From<ExportError>>(
         let a = buffers.accessor(&data, FLOAT, n, "VEC2", Some(ARRAY_BUFFER), json!({}));
         attributes.insert("TEXCOORD_0".into(), json!(a));
     }
-    let data: Vec<u8> = mesh.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
+    // u16 indices when every vertex fits (half the bytes; any glTF reader takes them).
+    // glTF forbids the type's largest value (65535, a primitive restart) in indices.
+    let (data, index_type): (Vec<u8>, u32) = if n <= usize::from(u16::MAX) {
+        (mesh.triangles.iter().flatten().flat_map(|&i| (i as u16).to_le_bytes()).collect(), UNSIGNED_SHORT)
+    } else {
+        (mesh.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect(), UNSIGNED_INT)
+    };
     let indices = buffers.accessor(
         &data,
-        UNSIGNED_INT,
+        index_type,
         mesh.triangles.len() * 3,
         "SCALAR",
         Some(ELEMENT_ARRAY_BUFFER),

@@ -37,8 +37,11 @@ use crate::{
 };
 
 /// The schema version this crate writes (`mesh.extras.fatpad.schema`); it reads
-/// this one and schema 1 (per-vertex maps as accessor indices in the extras).
-pub const RIG_SCHEMA: u32 = 2;
+/// this one, schema 2 (every rig array f32 or u32) and schema 1 (per-vertex maps as
+/// accessor indices in the extras). Schema 3 stores the attenuation weights and the
+/// Green coordinates φ, ψ quantised (normalized u16, [`Quantised`]) and vertex lists
+/// as u16 where every index fits.
+pub const RIG_SCHEMA: u32 = 3;
 
 /// The vertex attribute of the render → welded map (one f32 per render vertex, an
 /// exact integer), schema 2.
@@ -412,14 +415,134 @@ fn f32s(path: &str, values: &[f64]) -> Result<Vec<f32>, RigFileError> {
     }
 }
 
-/// The accessor index of a new u32 accessor, or `[]` for an empty list (glTF
-/// accessors hold at least one element).
+/// The accessor index of a new index accessor (u16 when every value fits, else u32),
+/// or `[]` for an empty list (glTF accessors hold at least one element).
 fn u32_field(b: &mut Buffers, path: &str, values: &[u32]) -> Value {
     if values.is_empty() {
         json!([])
+    } else if let Ok(small) = values.iter().map(|&v| u16::try_from(v)).collect::<Result<Vec<u16>, _>>() {
+        json!(b.u16_scalars(&small, &format!("fatpad.{path}")))
     } else {
         json!(b.u32_scalars(values, &format!("fatpad.{path}")))
     }
+}
+
+/// Steps of a quantised array: normalized u16, as glTF reads it (`q / 65535`).
+const QUANT_STEPS: f64 = 65535.0;
+
+/// An array stored as `offset + scale · q / 65535` with `q` a normalized u16
+/// (schema 3: attenuation weights, φ and ψ). The largest error is `scale / 131070`:
+/// for φ and ψ, whose products with a handle's offset are the displacement, that is
+/// micrometres under a centimetre drag (docs/rig-format.md gives the measured figure).
+/// `offset` and `scale` are f32 values, so their JSON decimals read back exactly, and
+/// reader and writer compute the same f64 per value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Quantised {
+    /// The value of `q = 0`.
+    pub offset: f64,
+    /// The value of `q = 65535` minus `offset`.
+    pub scale: f64,
+    /// The stored steps.
+    pub q: Vec<u16>,
+}
+
+impl Quantised {
+    /// Quantises `values` over their own range (`None` if one is not finite).
+    pub fn new(values: &[f64]) -> Option<Self> {
+        if values.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if values.is_empty() {
+            return Some(Self { offset: 0.0, scale: 0.0, q: Vec::new() });
+        }
+        let offset = f64::from(lo as f32);
+        let scale = f64::from((hi - offset) as f32).max(0.0);
+        (offset.is_finite() && scale.is_finite()).then(|| Self::with_range(values, offset, scale))
+    }
+
+    /// Quantises `values` over the fixed range `[offset, offset + scale]` (f32 values).
+    pub fn with_range(values: &[f64], offset: f64, scale: f64) -> Self {
+        let q = values
+            .iter()
+            .map(|&v| {
+                if scale > 0.0 {
+                    ((v - offset) / scale * QUANT_STEPS).round().clamp(0.0, QUANT_STEPS) as u16
+                } else {
+                    0
+                }
+            })
+            .collect();
+        Self { offset, scale, q }
+    }
+
+    /// The stored values, as a reader gets them.
+    pub fn values(&self) -> Vec<f64> {
+        self.q.iter().map(|&q| dequantise(self.offset, self.scale, f64::from(q) / QUANT_STEPS)).collect()
+    }
+}
+
+/// A quantised value from its normalized step (`q / 65535`, as the accessor reads).
+fn dequantise(offset: f64, scale: f64, normalized: f64) -> f64 {
+    offset + scale * normalized
+}
+
+/// A quantised array's JSON (`{"accessor", "offset", "scale"}`) with its accessor in
+/// `b`, or `[]` when empty.
+fn quantised_field(b: &mut Buffers, path: &str, q: &Quantised) -> Value {
+    if q.q.is_empty() {
+        return json!([]);
+    }
+    json!({
+        "accessor": b.u16_normalized(&q.q, &format!("fatpad.{path}")),
+        "offset": q.offset,
+        "scale": q.scale,
+    })
+}
+
+/// A handle's coordinates as schema 3 stores them: weights on the fixed range [0, 1],
+/// φ and ψ over their own ranges.
+struct StoredCoordinates {
+    weights: Quantised,
+    phi: Quantised,
+    psi: Quantised,
+}
+
+impl StoredCoordinates {
+    fn new(c: &HandleCoordinates, path: &str) -> Result<Self, RigFileError> {
+        // Offsets and scales are f32: refuse, naming it, the first value that overflows.
+        for (key, values) in [("weights", &c.weights), ("phi", &c.phi), ("psi", &c.psi)] {
+            f32s(&format!("{path}.{key}"), values)?;
+        }
+        let bad = |key: &str| field(format!("{path}.{key}"), "the range of the values overflows f32");
+        Ok(Self {
+            weights: Quantised::with_range(&c.weights, 0.0, 1.0),
+            phi: Quantised::new(&c.phi).ok_or_else(|| bad("phi"))?,
+            psi: Quantised::new(&c.psi).ok_or_else(|| bad("psi"))?,
+        })
+    }
+
+    /// The coordinates a reader gets back.
+    fn read_back(&self, c: &HandleCoordinates) -> HandleCoordinates {
+        HandleCoordinates {
+            vertices: c.vertices.clone(),
+            weights: self.weights.values(),
+            phi: self.phi.values(),
+            faces: c.faces.clone(),
+            psi: self.psi.values(),
+        }
+    }
+}
+
+/// The rig as a reader of its file gets it back: weights, φ and ψ quantised
+/// ([`Quantised`]); everything else as it is (f32-rounded on reading, like every value).
+pub fn stored_rig(rig: &Rig) -> Result<Rig, RigFileError> {
+    let mut out = rig.clone();
+    for (h, c) in out.coordinates.iter_mut().enumerate() {
+        *c = StoredCoordinates::new(c, &format!("coordinates[{h}]"))?.read_back(c);
+    }
+    Ok(out)
 }
 
 /// Like [`u32_field`] for f32 values, `components` (1 or 3) per element.
@@ -436,11 +559,21 @@ fn rig_extras(rig: &Rig, b: &mut Buffers) -> Result<Value, RigFileError> {
     fatpad.insert("schema".into(), json!(RIG_SCHEMA));
     fatpad.insert("units".into(), json!(RIG_UNITS));
     fatpad.insert("weldedVertexCount".into(), json!(rig.rest.len()));
+    let stored: Vec<StoredCoordinates> = rig
+        .coordinates
+        .iter()
+        .enumerate()
+        .map(|(h, c)| StoredCoordinates::new(c, &format!("coordinates[{h}]")))
+        .collect::<Result<_, _>>()?;
+    let read_back = Rig {
+        coordinates: stored.iter().zip(&rig.coordinates).map(|(s, c)| s.read_back(c)).collect(),
+        ..rig.clone()
+    };
     fatpad.insert(
         "fingerprint".into(),
         json!({
             "face": face_fingerprint(&rig.rest, &rig.triangles),
-            "data": rig_data_fingerprint(rig),
+            "data": rig_data_fingerprint(&read_back),
         }),
     );
     let mut pads = Vec::with_capacity(rig.pads.len());
@@ -494,14 +627,14 @@ fn rig_extras(rig: &Rig, b: &mut Buffers) -> Result<Value, RigFileError> {
     }
     fatpad.insert("cages".into(), json!(cages));
     let mut coordinates = Vec::with_capacity(rig.coordinates.len());
-    for (h, c) in rig.coordinates.iter().enumerate() {
+    for (h, (c, s)) in rig.coordinates.iter().zip(&stored).enumerate() {
         let at = |f: &str| format!("coordinates[{h}].{f}");
         coordinates.push(json!({
             "vertices": u32_field(b, &at("vertices"), &c.vertices),
-            "weights": f32_field(b, &at("weights"), &c.weights, 1)?,
-            "phi": f32_field(b, &at("phi"), &c.phi, 1)?,
+            "weights": quantised_field(b, &at("weights"), &s.weights),
+            "phi": quantised_field(b, &at("phi"), &s.phi),
             "faces": c.faces,
-            "psi": f32_field(b, &at("psi"), &c.psi, 1)?,
+            "psi": quantised_field(b, &at("psi"), &s.psi),
         }));
     }
     fatpad.insert("coordinates".into(), json!(coordinates));
@@ -594,6 +727,8 @@ enum Kind {
     Scalars,
     /// `VEC3` float.
     Vec3s,
+    /// `SCALAR` normalized u16 (the steps of a [`Quantised`] array).
+    Steps,
 }
 
 struct Reader<'b, 'a> {
@@ -657,12 +792,14 @@ impl Reader<'_, '_> {
                 }
                 Kind::Scalars => ty == Type::Scalar && ct == ComponentType::F32,
                 Kind::Vec3s => ty == Type::Vec3 && ct == ComponentType::F32,
+                Kind::Steps => ty == Type::Scalar && ct == ComponentType::U16 && normalized,
             };
             if !ok {
                 let want = match kind {
                     Kind::Indices => "SCALAR unsigned integers",
                     Kind::Scalars => "SCALAR FLOAT",
                     Kind::Vec3s => "VEC3 FLOAT",
+                    Kind::Steps => "SCALAR UNSIGNED_SHORT normalized",
                 };
                 let norm = if normalized { " normalized" } else { "" };
                 return Err(err(format!("must be {want}, not {} {ct:?}{norm}", type_name(ty))));
@@ -679,6 +816,22 @@ impl Reader<'_, '_> {
             return Err(err(format!("value {i} is not finite")));
         }
         Ok(data.values)
+    }
+
+    /// A scalar array: an f32 accessor (schemas 1, 2), or (schema 3) a quantised one,
+    /// `{"accessor": normalized u16, "offset": f32, "scale": f32}` ([`Quantised`]).
+    fn scalars(&self, value: &Value, path: &str, count: Option<usize>) -> Result<Vec<f64>, RigFileError> {
+        let Some(object) = value.as_object() else {
+            return self.accessor(value, path, Kind::Scalars, count);
+        };
+        let number = |key: &str| -> Result<f64, RigFileError> {
+            let v = object.get(key).ok_or_else(|| field(join(path, key), "missing"))?;
+            v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| field(join(path, key), "not a finite number"))
+        };
+        let (offset, scale) = (number("offset")?, number("scale")?);
+        let accessor = object.get("accessor").ok_or_else(|| field(join(path, "accessor"), "missing"))?;
+        let steps = self.accessor(accessor, path, Kind::Steps, count)?;
+        Ok(steps.into_iter().map(|s| dequantise(offset, scale, s)).collect())
     }
 
     /// Unsigned integers (exact in f64).
@@ -941,9 +1094,9 @@ fn read_rig_mesh(
             .collect::<Result<Vec<_>, _>>()?;
         let psi_count = k.checked_mul(faces.len()).ok_or_else(|| field(key("psi"), "too many values"))?;
         coordinates.push(HandleCoordinates {
-            weights: r.accessor(get(v, "weights", &at)?, &key("weights"), Kind::Scalars, Some(k))?,
-            phi: r.accessor(get(v, "phi", &at)?, &key("phi"), Kind::Scalars, Some(k))?,
-            psi: r.accessor(get(v, "psi", &at)?, &key("psi"), Kind::Scalars, Some(psi_count))?,
+            weights: r.scalars(get(v, "weights", &at)?, &key("weights"), Some(k))?,
+            phi: r.scalars(get(v, "phi", &at)?, &key("phi"), Some(k))?,
+            psi: r.scalars(get(v, "psi", &at)?, &key("psi"), Some(psi_count))?,
             vertices,
             faces,
         });

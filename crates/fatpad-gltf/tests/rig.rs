@@ -18,6 +18,7 @@ use fatpad_gltf::{
     assemble_glb, no_external, read_gltf, read_rig_glb, write_glb, write_rig_glb, write_rig_gltf_embedded,
     GlbMesh, GltfAsset, MeshSelector, RigFileError, RiggedFace, RIG_SCHEMA,
 };
+use fatpad_gltf::rig::stored_rig;
 use serde_json::{json, Value};
 
 const N: usize = 41;
@@ -169,10 +170,24 @@ fn a_rig_round_trips_through_glb() {
         assert_eq!(a.cage.vertices(), b.cage.vertices().iter().map(|&p| f32_vec(p)).collect::<Vec<_>>());
     }
     assert_eq!(rig2.cages.len(), rig.cages.len());
-    for (a, b) in rig2.coordinates.iter().zip(&rig.coordinates) {
+    // Weights, φ and ψ quantised (u16 over each array's range): what `stored_rig` says,
+    // within half a step of the baked values.
+    let stored = stored_rig(rig).expect("storable");
+    for ((a, b), s) in rig2.coordinates.iter().zip(&rig.coordinates).zip(&stored.coordinates) {
         assert_eq!((&a.vertices, &a.faces), (&b.vertices, &b.faces));
-        for (x, y) in [(&a.weights, &b.weights), (&a.phi, &b.phi), (&a.psi, &b.psi)] {
-            assert_eq!(*x, y.iter().map(|&v| f32_exact(v)).collect::<Vec<_>>());
+        let range = |v: &[f64]| {
+            v.iter().copied().fold(f64::NEG_INFINITY, f64::max) - v.iter().copied().fold(f64::INFINITY, f64::min)
+        };
+        for (x, y, z, range) in [
+            (&a.weights, &b.weights, &s.weights, 1.0),
+            (&a.phi, &b.phi, &s.phi, range(&b.phi)),
+            (&a.psi, &b.psi, &s.psi, range(&b.psi)),
+        ] {
+            assert_eq!(*x, *z);
+            let step = range / 65535.0;
+            for (q, v) in x.iter().zip(y) {
+                assert!((q - v).abs() <= 0.5 * step * (1.0 + 1e-6) + 1e-7 * v.abs(), "{q} vs {v}");
+            }
         }
     }
 
@@ -182,9 +197,13 @@ fn a_rig_round_trips_through_glb() {
         let pose = random_pose(rig, seed);
         let (a, b) = (rig2.deform(&pose).expect("pose"), rig.deform(&pose).expect("pose"));
         let worst = a.iter().zip(&b).map(|(p, q)| (*p - *q).length()).fold(0.0, f64::max);
-        // f32 rest positions (~4e-9 m at 10 cm) and f32 coordinates (relative 6e-8 of a
-        // ≤ 2 cm displacement): far below the 1 µm a pose must reproduce.
+        // f32 rest positions (~4e-9 m at 10 cm) and quantised coordinates (1/131070 of
+        // each array's range times a ≤ 2 cm displacement): far below the 1 µm a pose
+        // must reproduce.
         assert!(worst < 1e-6, "pose {seed}: {worst:e} m");
+        if seed == 1 {
+            eprintln!("quantised: pose {seed} reproduced within {worst:e} m");
+        }
         assert!(b.iter().zip(&rig.rest).any(|(p, q)| (*p - *q).length() > 1e-3), "the pose moves the face");
     }
 
@@ -222,9 +241,17 @@ fn large_arrays_are_accessors_not_json_lists() {
     }
     assert!(fatpad["pads"][2]["movable"]["m"].is_u64());
     assert!(fatpad["pads"][0].get("movable").is_none(), "an empty movable border is left out");
-    for key in ["vertices", "weights", "phi", "psi"] {
-        assert!(fatpad["coordinates"][0][key].is_u64(), "coordinates[0].{key}");
+    assert!(fatpad["coordinates"][0]["vertices"].is_u64(), "coordinates[0].vertices");
+    // Schema 3: weights, φ and ψ quantised, normalized u16 with their range.
+    for key in ["weights", "phi", "psi"] {
+        let q = &fatpad["coordinates"][0][key];
+        assert!(q["offset"].is_f64() && q["scale"].is_f64(), "coordinates[0].{key}: {q}");
+        let a = &doc["accessors"][q["accessor"].as_u64().expect("accessor") as usize];
+        assert_eq!((a["componentType"].clone(), a["normalized"].clone()), (json!(5123), json!(true)), "{key}");
     }
+    // Vertex lists of a face under 65536 vertices are u16.
+    let pad = &doc["accessors"][fatpad["pads"][0]["vertices"].as_u64().expect("index") as usize];
+    assert_eq!(pad["componentType"], json!(5123));
     // The only JSON lists: cage faces around a handle (a handful).
     let faces = fatpad["coordinates"][0]["faces"].as_array().expect("faces");
     assert!(!faces.is_empty() && faces.len() < 20);
@@ -289,8 +316,8 @@ fn plain_gltf_and_faces_have_no_rig() {
         a.remove("_FATPAD_WELDED");
     });
     assert!(matches!(read_rig_glb(&face), Err(RigFileError::NoRig)));
-    let newer = edited(&fixture().glb, |d| d["meshes"][0]["extras"]["fatpad"]["schema"] = json!(3));
-    assert!(matches!(read_rig_glb(&newer), Err(RigFileError::Schema { found: 3, expected: 2 })));
+    let newer = edited(&fixture().glb, |d| d["meshes"][0]["extras"]["fatpad"]["schema"] = json!(RIG_SCHEMA + 1));
+    assert!(matches!(read_rig_glb(&newer), Err(RigFileError::Schema { found: 4, expected: 3 })));
     // Not glTF at all.
     assert!(matches!(read_rig_glb(b"hello"), Err(RigFileError::Import(_))));
 }

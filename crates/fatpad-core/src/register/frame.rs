@@ -13,6 +13,17 @@ use crate::rng::SplitMix64;
 /// Fraction of the closest pairs kept in each direction of the trimmed ICP.
 const TRIM: f64 = 0.8;
 
+/// Similarity ICP steps every one of the 24 starts gets before the search keeps
+/// only the [`FRAME_SURVIVORS`] best (by robust residual) for the remaining steps.
+const FRAME_EARLY_ITERATIONS: usize = 2;
+
+/// Starts that go on after [`FRAME_EARLY_ITERATIONS`].
+const FRAME_SURVIVORS: usize = 4;
+
+/// The refinement stops once a step changes the scale and the rotation's entries by
+/// less than this (relative; about 10 nm on a head).
+const REFINE_TOLERANCE: f64 = 1e-7;
+
 /// Area-weighted centroid and RMS radius of a mesh's surface (triangle centroids).
 pub(crate) fn area_moments(mesh: &TriMesh) -> (DVec3, f64) {
     let mut area = 0.0;
@@ -119,6 +130,19 @@ pub(crate) struct FrameProblem<'a> {
     pub landmark_weight: f64,
 }
 
+/// Each sample's last closest triangle (forward samples, then backward), where the
+/// next query starts: ICP moves the samples a little per step.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Hints(Vec<Option<u32>>);
+
+impl Hints {
+    fn resize(&mut self, n: usize) {
+        if self.0.len() != n {
+            self.0 = vec![None; n];
+        }
+    }
+}
+
 /// The `TRIM` quantile of `d` (the largest kept distance).
 fn trim_limit(d: &[f64]) -> f64 {
     if d.is_empty() {
@@ -133,21 +157,27 @@ fn trim_limit(d: &[f64]) -> f64 {
 impl FrameProblem<'_> {
     /// Pairs and distances (template frame) under `s`: forward (template samples to
     /// the target) then backward (target samples to the template).
-    fn pairs(&self, s: &Similarity) -> (Vec<DVec3>, Vec<DVec3>, Vec<f64>, usize) {
+    /// `hints` holds each sample's last closest triangle (forward then backward; a
+    /// start for the queries, updated).
+    fn pairs(&self, s: &Similarity, hints: &mut Hints) -> (Vec<DVec3>, Vec<DVec3>, Vec<f64>, usize) {
         let inv = s.inverse();
         let mut src = Vec::with_capacity(self.template_samples.len() + self.target_samples.len());
         let mut dst = Vec::with_capacity(src.capacity());
         let mut dist = Vec::with_capacity(src.capacity());
-        for &p in &self.template_samples {
-            let q = self.target_bvh.closest_point(inv.apply(p)).point;
+        hints.resize(self.template_samples.len() + self.target_samples.len());
+        for (k, &p) in self.template_samples.iter().enumerate() {
+            let hit = self.target_bvh.closest_point_hinted(inv.apply(p), hints.0[k]);
+            hints.0[k] = Some(hit.triangle);
+            let q = hit.point;
             src.push(q);
             dst.push(p);
             dist.push((s.apply(q) - p).length());
         }
         let forward = src.len();
-        for &r in &self.target_samples {
+        for (k, &r) in self.target_samples.iter().enumerate() {
             let m = s.apply(r);
-            let t = self.template_bvh.closest_point(m);
+            let t = self.template_bvh.closest_point_hinted(m, hints.0[forward + k]);
+            hints.0[forward + k] = Some(t.triangle);
             src.push(r);
             dst.push(t.point);
             dist.push(t.distance);
@@ -157,15 +187,29 @@ impl FrameProblem<'_> {
 
     /// The robust residual under `s`: the mean of the trimmed mean distances of the
     /// two directions (template frame).
-    pub fn residual(&self, s: &Similarity) -> f64 {
-        let (_, _, dist, forward) = self.pairs(s);
+    /// `hints`: the samples' last closest triangles (updated).
+    fn residual_hinted(&self, s: &Similarity, hints: &mut Hints) -> f64 {
+        let (_, _, dist, forward) = self.pairs(s, hints);
         trimmed_mean(&dist[..forward]) * 0.5 + trimmed_mean(&dist[forward..]) * 0.5
     }
 
-    /// `iterations` steps of trimmed two-way similarity ICP from `s`.
-    pub fn icp(&self, mut s: Similarity, iterations: usize) -> Similarity {
+    /// The trimmed mean distance of the target's samples to the template under `s`.
+    fn target_residual(&self, s: &Similarity, hints: &mut Hints) -> f64 {
+        let (_, _, dist, forward) = self.pairs(s, hints);
+        trimmed_mean(&dist[forward..])
+    }
+
+    /// `iterations` steps of trimmed two-way similarity ICP from `s`, stopping once a
+    /// step changes the scale and the rotation's entries by less than `tolerance`.
+    pub fn icp_until(
+        &self,
+        mut s: Similarity,
+        iterations: usize,
+        tolerance: f64,
+        hints: &mut Hints,
+    ) -> Similarity {
         for _ in 0..iterations {
-            let (mut src, mut dst, dist, forward) = self.pairs(&s);
+            let (mut src, mut dst, dist, forward) = self.pairs(&s, hints);
             let lf = trim_limit(&dist[..forward]);
             let lb = trim_limit(&dist[forward..]);
             let mut w: Vec<f64> = dist
@@ -186,7 +230,7 @@ impl FrameProblem<'_> {
                             .iter()
                             .fold(0.0f64, |m, x| m.max(x.abs()));
                     s = next;
-                    if moved < 1e-13 {
+                    if moved < tolerance {
                         break;
                     }
                 }
@@ -200,21 +244,26 @@ impl FrameProblem<'_> {
     /// (template normals; a linearised 7-parameter step: scale, rotation, translation
     /// about the moving points' centroid). Converges quadratically on surfaces that
     /// match, where point-to-point ICP creeps.
-    pub fn icp_point_to_plane(&self, mut s: Similarity, iterations: usize) -> Similarity {
+    pub fn icp_point_to_plane(&self, mut s: Similarity, iterations: usize, hints: &mut Hints) -> Similarity {
+        hints.resize(self.template_samples.len() + self.target_samples.len());
+        let forward_hints = self.template_samples.len();
         for _ in 0..iterations {
             let inv = s.inverse();
             // (moving point y in the template frame, fixed point d, normal n at d)
             let mut rows: Vec<(DVec3, DVec3, DVec3)> =
                 Vec::with_capacity(self.template_samples.len() + self.target_samples.len());
             for (k, &p) in self.template_samples.iter().enumerate() {
-                let q = self.target_bvh.closest_point(inv.apply(p)).point;
+                let hit = self.target_bvh.closest_point_hinted(inv.apply(p), hints.0[k]);
+                hints.0[k] = Some(hit.triangle);
+                let q = hit.point;
                 let n = self.template_normals[self.template_sample_triangles[k] as usize];
                 rows.push((s.apply(q), p, n));
             }
             let forward = rows.len();
-            for &r in &self.target_samples {
+            for (k, &r) in self.target_samples.iter().enumerate() {
                 let y = s.apply(r);
-                let t = self.template_bvh.closest_point(y);
+                let t = self.template_bvh.closest_point_hinted(y, hints.0[forward_hints + k]);
+                hints.0[forward_hints + k] = Some(t.triangle);
                 rows.push((y, t.point, self.template_normals[t.triangle as usize]));
             }
             let dist: Vec<f64> = rows.iter().map(|(y, d, _)| (*y - *d).length()).collect();
@@ -271,7 +320,7 @@ impl FrameProblem<'_> {
                 break;
             }
             s = next;
-            if x.iter().map(|v| v.abs()).fold(0.0, f64::max) < 1e-15 {
+            if x.iter().map(|v| v.abs()).fold(0.0, f64::max) < 1e-10 {
                 break;
             }
         }
@@ -385,17 +434,31 @@ pub(crate) fn frame_with_landmarks(
         fit_similarity(&src, &dst, None)
             .ok_or(RegisterError::DegenerateLandmarks { count: landmarks.len() })?
     } else {
+        // Every start gets a few steps; only the most promising go on (a wrong
+        // orientation is far off after two steps already: the search's cost is then
+        // that of the survivors, not of all 24 starts).
         let starts = axis_rotations();
-        let mut best: Option<(f64, Similarity)> = None;
         let s0 = tr / gr;
+        let early = params.frame_iterations.min(FRAME_EARLY_ITERATIONS);
+        let mut scored: Vec<(f64, Similarity, Hints)> = Vec::with_capacity(starts.len());
         for (k, r) in starts.iter().enumerate() {
             let start = Similarity { scale: s0, rotation: *r, translation: tc - s0 * (*r * gc) };
-            let s = problem.icp(start, params.frame_iterations);
-            let e = problem.residual(&s);
+            let mut hints = Hints::default();
+            let s = problem.icp_until(start, early, 1e-13, &mut hints);
+            scored.push((problem.residual_hinted(&s, &mut hints), s, hints));
+            progress(RegisterStage::Frame, 0.4 * (k + 1) as f64 / starts.len() as f64);
+        }
+        scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+        scored.truncate(FRAME_SURVIVORS);
+        let mut best: Option<(f64, Similarity)> = None;
+        let survivors = scored.len();
+        for (k, (_, s, mut hints)) in scored.into_iter().enumerate() {
+            let s = problem.icp_until(s, params.frame_iterations - early, 1e-13, &mut hints);
+            let e = problem.residual_hinted(&s, &mut hints);
             if best.is_none_or(|(b, _)| e < b) {
                 best = Some((e, s));
             }
-            progress(RegisterStage::Frame, 0.8 * (k + 1) as f64 / starts.len() as f64);
+            progress(RegisterStage::Frame, 0.4 + 0.4 * (k + 1) as f64 / survivors as f64);
         }
         match best {
             Some((_, s)) => s,
@@ -409,9 +472,18 @@ pub(crate) fn frame_with_landmarks(
     (problem.template_samples, problem.template_sample_triangles) =
         surface_samples_on(template, 4 * n, 0x9e37).into_iter().unzip();
     problem.landmark_weight = (8 * n) as f64 / landmarks.len().max(1) as f64;
-    let refined = problem.icp(best, params.frame_refine_iterations / 2);
-    let refined = problem.icp_point_to_plane(refined, params.frame_refine_iterations / 2);
-    let residual = problem.residual(&refined);
+    let mut hints = Hints::default();
+    let refined = problem.icp_until(best, params.frame_refine_iterations / 2, REFINE_TOLERANCE, &mut hints);
+    let refined = problem.icp_point_to_plane(refined, params.frame_refine_iterations / 2, &mut hints);
+    // With three or more landmarks the user has placed the head; the target may then be
+    // part of one (a face mask, no back of the head), so only the target's side is
+    // judged: how far its samples are from the template (the other direction measures
+    // how much of the template the target lacks).
+    let residual = if landmarks.len() >= 3 {
+        problem.target_residual(&refined, &mut hints)
+    } else {
+        problem.residual_hinted(&refined, &mut hints)
+    };
     let limit = params.max_frame_residual * tr;
     if !(residual <= limit) || !refined.is_valid() {
         return Err(RegisterError::NoFace {

@@ -188,6 +188,8 @@ pub(crate) fn fit(
     let mut solves = 0;
     let mut weight = vec![0.0; n];
     let mut corr = vec![DVec3::ZERO; n];
+    // Each vertex's last closest target triangle: the next query starts there.
+    let mut hints: Vec<Option<u32>> = vec![None; n];
     let mut values = vec![0.0; pattern.row_idx.len()];
     let levels = params.stiffness.len();
     let mut deformed = TriMesh::new(u.clone(), template.triangles.clone());
@@ -204,9 +206,9 @@ pub(crate) fn fit(
                 &u,
                 &normals,
                 free,
-                limit,
-                cos_limit,
+                (limit, cos_limit),
                 &mut flip,
+                &mut hints,
                 &mut weight,
                 &mut corr,
             );
@@ -271,12 +273,21 @@ pub(crate) fn fit(
     // Final correspondences and residual.
     deformed.positions.clone_from(&u);
     let normals = deformed.vertex_normals();
-    let matched =
-        correspondences(&target, &u, &normals, free, limit, cos_limit, &mut flip, &mut weight, &mut corr);
+    let matched = correspondences(
+        &target,
+        &u,
+        &normals,
+        free,
+        (limit, cos_limit),
+        &mut flip,
+        &mut hints,
+        &mut weight,
+        &mut corr,
+    );
     let mut sum2 = 0.0;
     let mut max = 0.0f64;
     for i in (0..n).filter(|&i| !free[i]) {
-        let d = target.bvh.closest_point(u[i]).distance;
+        let d = target.bvh.closest_point_hinted(u[i], hints[i]).distance;
         sum2 += d * d;
         max = max.max(d);
     }
@@ -293,18 +304,19 @@ pub(crate) fn fit(
 }
 
 /// Closest-point correspondences of the non-free deformed vertices `u`, with
-/// rejection; fills `weight` (1 kept, 0 rejected) and `corr`; returns the count kept.
-/// The first call decides whether the target's triangles face the other way overall
-/// (`flip`).
+/// rejection (`(distance limit, cosine limit)`); fills `weight` (1 kept, 0 rejected)
+/// and `corr`; returns the count kept. The first call decides whether the target's
+/// triangles face the other way overall (`flip`). `hints`: each vertex's last closest
+/// triangle, where its query starts (updated).
 #[allow(clippy::too_many_arguments)]
 fn correspondences(
     target: &Target,
     u: &[DVec3],
     normals: &[DVec3],
     free: &[bool],
-    limit: f64,
-    cos_limit: f64,
+    (limit, cos_limit): (f64, f64),
     flip: &mut Option<bool>,
+    hints: &mut [Option<u32>],
     weight: &mut [f64],
     corr: &mut [DVec3],
 ) -> usize {
@@ -315,7 +327,8 @@ fn correspondences(
             if free[i] {
                 return None;
             }
-            let s = target.bvh.closest_point(p);
+            let s = target.bvh.closest_point_hinted(p, hints[i]);
+            hints[i] = Some(s.triangle);
             if !(s.distance <= limit) || target.on_boundary(s.triangle, s.point) {
                 return None;
             }
