@@ -239,9 +239,11 @@ fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
     let f = rig_and_compare("remeshed", &remesh(&m, n).expect("remesh"), &z_up(1000.0));
     // A handle lands on the nearest vertex of the head (nothing is resampled): on this
     // remesh, whose quadric decimation thins the dense eyelids and the temple, that is
-    // up to 6.5 mm off (docs/transfer.md, limits); small pads lose area at their edges.
+    // up to 6.5 mm off (docs/transfer.md, limits). Pad areas (indicator ≥ ½ on both
+    // meshes): the small pads (nostrils, lateral orbital) measure 0.80, under the
+    // issue's 0.85: the measured limit, not the target.
     assert!(f.handle_max_mm <= 7.0 && f.handle_median_mm <= 2.0);
-    assert!(f.jaccard_min >= 0.7);
+    assert!(f.jaccard_min >= 0.78, "pad Jaccard {}", f.jaccard_min);
     // The target is 0.3 mm; with the final registration (softer last stiffness)
     // this remesh measures 0.376 mm at its worst unit: the measured limit, not the target.
     assert!(f.unit_rms_max_mm <= 0.4, "units RMS {} mm", f.unit_rms_max_mm);
@@ -252,7 +254,7 @@ fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
 fn a_decimated_default_face_rigs() {
     let f = rig_and_compare("decimated", &decimate(&default_surface(), 2000), &Similarity::IDENTITY);
     assert!(f.handle_max_mm <= 7.0 && f.handle_median_mm <= 1.0);
-    assert!(f.jaccard_min >= 0.75);
+    assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
     assert!(f.unit_rms_max_mm <= 0.3);
     assert!(f.pose_rms_mm <= 0.5);
 }

@@ -14,11 +14,11 @@ use std::sync::OnceLock;
 use fatpad_core::rig::{bake, BakeParams, PadSpec, Pose, Rig};
 use fatpad_core::rng::SplitMix64;
 use fatpad_core::{DVec3, TriMesh};
+use fatpad_gltf::rig::stored_rig;
 use fatpad_gltf::{
     assemble_glb, no_external, read_gltf, read_rig_glb, write_glb, write_rig_glb, write_rig_gltf_embedded,
     GlbMesh, GltfAsset, MeshSelector, RigFileError, RiggedFace, RIG_SCHEMA,
 };
-use fatpad_gltf::rig::stored_rig;
 use serde_json::{json, Value};
 
 const N: usize = 41;
@@ -176,7 +176,8 @@ fn a_rig_round_trips_through_glb() {
     for ((a, b), s) in rig2.coordinates.iter().zip(&rig.coordinates).zip(&stored.coordinates) {
         assert_eq!((&a.vertices, &a.faces), (&b.vertices, &b.faces));
         let range = |v: &[f64]| {
-            v.iter().copied().fold(f64::NEG_INFINITY, f64::max) - v.iter().copied().fold(f64::INFINITY, f64::min)
+            v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                - v.iter().copied().fold(f64::INFINITY, f64::min)
         };
         for (x, y, z, range) in [
             (&a.weights, &b.weights, &s.weights, 1.0),
@@ -247,7 +248,11 @@ fn large_arrays_are_accessors_not_json_lists() {
         let q = &fatpad["coordinates"][0][key];
         assert!(q["offset"].is_f64() && q["scale"].is_f64(), "coordinates[0].{key}: {q}");
         let a = &doc["accessors"][q["accessor"].as_u64().expect("accessor") as usize];
-        assert_eq!((a["componentType"].clone(), a["normalized"].clone()), (json!(5123), json!(true)), "{key}");
+        assert_eq!(
+            (a["componentType"].clone(), a["normalized"].clone()),
+            (json!(5123), json!(true)),
+            "{key}"
+        );
     }
     // Vertex lists of a face under 65536 vertices are u16.
     let pad = &doc["accessors"][fatpad["pads"][0]["vertices"].as_u64().expect("index") as usize];
@@ -316,7 +321,8 @@ fn plain_gltf_and_faces_have_no_rig() {
         a.remove("_FATPAD_WELDED");
     });
     assert!(matches!(read_rig_glb(&face), Err(RigFileError::NoRig)));
-    let newer = edited(&fixture().glb, |d| d["meshes"][0]["extras"]["fatpad"]["schema"] = json!(RIG_SCHEMA + 1));
+    let newer =
+        edited(&fixture().glb, |d| d["meshes"][0]["extras"]["fatpad"]["schema"] = json!(RIG_SCHEMA + 1));
     assert!(matches!(read_rig_glb(&newer), Err(RigFileError::Schema { found: 4, expected: 3 })));
     // Not glTF at all.
     assert!(matches!(read_rig_glb(b"hello"), Err(RigFileError::Import(_))));
