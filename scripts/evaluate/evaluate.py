@@ -15,29 +15,16 @@ import statistics
 import subprocess
 import sys
 
-# The paper's two action units, and its two study expressions as FACS
-# combinations mapped to ARKit units (weights stated in docs/evaluation.md).
-HEADLINE = [
-    ("AU-2 outer brow raiser", "au2", {"browOuterUpLeft": 1.0, "browOuterUpRight": 1.0}),
-    ("AU-12 lip corner puller", "au12", {"mouthSmileLeft": 1.0, "mouthSmileRight": 1.0}),
-    (
-        "sadness (AU 1+4+15)",
-        "sadness",
-        {"browInnerUp": 1.0, "browDownLeft": 0.5, "browDownRight": 0.5, "mouthFrownLeft": 1.0, "mouthFrownRight": 1.0},
-    ),
-    (
-        "disgust (AU 9+15+16)",
-        "disgust",
-        {
-            "noseSneerLeft": 1.0,
-            "noseSneerRight": 1.0,
-            "mouthFrownLeft": 0.6,
-            "mouthFrownRight": 0.6,
-            "mouthLowerDownLeft": 0.6,
-            "mouthLowerDownRight": 0.6,
-        },
-    ),
-]
+# The paper's two action units and its two study expressions as FACS combinations
+# of ARKit units: the one list is fatpad_core::combinations, read through `fatpad
+# combinations --json` (weights stated in docs/evaluation.md). [(label, id, {unit: weight})].
+HEADLINE = []
+
+
+def read_headline(fatpad):
+    out = json.loads(run([fatpad, "combinations", "--json"]))
+    return [(c["label"], c["id"], {name: w for name, w in c["mix"]}) for c in out]
+
 
 # Below this unposed RMS (metres) a unit hardly moves the skin (it moves the
 # eyeballs or the tongue, which the face does not include).
@@ -350,20 +337,70 @@ def study_section(args):
     return text, {"headline": headline, "units": units, "summary": sm}
 
 
+def doc_tables(text):
+    """{header line: {row name: cells}} of every table of a markdown text."""
+    tables, cur = {}, None
+    for line in text.splitlines():
+        if not line.startswith("|"):
+            cur = None
+        elif line.startswith("| expression |"):
+            cur = tables.setdefault(line, {})
+        elif cur is not None and not line.startswith("|---"):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            cur[cells[0]] = cells
+    return tables
+
+
+def check_doc(args):
+    """Recomputes the headline rows of both tables (scripted person and best fit) and
+    compares them with the document, timing columns left out. Exit 1 on the first
+    difference, naming it. The 52 unit rows are not recomputed (too slow for a test)."""
+    tables = doc_tables(open(args.check).read())
+    stale = f"{args.check} is stale (run scripts/evaluate/run.sh)"
+    checked = 0
+    for header, make in ((STUDY_HEADER, lambda t, k, u: study_row(t, study(args, k, u))),
+                         (HEADER, lambda t, k, u: row(t, evaluate(args, k, u)))):
+        columns = [c.strip() for c in header.splitlines()[0].strip().strip("|").split("|")]
+        table = tables.get(header.splitlines()[0])
+        if table is None:
+            sys.exit(f"{stale}: no table with the header {header.splitlines()[0]!r}")
+        for title, key, units in HEADLINE:
+            got = [c.strip() for c in make(title, key, units).strip().strip("|").split("|")]
+            want = table.get(title)
+            if want is None:
+                sys.exit(f"{stale}: no row {title!r} under {columns[1:4]}...")
+            for i, col in enumerate(columns):
+                if col.endswith(" s"):
+                    continue  # times vary from run to run
+                if i >= len(want) or want[i] != got[i]:
+                    sys.exit(f"{stale}: row {title!r}, column {col!r}: the document says "
+                             f"{want[i] if i < len(want) else None!r}, a fresh run gives {got[i]!r}")
+                checked += 1
+    print(f"ok: {args.check}: {checked} cells of the {len(HEADLINE)} headline rows of both tables match a fresh run "
+          "(timing columns and the unit rows not checked)")
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--fatpad", required=True)
     p.add_argument("--rig", required=True)
     p.add_argument("--rig-smooth", required=True, help="the same face baked with --falloff smooth")
     p.add_argument("--work", required=True)
-    p.add_argument("--template", required=True)
-    p.add_argument("--out", required=True)
-    p.add_argument("--pictures", required=True)
+    p.add_argument("--template")
+    p.add_argument("--out")
+    p.add_argument("--pictures")
+    p.add_argument("--check", metavar="DOC.md", help="only recompute the headline rows and compare them with DOC.md")
     p.add_argument("--no-pictures-if-zero", default="1")
     p.add_argument("--study-only", action="store_true", help="run the study only, print its summary (JSON)")
     args = p.parse_args()
-    os.makedirs(args.pictures, exist_ok=True)
+    HEADLINE[:] = read_headline(args.fatpad)
     os.makedirs(args.work, exist_ok=True)
+    if args.check:
+        check_doc(args)
+        return
+    if not (args.template and args.out and args.pictures):
+        p.error("--template, --out and --pictures are required (unless --check)")
+    os.makedirs(args.pictures, exist_ok=True)
     if args.study_only:
         titles, headline, units = run_studies(args)
         sm = study_summary(headline, units)

@@ -6,7 +6,9 @@ lightened, so the overlaps read as pale seams; vertices in no pad are grey.
 Handles are black dots (midline handles white), movable borders red dots.
 
 Usage: render_pads.py [FATPADS.json] [OUT.png] [--chart]   (numpy + matplotlib)
-  --chart adds the (u, y) face chart of rules.py with the rule polygons (for editing rules).
+  --chart adds the (u, y) face chart of public/templates/hm08/rules.json with the rule
+  polygons (for editing rules). An optional picture: the template itself is made by
+  `fatpad template generate` (docs/template.md).
 """
 
 import colorsys
@@ -22,9 +24,39 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import make_template as mt  # noqa: E402
-import rules  # noqa: E402
+ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
+N_BASE = 19158
+
+
+class Head:
+    """The rest HM08 head for drawing: base.obj (cm) cut by head.json, the rules' face chart."""
+
+    def __init__(self, anny_dir, head_json, axis_cm):
+        pos, faces = [], []
+        with open(os.path.join(anny_dir, "anny/data/mpfb2/3dobjs/base.obj")) as f:
+            for line in f:
+                if line.startswith("v "):
+                    pos.append([float(t) for t in line.split()[1:4]])
+                elif line.startswith("f "):
+                    faces.append([int(t.split("/")[0]) - 1 for t in line.split()[1:]])
+        pos = np.array(pos) * 10.0
+        head = json.load(open(head_json))
+        self.vertices = list(head["base_vertices"])
+        self.tris = np.array([t for fi in head["base_faces"] for q in [faces[fi]] for t in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))])
+        n = np.zeros_like(pos)
+        t = pos[self.tris]
+        fn = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+        for k in range(3):
+            np.add.at(n, self.tris[:, k], fn)
+        self.normal = n / (np.linalg.norm(n, axis=1, keepdims=True) + 1e-30)
+        loops = head["boundary_loops"]
+        origin = (pos[loops["eye.L"]].mean(0) + pos[loops["eye.R"]].mean(0)) / 2
+        self.local = pos - origin
+        self.u = axis_cm * np.arctan2(self.local[:, 0], self.local[:, 2] + axis_cm)
+        self.y = self.local[:, 1]
+
+    def left(self, v):
+        return self.local[v, 0] >= -1e-9
 
 
 PALETTE = {  # neighbours get far-apart colours
@@ -48,20 +80,21 @@ def pad_colours(pads):
 def main():
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     chart = "--chart" in sys.argv
-    tpl = args[0] if args else os.path.join(mt.ROOT, "public", "templates", "hm08", "fatpads.json")
+    tpl = args[0] if args else os.path.join(ROOT, "public", "templates", "hm08", "fatpads.json")
     out = args[1] if len(args) > 1 else "/tmp/fatpad-pads.png"
-    head = mt.Head(os.environ.get("FATPAD_ANNY_DIR", os.path.join(mt.ROOT, "target", "anny-0.6.2")),
-                   os.path.join(mt.ROOT, "public", "templates", "hm08", "head.json"))
+    rules = json.load(open(os.path.join(ROOT, "public", "templates", "hm08", "rules.json")))
+    head = Head(os.environ.get("FATPAD_ANNY_DIR", os.path.join(ROOT, "target", "anny-0.6.2")),
+                os.path.join(ROOT, "public", "templates", "hm08", "head.json"), rules["chartAxisCm"])
     doc = json.load(open(tpl))
     pads = doc["pads"]
     col = pad_colours(pads)
-    acc = np.zeros((mt.N_BASE, 3))
-    cnt = np.zeros(mt.N_BASE)
+    acc = np.zeros((N_BASE, 3))
+    cnt = np.zeros(N_BASE)
     for p in pads:
         for v in p["vertices"]:
             acc[v] += col[p["name"]]
             cnt[v] += 1
-    vc = np.full((mt.N_BASE, 3), 0.62)
+    vc = np.full((N_BASE, 3), 0.62)
     m = cnt > 0
     vc[m] = acc[m] / cnt[m, None]
     over = cnt > 1
@@ -116,7 +149,7 @@ def main():
         C = np.stack([head.u, head.y], 1)
         keep = np.all(P[T][:, :, 2] > -11, 1) & np.all(head.u[T] > -0.5, 1) & np.all(head.u[T] < 12, 1)
         ax.add_collection(PolyCollection(C[T[keep]], facecolors=vc[T[keep]].mean(1), edgecolors="k", linewidths=0.1))
-        for p in rules.PADS:
+        for p in rules["pads"]:
             poly = np.array(p["poly"] + [p["poly"][0]])
             ax.plot(poly[:, 0], poly[:, 1], "-", lw=0.6, color="k")
             c = np.array(p["poly"]).mean(0)
@@ -127,7 +160,7 @@ def main():
         ax.set_aspect("equal")
         ax.set_xlim(-0.5, 11)
         ax.set_ylim(-14, 9)
-        ax.set_title("chart (u, y) cm, rules.py polygons", fontsize=9)
+        ax.set_title("chart (u, y) cm, rules.json polygons", fontsize=9)
         ax.tick_params(labelsize=6)
     fig.suptitle(f"HM08 fat pads: {len(pads)} pads, {len(hv)} handles (dots; white on the midline),\n"
                  "movable borders red, overlaps pale, grey = static", fontsize=9)

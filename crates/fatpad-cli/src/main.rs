@@ -33,6 +33,8 @@ mod report;
 mod rig_cmd;
 mod study;
 mod template;
+mod template_cmd;
+mod template_rules;
 
 #[derive(Parser)]
 #[command(name = "fatpad", version, about = "Fat Pad cages for facial posing: geometry tools")]
@@ -164,6 +166,15 @@ enum Command {
     Study(study::StudyArgs),
     /// Rigs a head of any topology: fits the template, carries the pads over, bakes.
     Rig(rig_cmd::RigArgs),
+    /// The evaluation's FACS combinations (for `expression --combination`).
+    Combinations {
+        /// Print one JSON array instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The fat pad template from its anatomical rules: generate fatpads.json, or check the committed one.
+    #[command(subcommand)]
+    Template(template_cmd::TemplateCommand),
 }
 
 fn main() -> ExitCode {
@@ -209,6 +220,8 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Hausdorff { a, b, json } => hausdorff(&a, &b, json, out),
         Command::Inspect { mesh, json } => inspect(&mesh, json, out),
         Command::Face(args) => face::run(&args),
+        Command::Template(cmd) => template_cmd::run(&cmd),
+        Command::Combinations { json } => expression::list_combinations(json, out),
         Command::Expression(args) => expression::run(&args),
         Command::Fit(args) => fit::run(&args, out),
         Command::Pose { rig, pose, output, mode, as_target } => {

@@ -14,62 +14,9 @@ use fatpad_core::{DVec3, MeshError, TriMesh};
 use fatpad_gltf::rig::RiggedFace;
 use fatpad_gltf::{no_external, read_gltf, read_obj, ImportError, MeshSelector};
 
-/// A named mix of expression units.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Preset {
-    /// Short stable key (`au2`, `sadness`, …).
-    pub id: &'static str,
-    /// What the panel shows.
-    pub label: &'static str,
-    /// Units (ARKit names, as `fatpad face` stores them) and weights.
-    pub mix: &'static [(&'static str, f64)],
-}
-
-impl Preset {
-    /// The mix as [`mix_positions`] takes it.
-    pub fn units(&self) -> Vec<(String, f64)> {
-        self.mix.iter().map(|&(name, w)| (name.to_string(), w)).collect()
-    }
-}
-
 /// The paper's two action units and its two study expressions as FACS combinations of
-/// ARKit units: exactly the four of `scripts/evaluate/evaluate.py` (weights stated in
-/// `docs/evaluation.md`).
-pub const COMBINATIONS: &[Preset] = &[
-    Preset {
-        id: "au2",
-        label: "AU-2 outer brow raiser",
-        mix: &[("browOuterUpLeft", 1.0), ("browOuterUpRight", 1.0)],
-    },
-    Preset {
-        id: "au12",
-        label: "AU-12 lip corner puller",
-        mix: &[("mouthSmileLeft", 1.0), ("mouthSmileRight", 1.0)],
-    },
-    Preset {
-        id: "sadness",
-        label: "sadness (AU 1+4+15)",
-        mix: &[
-            ("browInnerUp", 1.0),
-            ("browDownLeft", 0.5),
-            ("browDownRight", 0.5),
-            ("mouthFrownLeft", 1.0),
-            ("mouthFrownRight", 1.0),
-        ],
-    },
-    Preset {
-        id: "disgust",
-        label: "disgust (AU 9+15+16)",
-        mix: &[
-            ("noseSneerLeft", 1.0),
-            ("noseSneerRight", 1.0),
-            ("mouthFrownLeft", 0.6),
-            ("mouthFrownRight", 0.6),
-            ("mouthLowerDownLeft", 0.6),
-            ("mouthLowerDownRight", 0.6),
-        ],
-    },
-];
+/// ARKit units: the one list, [`fatpad_core::combinations::COMBINATIONS`].
+pub use fatpad_core::combinations::COMBINATIONS;
 
 /// Why a reference cannot be made or measured.
 #[derive(Debug, thiserror::Error)]
