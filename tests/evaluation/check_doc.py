@@ -170,25 +170,29 @@ def check_counts(prose, rows, columns, errors):
     moving = [c for c in units.values() if float(c[k["unposed"]]) >= 0.02]
     fp, gc, smooth = (lambda c: float(c[k["Fat Pad"]])), (lambda c: float(c[k["GC"]])), \
         (lambda c: float(c[k["Fat Pad, smooth fall-off"]]))
-    better = sum(fp(c) < gc(c) for c in moving)
-    half = sum(fp(c) <= 0.5 * gc(c) for c in moving)
-    below = sum(fp(c) < 1.0 for c in moving)
-    s_better = sum(smooth(c) < gc(c) for c in moving)
-    s_half = sum(smooth(c) <= 0.5 * gc(c) for c in moving)
+    # A unit whose two cells are equal at the table's precision may count either way
+    # (the generated counts compare the unrounded figures): [strict, with ties].
+    better = (sum(fp(c) < gc(c) for c in moving), sum(fp(c) <= gc(c) for c in moving))
+    half = (sum(fp(c) < 0.5 * gc(c) for c in moving), sum(fp(c) <= 0.5 * gc(c) for c in moving))
+    below = (sum(fp(c) < 1.0 for c in moving), sum(fp(c) <= 1.0 for c in moving))
+    s_better = (sum(smooth(c) < gc(c) for c in moving), sum(smooth(c) <= gc(c) for c in moving))
+    s_half = (sum(smooth(c) < 0.5 * gc(c) for c in moving), sum(smooth(c) <= 0.5 * gc(c) for c in moving))
+    fits = lambda n, r: r[0] <= n <= r[1]
+    says = lambda r: f"{r[0]}" if r[0] == r[1] else f"{r[0]}–{r[1]}"
     for m in re.finditer(r"better than GC on (\d+) of the (\d+)", prose):
-        if (int(m.group(1)), int(m.group(2))) != (better, len(moving)):
-            errors.append(f"'{m.group(0)}': the table says {better} of {len(moving)}")
+        if not (fits(int(m.group(1)), better) and int(m.group(2)) == len(moving)):
+            errors.append(f"'{m.group(0)}': the table says {says(better)} of {len(moving)}")
     for m in re.finditer(r"better than GC on \*\*(\d+)\*\* units \(paper kernel: (\d+)\)", prose):
-        if (int(m.group(1)), int(m.group(2))) != (s_better, better):
-            errors.append(f"'{m.group(0)}': the table says {s_better} (paper kernel: {better})")
+        if not (fits(int(m.group(1)), s_better) and fits(int(m.group(2)), better)):
+            errors.append(f"'{m.group(0)}': the table says {says(s_better)} (paper kernel: {says(better)})")
     m = re.search(r"Of the (\d+) units, (\d+) move the skin.*?at most half of GC's on \*\*(\d+)\*\*, better than "
                   r"GC's on \*\*(\d+)\*\*, and below 1 mm on \*\*(\d+)\*\*; with the smooth fall-off, better than "
                   r"GC's on \*\*(\d+)\*\* and at most half on \*\*(\d+)\*\*", prose, re.S)
     if m:
         got = tuple(int(g) for g in m.groups())
-        want = (len(units), len(moving), half, better, below, s_better, s_half)
-        if got != want:
-            errors.append(f"summary counts {got}, the table says {want}")
+        want = ((len(units),) * 2, (len(moving),) * 2, half, better, below, s_better, s_half)
+        if not all(fits(g, w) for g, w in zip(got, want)):
+            errors.append(f"summary counts {got}, the table says {tuple(says(w) for w in want)}")
     for who, col in [("GC", "GC s"), ("Fat Pad", "Fat Pad s")]:
         # Times over every fit the tables show (the headline expressions included).
         times = [float(c[k[col]]) for c in rows.values()]
@@ -200,7 +204,8 @@ def check_counts(prose, rows, columns, errors):
             if max(times) >= float(m.group(1)):
                 errors.append(f"'{m.group(0)}': the table's {col} reaches {max(times)} s")
         for m in re.finditer(who + r" median (\d+\.\d+) s \(max (\d+\.\d+) s\)", prose):
-            ts = sorted(times)
+            # The generated summary's median is over the units table's rows (evaluate.py).
+            ts = sorted(float(c[k[col]]) for c in units.values())
             med = ts[len(ts) // 2] if len(ts) % 2 else 0.5 * (ts[len(ts) // 2 - 1] + ts[len(ts) // 2])
             if not (matches(m.group(1), str(med)) and matches(m.group(2), str(max(ts)))):
                 errors.append(f"'{m.group(0)}': the table's {col} has median {med:.3f}, max {max(ts)}")

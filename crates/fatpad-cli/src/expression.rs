@@ -88,7 +88,8 @@ pub fn list_combinations(json: bool, out: &mut impl std::io::Write) -> Result<()
         let list: Vec<serde_json::Value> = COMBINATIONS
             .iter()
             .map(|c| {
-                let mix: Vec<serde_json::Value> = c.mix.iter().map(|&(n, w)| serde_json::json!([n, w])).collect();
+                let mix: Vec<serde_json::Value> =
+                    c.mix.iter().map(|&(n, w)| serde_json::json!([n, w])).collect();
                 serde_json::json!({"id": c.id, "label": c.label, "mix": mix})
             })
             .collect();

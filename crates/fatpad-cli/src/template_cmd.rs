@@ -54,7 +54,12 @@ pub fn read_mirror(anny_dir: &Path, vertex_count: usize) -> Result<Vec<u32>> {
         let (Some(a), Some(b)) = (it.next(), it.next()) else { continue };
         let parse = |s: &str| -> Result<u32> {
             let v: u32 = s.parse().with_context(|| format!("{} line {}: {s:?}", path.display(), n + 1))?;
-            anyhow::ensure!((v as usize) < vertex_count, "{} line {}: vertex {v} out of range", path.display(), n + 1);
+            anyhow::ensure!(
+                (v as usize) < vertex_count,
+                "{} line {}: vertex {v} out of range",
+                path.display(),
+                n + 1
+            );
             Ok(v)
         };
         mirror[parse(a)? as usize] = parse(b)?;
@@ -63,14 +68,19 @@ pub fn read_mirror(anny_dir: &Path, vertex_count: usize) -> Result<Vec<u32>> {
 }
 
 /// The generated template of a folder: (its text, the template, the check's summary).
-pub fn regenerate(rules_path: &Path, dir: &Path, anny_dir: &Path) -> Result<(String, crate::template::Template, String)> {
+pub fn regenerate(
+    rules_path: &Path,
+    dir: &Path,
+    anny_dir: &Path,
+) -> Result<(String, crate::template::Template, String)> {
     let rules_text =
         std::fs::read_to_string(rules_path).with_context(|| format!("reading {}", rules_path.display()))?;
     let rules = Rules::from_json(&rules_text).with_context(|| format!("parsing {}", rules_path.display()))?;
     let head_template = HeadTemplate::load(&dir.join("head.json"))?;
     let rest = face::build_face(anny_dir, &head_template, &[])?;
     let mirror = read_mirror(anny_dir, head_template.base_obj_vertices)?;
-    let head = Head::new(&rest.welded, &rest.base_vertices, &rest.boundary_loops, &mirror, rules.chart_axis_cm)?;
+    let head =
+        Head::new(&rest.welded, &rest.base_vertices, &rest.boundary_loops, &mirror, rules.chart_axis_cm)?;
     let units = anny_dir.join(FACE_UNITS_DIR);
     let magnitude = |name: &str| -> Result<Vec<f64>> {
         let target = face::read_target(&units.join(format!("{name}.target")))?;
@@ -82,7 +92,8 @@ pub fn regenerate(rules_path: &Path, dir: &Path, anny_dir: &Path) -> Result<(Str
         }
         Ok(head.base.iter().map(|&b| m[b as usize]).collect())
     };
-    let made = generate(&head, &rules, &magnitude).with_context(|| format!("applying {}", rules_path.display()))?;
+    let made =
+        generate(&head, &rules, &magnitude).with_context(|| format!("applying {}", rules_path.display()))?;
     let summary = check_generated(&head, &rules, &made.template, &made.face)
         .with_context(|| format!("the template {} makes", rules_path.display()))?;
     Ok((to_json_text(&made.template), made.template, summary))
@@ -104,7 +115,8 @@ pub fn run(cmd: &TemplateCommand) -> Result<()> {
             let rules = dir.join("rules.json");
             let (text, template, summary) = regenerate(&rules, dir, &anny)?;
             let path = dir.join("fatpads.json");
-            let committed = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+            let committed =
+                std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
             if let Some(diff) = first_difference(&committed, &template, &text) {
                 anyhow::bail!(
                     "{} is not what {} generates: {diff} (run `fatpad template generate`)",

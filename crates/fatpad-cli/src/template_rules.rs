@@ -21,7 +21,8 @@ use serde::Deserialize;
 use crate::template::{mirror_name, CageSide, HandleTemplate, PadTemplate, Side, Template};
 
 /// `source` of a generated template.
-pub const GENERATED_SOURCE: &str = "fatpad template generate from public/templates/hm08/rules.json and anny 0.6.2 \
+pub const GENERATED_SOURCE: &str =
+    "fatpad template generate from public/templates/hm08/rules.json and anny 0.6.2 \
                                     (MakeHuman HM08, CC0)";
 /// `indices` of a generated template.
 pub const GENERATED_INDICES: &str =
@@ -33,8 +34,9 @@ pub const GENERATED_INDICES: &str =
 pub struct Rules {
     pub schema: u32,
     pub topology: String,
-    /// What the file is, in words.
+    /// What the file is, in words (for people; the generator ignores it).
     #[serde(default)]
+    #[allow(dead_code)]
     pub about: String,
     /// The chart's vertical axis sits this far behind the origin (cm).
     pub chart_axis_cm: f64,
@@ -134,8 +136,16 @@ impl Rules {
         let mut names = BTreeSet::new();
         for p in &r.pads {
             ensure!(names.insert(p.name.as_str()), "two pad rules are named {}", p.name);
-            ensure!(!p.name.contains('.'), "pad rule {}: the name has no side suffix (.L/.R are added)", p.name);
-            ensure!(p.side != Side::R, "pad rule {}: write the left pad (side L) or a midline one (M)", p.name);
+            ensure!(
+                !p.name.contains('.'),
+                "pad rule {}: the name has no side suffix (.L/.R are added)",
+                p.name
+            );
+            ensure!(
+                p.side != Side::R,
+                "pad rule {}: write the left pad (side L) or a midline one (M)",
+                p.name
+            );
             ensure!(p.poly.len() >= 3, "pad rule {}: its polygon needs at least 3 corners", p.name);
             ensure!(!p.handles.is_empty(), "pad rule {} has no handle", p.name);
             for h in &p.handles {
@@ -145,7 +155,12 @@ impl Rules {
                     p.name,
                     h.name
                 );
-                ensure!(!h.pair || p.side == Side::M, "handle rule {}.{}: `pair` is for midline pads", p.name, h.name);
+                ensure!(
+                    !h.pair || p.side == Side::M,
+                    "handle rule {}.{}: `pair` is for midline pads",
+                    p.name,
+                    h.name
+                );
             }
         }
         ensure!(
@@ -154,11 +169,6 @@ impl Rules {
             r.nostril_pit.pad
         );
         Ok(r)
-    }
-
-    /// Names of the expression units the handle rules use (`peak`).
-    pub fn peak_units(&self) -> BTreeSet<&str> {
-        self.pads.iter().flat_map(|p| p.handles.iter().filter_map(|h| h.peak.as_deref())).collect()
     }
 }
 
@@ -213,8 +223,13 @@ impl Head {
         let mirror = base
             .iter()
             .map(|&b| {
-                let m = *mirror_base.get(b as usize).with_context(|| format!("base vertex {b} has no mirror entry"))?;
-                welded_of.get(&m).copied().with_context(|| format!("mirror twin {m} of head vertex {b} is not on the head"))
+                let m = *mirror_base
+                    .get(b as usize)
+                    .with_context(|| format!("base vertex {b} has no mirror entry"))?;
+                welded_of
+                    .get(&m)
+                    .copied()
+                    .with_context(|| format!("mirror twin {m} of head vertex {b} is not on the head"))
             })
             .collect::<Result<Vec<u32>>>()?;
         let mut on_hole = vec![false; n];
@@ -233,7 +248,19 @@ impl Head {
         let u = pos.iter().map(|p| ax * (p.x - origin.x).atan2(p.z - origin.z + ax)).collect();
         let y = pos.iter().map(|p| p.y - origin.y).collect();
         let solver = GeodesicSolver::new(&mesh).context("the head mesh")?;
-        Ok(Head { base: base.to_vec(), pos, tris, nbr, normal, mirror, loops: loops.clone(), on_hole, u, y, solver })
+        Ok(Head {
+            base: base.to_vec(),
+            pos,
+            tris,
+            nbr,
+            normal,
+            mirror,
+            loops: loops.clone(),
+            on_hole,
+            u,
+            y,
+            solver,
+        })
     }
 
     fn len(&self) -> usize {
@@ -435,7 +462,11 @@ pub fn generate(
         for (k, p) in rules.pads.iter().enumerate() {
             let cell: Set = (0..n).filter(|&v| label[v as usize] == Some(k)).collect();
             ensure!(!cell.is_empty(), "pad {}: its polygon holds no vertex", p.name);
-            let whole = if p.side == Side::M { cell.union(&head.mirrored(&cell)).copied().collect() } else { cell.clone() };
+            let whole = if p.side == Side::M {
+                cell.union(&head.mirrored(&cell)).copied().collect()
+            } else {
+                cell.clone()
+            };
             let comps = head.components(&whole);
             if comps.len() > 1 {
                 let keep: Set = comps
@@ -505,7 +536,11 @@ pub fn generate(
                         _ => Some(v),
                     })
                     .with_context(|| format!("pad {}: no interior vertex for handle {}", p.name, h.name))?;
-                ensure!(m[v as usize] > 0.0, "pad {}: face unit {unit} does not move the pad's interior", p.name);
+                ensure!(
+                    m[v as usize] > 0.0,
+                    "pad {}: face unit {unit} does not move the pad's interior",
+                    p.name
+                );
                 v
             } else {
                 let [hu, hy] = h.at.context("handle rule without `at` or `peak`")?;
@@ -726,14 +761,19 @@ pub fn first_difference(committed: &str, generated: &Template, generated_text: &
     if let Ok(c) = serde_json::from_str::<Template>(committed) {
         for (i, g) in generated.pads.iter().enumerate() {
             let Some(p) = c.pads.get(i) else {
-                return Some(format!("pad {} is missing (the rules make {} pads)", g.name, generated.pads.len()));
+                return Some(format!(
+                    "pad {} is missing (the rules make {} pads)",
+                    g.name,
+                    generated.pads.len()
+                ));
             };
             if p.name != g.name {
                 return Some(format!("pad {} is {}, the rules make {} there", i + 1, p.name, g.name));
             }
-            for (what, a, b) in
-                [("vertices", &p.vertices, &g.vertices), ("movable border", &p.movable_border, &g.movable_border)]
-            {
+            for (what, a, b) in [
+                ("vertices", &p.vertices, &g.vertices),
+                ("movable border", &p.movable_border, &g.movable_border),
+            ] {
                 if a != b {
                     let (sa, sb): (Set, Set) = (a.iter().copied().collect(), b.iter().copied().collect());
                     let extra = sa.difference(&sb).collect::<Vec<_>>();
@@ -764,4 +804,46 @@ pub fn first_difference(committed: &str, generated: &Template, generated_text: &
         Some(l) => format!("line {} differs from the generated text", l + 1),
         None => "the file's length differs from the generated text".into(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn even_odd_inside() {
+        let square = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]];
+        assert!(inside(&square, 1.0, 1.0));
+        assert!(!inside(&square, 3.0, 1.0));
+        assert!(!inside(&square, 1.0, -0.5));
+    }
+
+    #[test]
+    fn the_writer_reproduces_the_committed_file_and_names_a_difference() {
+        let committed = crate::template::HM08_FATPADS_JSON;
+        let t = Template::from_json(committed).expect("committed template");
+        assert_eq!(to_json_text(&t), committed, "one line per field and handle, byte for byte");
+        assert_eq!(first_difference(committed, &t, committed), None);
+        let mut moved = t.clone();
+        let v = moved.pads[3].vertices.pop().expect("a vertex");
+        let text = to_json_text(&moved);
+        let diff = first_difference(committed, &moved, &text).expect("a difference");
+        assert!(diff.contains(&format!("pad {} vertices", t.pads[3].name)), "{diff}");
+        assert!(diff.contains(&format!("1 only in the file, e.g. Some({v})")), "{diff}");
+    }
+
+    #[test]
+    fn rules_are_checked_when_read() {
+        let good = include_str!("../../../public/templates/hm08/rules.json");
+        let r = Rules::from_json(good).expect("committed rules");
+        assert_eq!(r.pads.len(), 17);
+        for (from, to, says) in [
+            ("\"side\": \"L\"", "\"side\": \"R\"", "write the left pad"),
+            ("\"schema\": 1", "\"schema\": 2", "schema 2"),
+            ("\"pad\": \"noseTip\"", "\"pad\": \"noseTop\"", "noseTop"),
+        ] {
+            let e = Rules::from_json(&good.replacen(from, to, 1)).expect_err(says);
+            assert!(e.to_string().contains(says), "{e}");
+        }
+    }
 }
