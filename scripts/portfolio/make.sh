@@ -15,14 +15,16 @@ fit() {
   local name=$1
   shift
   local units=()
-  for u in "$@"; do units+=(--unit "$u"); done
+  for u in "$@"; do
+    case "$u" in *=*) units+=(--unit "$u") ;; *) units+=(--combination "$u") ;; esac
+  done
   "$FATPAD" expression public/rig.glb "${units[@]}" -o "$tmp/$name.obj" >/dev/null
   "$FATPAD" fit public/rig.glb --target "$tmp/$name.obj" --json >"$tmp/$name.fit.json"
 }
 
 fit smile mouthSmileLeft=1 mouthSmileRight=1
 fit surprise browInnerUp=1 browOuterUpLeft=1 browOuterUpRight=1 eyeWideLeft=0.6 eyeWideRight=0.6 jawOpen=0.3
-fit sadness browInnerUp=1 browDownLeft=0.5 browDownRight=0.5 mouthFrownLeft=1 mouthFrownRight=1
+fit sadness sadness  # the evaluation's FACS combination (fatpad combinations)
 
 # The library file. Its rig identity names the rig's handles (all of them move in the surprise
 # fit) with no fingerprint of its own, so `fatpad library` applies it by handle name and writes

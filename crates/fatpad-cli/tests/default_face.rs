@@ -98,16 +98,10 @@ fn documented(label: &str) -> (f64, f64) {
     (cells[1], cells[2])
 }
 
-fn fit(rig: &Path, dir: &Path, units: &[(&str, f64)], mode: &str) -> f64 {
-    let target = dir.join(format!("{}.obj", units[0].0));
-    let mut args = vec!["expression".to_string(), s(rig)];
-    for (u, w) in units {
-        args.push("--unit".into());
-        args.push(format!("{u}={w}"));
-    }
-    args.extend(["-o".into(), s(&target)]);
-    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
-    ok(&fatpad(&argv));
+/// Best fit of `mode` to one of the evaluation's FACS combinations (`fatpad combinations`).
+fn fit(rig: &Path, dir: &Path, combination: &str, mode: &str) -> f64 {
+    let target = dir.join(format!("{combination}.obj"));
+    ok(&fatpad(&["expression", &s(rig), "--combination", combination, "-o", &s(&target)]));
     let out = ok(&fatpad(&["fit", &s(rig), "--target", &s(&target), "--mode", mode, "--json"]));
     let v: serde_json::Value = serde_json::from_str(out.trim()).expect("JSON");
     v["rms_hausdorff"].as_f64().expect("rms") * 1000.0
@@ -116,14 +110,6 @@ fn fit(rig: &Path, dir: &Path, units: &[(&str, f64)], mode: &str) -> f64 {
 #[test]
 fn the_headline_evaluation_figures_hold_on_a_fresh_bake() {
     let (dir, rig) = baked("headline");
-    let au12 = [("mouthSmileLeft", 1.0), ("mouthSmileRight", 1.0)];
-    let sadness = [
-        ("browInnerUp", 1.0),
-        ("browDownLeft", 0.5),
-        ("browDownRight", 0.5),
-        ("mouthFrownLeft", 1.0),
-        ("mouthFrownRight", 1.0),
-    ];
     let within = |got: f64, want: f64, what: &str| {
         assert!(
             (got - want).abs() <= 0.03 * want + 0.0005,
@@ -131,8 +117,8 @@ fn the_headline_evaluation_figures_hold_on_a_fresh_bake() {
         );
     };
     let (fp, gc) = documented("AU-12 lip corner puller");
-    within(fit(&rig, &dir, &au12, "fatpad"), fp, "AU-12 Fat Pad");
-    within(fit(&rig, &dir, &au12, "gc"), gc, "AU-12 GC");
+    within(fit(&rig, &dir, "au12", "fatpad"), fp, "AU-12 Fat Pad");
+    within(fit(&rig, &dir, "au12", "gc"), gc, "AU-12 GC");
     let (fp, _) = documented("sadness (AU 1+4+15)");
-    within(fit(&rig, &dir, &sadness, "fatpad"), fp, "sadness Fat Pad");
+    within(fit(&rig, &dir, "sadness", "fatpad"), fp, "sadness Fat Pad");
 }
