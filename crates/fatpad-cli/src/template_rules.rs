@@ -298,8 +298,8 @@ impl Head {
             if t.iter().all(|v| verts.contains(v)) {
                 for k in 0..3 {
                     let (a, b) = (t[k], t[(k + 1) % 3]);
-                    adj.get_mut(&a).map(|l| l.push(b));
-                    adj.get_mut(&b).map(|l| l.push(a));
+                    adj.entry(a).or_default().push(b);
+                    adj.entry(b).or_default().push(a);
                 }
             }
         }
