@@ -21,7 +21,9 @@ fit() {
   local name=$1
   shift
   local units=()
-  for u in "$@"; do units+=(--unit "$u"); done
+  for u in "$@"; do
+    case "$u" in *=*) units+=(--unit "$u") ;; *) units+=(--combination "$u") ;; esac
+  done
   "$FATPAD" expression public/rig.glb "${units[@]}" -o "$tmp/$name.obj" >/dev/null
   "$FATPAD" fit public/rig.glb --target "$tmp/$name.obj" --tikhonov "$TIKHONOV" --json >"$tmp/$name.fit.json"
 }
