@@ -7,28 +7,15 @@
 //! vertices on any face of the topology. The rig is written into the face's own
 //! document (materials, names, morph targets and the rest kept).
 
-use std::collections::HashMap;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use fatpad_core::cage::CageRegion;
-use fatpad_core::rig::{bake, BakeParams, BakeStage, HandleSpec, PadSpec, Rig};
-use fatpad_core::{DVec3, TriMesh};
-use fatpad_gltf::{ImportedMesh, SourceDocument};
+use fatpad_core::rig::{bake, BakeParams, BakeStage, Rig};
+use fatpad_core::TriMesh;
 
-use crate::template::{CageSide, Template};
+pub use fatpad_rig::{pad_specs, FaceInput};
 
-/// A face ready to bake: its file, its topological mesh, its base.obj map.
-pub struct FaceInput {
-    /// The imported file (its first mesh).
-    pub mesh: ImportedMesh,
-    /// For each render (file) vertex, its HM08 base.obj vertex.
-    pub base_vertex: Vec<u32>,
-    /// The face's morph targets (the expression units), an offset per render vertex.
-    pub targets: Vec<(String, Vec<DVec3>)>,
-    /// The whole source document, which the rig file keeps.
-    pub document: SourceDocument,
-}
+use crate::template::Template;
 
 /// Reads a face file (.glb or .gltf), its base.obj vertex map and its document.
 pub fn load_face(path: &Path) -> Result<FaceInput> {
@@ -42,66 +29,7 @@ pub fn load_face(path: &Path) -> Result<FaceInput> {
     let bytes = fatpad_gltf::read_model_file(path)?;
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let resolve = move |uri: &str| fatpad_gltf::file_resolver(&base, uri);
-    face_from(mesh, &bytes, &resolve, path)
-}
-
-/// A face from the bytes of a self-contained `.glb` (the built-in default face);
-/// `label` names it in messages.
-pub fn load_face_bytes(bytes: &[u8], label: &Path) -> Result<FaceInput> {
-    let mesh = fatpad_gltf::read_gltf(bytes, &fatpad_gltf::no_external, fatpad_gltf::MeshSelector::First)
-        .with_context(|| format!("cannot read {}", label.display()))?;
-    face_from(mesh, bytes, &fatpad_gltf::no_external, label)
-}
-
-fn face_from(
-    mesh: ImportedMesh,
-    bytes: &[u8],
-    resolve: &fatpad_gltf::External<'_>,
-    path: &Path,
-) -> Result<FaceInput> {
-    let asset = fatpad_gltf::GltfAsset::parse(bytes, resolve)?;
-    let base_vertex = fatpad_gltf::rig::read_base_vertex_map(&asset, &mesh, 0)
-        .with_context(|| format!("{}: the base.obj vertex map", path.display()))?
-        .with_context(|| {
-            format!(
-                "{} has no base.obj vertex map (attribute _FATPAD_BASE_VERTEX or mesh.extras.fatpad.baseVertexAccessor): make faces with `fatpad face`",
-                path.display()
-            )
-        })?;
-    let targets =
-        fatpad_gltf::rig::read_targets(&asset, 0, mesh.extras.as_ref(), mesh.render.file_vertex.len())
-            .with_context(|| format!("{}: morph targets", path.display()))?;
-    let document =
-        SourceDocument::parse(bytes, resolve).with_context(|| format!("cannot read {}", path.display()))?;
-    Ok(FaceInput { mesh, base_vertex, targets, document })
-}
-
-/// The template mapped onto the face's welded vertices, as the core's pad specification.
-pub fn pad_specs(face: &FaceInput, template: &Template) -> Result<Vec<PadSpec>> {
-    let mut base_to_welded = HashMap::new();
-    for (r, &b) in face.base_vertex.iter().enumerate() {
-        base_to_welded.insert(b, face.mesh.welded.original_to_welded[r]);
-    }
-    let mapped = template.to_face(&base_to_welded)?;
-    mapped.check_sides(&face.mesh.welded.mesh.positions)?;
-    Ok(mapped
-        .pads
-        .iter()
-        .map(|p| PadSpec {
-            name: p.name.clone(),
-            cage: match p.cage {
-                CageSide::Upper => CageRegion::Upper,
-                CageSide::Lower => CageRegion::Lower,
-            },
-            vertices: p.vertices.clone(),
-            movable_border: p.movable_border.clone(),
-            handles: p
-                .handles
-                .iter()
-                .map(|h| HandleSpec { name: h.name.clone(), vertex: h.vertex, twin: Some(h.twin.clone()) })
-                .collect(),
-        })
-        .collect())
+    Ok(fatpad_rig::face_from(mesh, &bytes, &resolve, &path.display().to_string())?)
 }
 
 /// Bakes the rig of a face, with a progress bar on stderr when it is a terminal.
@@ -156,7 +84,7 @@ impl Progress {
         self.bar.finish_and_clear();
     }
 
-    fn finish(&self) {
+    pub(crate) fn finish(&self) {
         self.bar.finish_and_clear();
     }
 }

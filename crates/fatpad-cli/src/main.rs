@@ -450,7 +450,7 @@ fn bake_command(
         bail!("output {} must end in .glb: bake writes a binary glTF rig", output.display());
     }
     let template = match template {
-        Some(p) => template::Template::load(p)?,
+        Some(p) => <template::Template as template::LoadTemplate>::load(p)?,
         None => template::Template::hm08()?,
     };
     let face = bake::load_face(face_path)?;

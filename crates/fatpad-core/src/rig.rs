@@ -337,15 +337,18 @@ pub fn bake(
     // Green coordinates of every weighted vertex, once per cage.
     let mut coordinates = vec![HandleCoordinates::default(); handles.len()];
     for (ci, rc) in cages.iter().enumerate() {
-        progress(BakeStage::Coordinates, ci, cages.len());
+        // A hundred steps per cage (the coordinates of a 20k-vertex head take seconds).
+        let steps = 100 * cages.len();
+        progress(BakeStage::Coordinates, 100 * ci, steps);
         let members: Vec<usize> = (0..handles.len()).filter(|&h| handles[h].cage == ci as u32).collect();
         let mut points: Vec<u32> = members.iter().flat_map(|&h| weights[h].0.iter().copied()).collect();
         points.sort_unstable();
         points.dedup();
         let row: HashMap<u32, usize> = points.iter().enumerate().map(|(r, &v)| (v, r)).collect();
-        let table = rc
-            .cage
-            .coordinates_many(&points.iter().map(|&v| face.positions[v as usize]).collect::<Vec<_>>())?;
+        let table = rc.cage.coordinates_many_with_progress(
+            &points.iter().map(|&v| face.positions[v as usize]).collect::<Vec<_>>(),
+            &mut |f| progress(BakeStage::Coordinates, 100 * ci + (f.clamp(0.0, 1.0) * 100.0) as usize, steps),
+        )?;
         let around = faces_around(rc.cage.triangles(), rc.cage.vertex_count());
         for &h in &members {
             let k = handles[h].cage_vertex as usize;
@@ -368,7 +371,7 @@ pub fn bake(
             coordinates[h] = c;
         }
     }
-    progress(BakeStage::Coordinates, cages.len(), cages.len());
+    progress(BakeStage::Coordinates, 100 * cages.len(), 100 * cages.len());
 
     Ok(Rig {
         rest: face.positions.clone(),

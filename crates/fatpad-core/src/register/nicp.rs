@@ -196,7 +196,10 @@ pub(crate) fn fit(
         let beta = params.landmark_weight * (params.landmark_weight_final / params.landmark_weight).powf(t);
         let beta = if beta.is_finite() { beta } else { params.landmark_weight };
         let alpha2 = alpha * alpha;
-        for _ in 0..params.iterations_per_level {
+        for iteration in 0..params.iterations_per_level {
+            // Progress once per ICP step (a level takes seconds on a 20k-vertex head in wasm).
+            let within = iteration as f64 / params.iterations_per_level.max(1) as f64;
+            progress(RegisterStage::NonRigid, (level as f64 + within) / levels as f64);
             deformed.positions.clone_from(&u);
             let normals = deformed.vertex_normals();
             let matched = correspondences(
