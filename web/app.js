@@ -12,6 +12,7 @@ import { ComputeClient } from "./compute.js";
 import { copyShareLink, shareLink } from "./share.js";
 import { watchLongPress } from "./tablet.js";
 import { installLibrary } from "./library.js";
+import { installRigging } from "./rigging.js";
 
 const script = document.querySelector("script[data-fatpad-js]");
 const status = document.getElementById("status");
@@ -493,10 +494,19 @@ async function openModelFile(file) {
   await ready.catch(() => {});
   if (!sizeAllowed(file, "the model")) return;
   const bytes = new Uint8Array(await file.arrayBuffer());
+  // A plain head without a rig goes to the rig panel (web/rigging.js).
+  if (await rigging.offer(bytes, file.name).catch(() => false)) return;
+  openModelBytes(bytes, file.name);
+}
+
+/** Opens a rig file's bytes; returns whether the model changed (else the message is shown). */
+function openModelBytes(bytes, name) {
   const before = window.fatpad.stats().model;
-  quietly(() => call((h) => h.open_file(bytes, file.name)))();
-  if (window.fatpad.stats().model !== before) modelOpened();
+  quietly(() => call((h) => h.open_file(bytes, name)))();
+  const opened = window.fatpad.stats().model !== before;
+  if (opened) modelOpened();
   refreshButtons();
+  return opened;
 }
 
 $("mode").addEventListener("click", () => {
@@ -617,3 +627,13 @@ document.addEventListener("drop", (e) => {
 
 // The pose library panel, its File-menu exports and its `window.fatpad` methods.
 installLibrary(window.fatpad, { call, fail, after, download, worker });
+
+// Rigging a plain head: the rig panel, its worker, File → Save rigged model.
+const rigging = installRigging({
+  fatpad: window.fatpad,
+  fail,
+  download,
+  openRig: openModelBytes,
+  jsUrl: new URL(script.dataset.fatpadJs, document.baseURI).href,
+  wasmUrl: new URL(script.dataset.fatpadWasm, document.baseURI).href,
+});

@@ -13,6 +13,7 @@
 //                                                           in the wasm halfway (a real trap)
 //   { id, type: "libraryGlb", library: string }             the library .glb of a library file
 //   { id, type: "arkit", pose: string }                     ARKit weights of a pose file
+//   { id, type: "rigOpen" | "rigRun", … }                   rigging a plain head (web/rigging-worker.js)
 // Messages out:
 //   { id, progress }                      a fraction in [0, 1] (gc, fit)
 //   { id, ok: true, value }               init: { vertexCount }; gc: the baseline's parts (typed
@@ -25,6 +26,8 @@
 //
 // Requests run one at a time in arrival order. A second "init" (another model opened) replaces
 // the computation state: the reference and the baseline are gone.
+
+import { rigJob } from "./rigging-worker.js";
 
 let glue = null; // the wasm-bindgen module, once loaded
 let glueUrl = null;
@@ -114,6 +117,9 @@ function run(message) {
     }
     case "arkit":
       return { value: ready().arkit_weights(String(message.pose)) };
+    case "rigOpen":
+    case "rigRun":
+      return rigJob(message, (m) => self.postMessage(m)); // web/rigging-worker.js
     default:
       throw new Error(`unknown request type ${JSON.stringify(message?.type)}`);
   }

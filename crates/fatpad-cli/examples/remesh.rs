@@ -4,7 +4,7 @@
 //! surface), optionally moved into centimetres and Z-up, written as a .glb with normals and
 //! nothing else (no rig, no vertex map, no morph targets).
 //!
-//! `cargo run --release -p fatpad-cli --example remesh -- FACE.glb N OUT.glb [--cm-z-up]`
+//! `cargo run --profile test -p fatpad-cli --example remesh -- FACE.glb N OUT.glb [--cm-z-up]`
 
 use fatpad_core::{DVec3, TriMesh};
 

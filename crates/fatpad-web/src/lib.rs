@@ -25,9 +25,13 @@ mod panic;
 #[cfg(target_arch = "wasm32")]
 mod policy;
 #[cfg(target_arch = "wasm32")]
+mod rigging;
+#[cfg(target_arch = "wasm32")]
 mod web;
 
 #[cfg(target_arch = "wasm32")]
 pub use compute::Compute;
+#[cfg(target_arch = "wasm32")]
+pub use rigging::{model_needs_rig, Rigger};
 #[cfg(target_arch = "wasm32")]
 pub use web::WebHandle;
