@@ -635,5 +635,4 @@ const rigging = installRigging({
   download,
   openRig: openModelBytes,
   jsUrl: new URL(script.dataset.fatpadJs, document.baseURI).href,
-  wasmUrl: new URL(script.dataset.fatpadWasm, document.baseURI).href,
 });

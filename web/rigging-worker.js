@@ -1,11 +1,12 @@
 // The rig worker's jobs (imported by web/worker.js; the page starts a worker of its own for
-// rigging, web/rigging.js): rigging a plain head with the wasm's `Rigger` (crates/fatpad-web/
-// src/rigging.rs, the pipeline of `fatpad rig`). The head's bytes arrive once, with
+// rigging, web/rigging.js): rigging a plain head with `Rigger` of the rig worker's own wasm
+// (fatpad-rig.js + fatpad-rig_bg.wasm, crates/fatpad-rig-web: the pipeline of `fatpad rig`;
+// the page's wasm does not carry it). The head's bytes arrive once, with
 // "rigOpen"; the template (the default face, its fat pads and landmarks) is fetched from the
 // page's origin the first time.
 //
 // Messages in:
-//   { id, type: "rigOpen", jsUrl, wasmUrl, baseUrl, bytes: Uint8Array, name }
+//   { id, type: "rigOpen", jsUrl, wasmUrl, baseUrl, bytes: Uint8Array, name }   (jsUrl, wasmUrl: fatpad-rig.js, fatpad-rig_bg.wasm)
 //        → { vertexCount, triangles: Uint32Array, positions: Float64Array, landmarks: [{ name, position, vertex }] }
 //          (positions and landmarks in the template's frame: +Y up, +Z front, metres)
 //   { id, type: "rigRun", names: [string], positions: Float64Array }   the landmarks placed by hand

@@ -175,7 +175,8 @@ class FrontView {
 }
 
 /**
- * Installs the rig panel. `api`: { fatpad, fail, openRig(bytes, name), download, jsUrl, wasmUrl }.
+ * Installs the rig panel. `api`: { fatpad, fail, openRig(bytes, name), download, jsUrl } (jsUrl:
+ * the page's wasm-bindgen glue, for `model_needs_rig`).
  * Returns { offer(bytes, name) }: true when the file is a plain head the panel takes.
  */
 export function installRigging(api) {
@@ -296,7 +297,15 @@ export function installRigging(api) {
     try {
       const copy = bytes.slice();
       const head = await client.request(
-        { type: "rigOpen", jsUrl: api.jsUrl, wasmUrl: api.wasmUrl, baseUrl: document.baseURI, bytes: copy, name },
+        {
+          type: "rigOpen",
+          // The rig worker's own wasm (crates/fatpad-rig-web), not the page's.
+          jsUrl: new URL("fatpad-rig.js", document.baseURI).href,
+          wasmUrl: new URL("fatpad-rig_bg.wasm", document.baseURI).href,
+          baseUrl: document.baseURI,
+          bytes: copy,
+          name,
+        },
         [copy.buffer],
         (stage) => setLine(`${stage[0].toUpperCase()}${stage.slice(1)}…`),
       );

@@ -32,6 +32,6 @@ mod web;
 #[cfg(target_arch = "wasm32")]
 pub use compute::Compute;
 #[cfg(target_arch = "wasm32")]
-pub use rigging::{model_needs_rig, Rigger};
+pub use rigging::model_needs_rig;
 #[cfg(target_arch = "wasm32")]
 pub use web::WebHandle;
