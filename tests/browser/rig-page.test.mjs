@@ -1,6 +1,6 @@
 // End-to-end: rigging your own head in the page (web/rigging.js), on WebGPU and on WebGL2.
 // The head is made in the setup by the project's own remesher (crates/fatpad-cli/examples/
-// remesh.rs: the default face remeshed to ~5k vertices, centimetres, Z-up; no rig): open it,
+// remesh.rs: the default face remeshed to ~5k vertices, in centimetres; no rig): open it,
 // drag a landmark pin with a finger, rig in the worker (the open face stays until the rig is
 // ready), drag a handle of the new rig and see its skin point follow the finger, save the rig
 // and reopen it with no computation. Cancelling keeps the open face. Prints (does not assert)
@@ -29,7 +29,7 @@ function makeHead(name, vertices) {
   const out = join(dir, name);
   execFileSync(
     "cargo",
-    ["run", "--quiet", "--profile", "test", "-p", "fatpad-cli", "--example", "remesh", "--", join(ROOT, "public", "face.glb"), String(vertices), out, "--cm-z-up"],
+    ["run", "--quiet", "--profile", "test", "-p", "fatpad-cli", "--example", "remesh", "--", join(ROOT, "public", "face.glb"), String(vertices), out, "--cm"],
     { cwd: ROOT, stdio: ["ignore", "inherit", "inherit"] },
   );
   heads[name] = readFileSync(out);

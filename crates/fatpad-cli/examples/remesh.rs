@@ -1,23 +1,25 @@
 //! A plain, unrigged head of another topology, for tests (the page's rig test,
 //! tests/browser/rig-page.test.mjs): the default face's welded surface remeshed to about
 //! N vertices (`fatpad_core::remesh`, isotropic: subdivided, collapsed, put back on the
-//! surface), optionally moved into centimetres and Z-up, written as a .glb with normals and
-//! nothing else (no rig, no vertex map, no morph targets).
+//! surface), optionally scaled into centimetres (`--cm`) and also turned Z-up (`--cm-z-up`),
+//! written as a .glb with normals and nothing else (no rig, no vertex map, no morph targets).
 //!
-//! `cargo run --profile test -p fatpad-cli --example remesh -- FACE.glb N OUT.glb [--cm-z-up]`
+//! `cargo run --profile test -p fatpad-cli --example remesh -- FACE.glb N OUT.glb [--cm | --cm-z-up]`
 
 use fatpad_core::{DVec3, TriMesh};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [input, n, output, rest @ ..] = args.as_slice() else {
-        return Err("usage: remesh FACE.glb N OUT.glb [--cm-z-up]".into());
+        return Err("usage: remesh FACE.glb N OUT.glb [--cm | --cm-z-up]".into());
     };
     let n: usize = n.parse()?;
     let face = fatpad_gltf::load_mesh(std::path::Path::new(input))?;
     let m = fatpad_core::remesh::remesh(&face.welded.mesh, n)?;
     let moved = if rest.iter().any(|a| a == "--cm-z-up") {
         m.positions.iter().map(|&p| DVec3::new(p.x, -p.z, p.y) * 100.0).collect()
+    } else if rest.iter().any(|a| a == "--cm") {
+        m.positions.iter().map(|&p| p * 100.0).collect()
     } else {
         m.positions.clone()
     };
