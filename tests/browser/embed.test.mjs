@@ -138,7 +138,7 @@ async function open(viewport = { width: 960, height: 600 }) {
   const page = context.pages()[0] ?? (await context.newPage());
   const messages = [];
   page.on("console", (m) => {
-    if (consoleProblem(m)) messages.push(`${m.type()}: ${m.text()}`);
+    if (consoleProblem(m)) messages.push(`${m.type()}: ${m.text()}${/^Failed to load resource/.test(m.text()) ? ` (${m.location()?.url})` : ""}`);
   });
   page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
   return { context, page, messages, cdp: await context.newCDPSession(page) };
@@ -318,8 +318,10 @@ describe("<fatpad-face>", () => {
       }
       assert.equal(await page.textContent("#host"), "host page text");
       writeFileSync(join(OUT, "embed-errors.png"), await page.screenshot());
-      // The 404 itself is the only console message (the browser logs failed fetches).
-      assert.deepEqual(messages.filter((m) => !/404|Failed to load resource/.test(m)), []);
+      // The 404 of the missing face itself is the only console message (the browser logs
+      // failed fetches); any other failed load (a script, the wasm, a texture) fails the test.
+      const missing404 = /^error: Failed to load resource: the server responded with a status of 404 \(Not Found\) \(http:\/\/127\.0\.0\.1:\d+\/public\/no-such\.glb\)$/;
+      assert.deepEqual(messages.filter((m) => !missing404.test(m)), []);
       assert.ok(!messages.some((m) => m.startsWith("pageerror")));
     } finally {
       await context.close();

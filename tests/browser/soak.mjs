@@ -20,6 +20,11 @@ export const JS_HEAP_GROWTH_BOUND = 8 * 2 ** 20;
 export const WASM_GROWTH_BOUND = 16 * 2 ** 20;
 /** Warm-up: the first sample taken after this share of the session is the baseline. */
 const WARM_UP = 0.2;
+/** Drags per burst (a `drags` action). */
+const BURST_MIN = 10;
+const BURST_MAX = 20;
+/** A reference fit (auto-pose, the slowest action) at most this often. */
+const FIT_EVERY_MS = 90_000;
 
 /** mulberry32: a small seeded generator, so a session is the same every run. */
 function rng(seed) {
@@ -123,25 +128,28 @@ async function play(s, action) {
 }
 
 /** The next action, chosen on page `s` (the session) from what is on its screen. */
-async function choose(s, random, elapsed, lastFit, fitEvery) {
+async function choose(s, random, elapsed, lastFit, fitEvery, [burstMin, burstMax]) {
   const r = random();
   if (elapsed - lastFit > fitEvery) {
     const refs = ["au12", "au2", "sadness", "disgust"];
     return { type: "fit", reference: refs[Math.floor(random() * refs.length)] };
   }
   if (r < 0.55) {
-    // A burst of up to five drags (finger or pen) on handles on screen, one undo step each.
+    // A burst of drags (finger or pen; BURST_MIN–BURST_MAX by default) on handles on screen, one undo
+    // step each: most of the session's time goes to drags, so ten minutes make thousands.
     const handles = (await s.page.evaluate(() => window.fatpad.handles())).filter((h) => h.visible && h.x > 20 && h.x < 940 && h.y > 90 && h.y < 560);
     if (handles.length === 0) return { type: "frame" };
     const list = [];
-    for (let i = 0; i < 5; i++) {
+    const burst = burstMin + Math.floor(random() * (burstMax - burstMin + 1));
+    for (let i = 0; i < burst; i++) {
       const h = handles[Math.floor(random() * handles.length)];
-      // 33–45 px in 3 steps: every step travels past the finger-tap slop (10 px), so whether a
-      // step moves the handle never depends on timing (tablet.rs), and the replay is exact.
+      // 33–45 px in 2 or 3 steps: every step travels past the finger-tap slop (10 px), so
+      // whether a step moves the handle never depends on timing (tablet.rs), and the replay is exact.
       const angle = random() * 2 * Math.PI;
       const length = 33 + random() * 12;
       const pointerType = random() < 0.15 ? "pen" : "touch";
-      list.push({ pointerType, x: h.x, y: h.y, dx: Math.round(length * Math.cos(angle)), dy: Math.round(length * Math.sin(angle)), steps: 3 });
+      const steps = random() < 0.7 ? 2 : 3;
+      list.push({ pointerType, x: h.x, y: h.y, dx: Math.round(length * Math.cos(angle)), dy: Math.round(length * Math.sin(angle)), steps });
     }
     return { type: "drags", strokes: list };
   }
@@ -165,10 +173,10 @@ async function sample(s, t0, actions) {
 }
 
 /**
- * Runs the session for `seconds` and returns { samples, counts, actions, checkpoints, pose,
+ * Runs the session for `seconds` (drags in bursts of `burst` = [min, max]) and returns { samples, counts, actions, checkpoints, pose,
  * failures }. `failures` is empty when every assertion held.
  */
-export async function soak({ seconds = 600, seed = 1, sampleEvery = 10, log = () => {} } = {}) {
+export async function soak({ seconds = 600, seed = 1, sampleEvery = 10, burst = [BURST_MIN, BURST_MAX], log = () => {} } = {}) {
   const server = await serve({ "/": DIST });
   const session = await openEditor(server.url);
   const replay = await openEditor(server.url);
@@ -192,7 +200,7 @@ export async function soak({ seconds = 600, seed = 1, sampleEvery = 10, log = ()
         lastSample = elapsed;
         log(samples.at(-1));
       }
-      const action = await choose(session, random, elapsed, lastFit, Math.min(60_000, (seconds * 1000) / 2));
+      const action = await choose(session, random, elapsed, lastFit, Math.min(FIT_EVERY_MS, (seconds * 1000) / 2), burst);
       if (action.type === "fit") lastFit = elapsed;
       const tAction = Date.now();
       await Promise.all([play(session, action), play(replay, action)]);

@@ -29,6 +29,9 @@ pub enum UnitFitError {
     /// A non-finite offset.
     #[error("{0} has a non-finite offset")]
     NonFinite(String),
+    /// Finite offsets so large that their products overflow (|offset| ≳ 1e150).
+    #[error("the offsets are too large to fit (their products overflow)")]
+    Overflow,
 }
 
 /// Bounds of the solver.
@@ -135,6 +138,9 @@ pub fn fit_units(
             g[i][j] = v;
             g[j][i] = v;
         }
+    }
+    if c.iter().chain(g.iter().flatten()).any(|v| !v.is_finite()) {
+        return Err(UnitFitError::Overflow);
     }
     let mut w = vec![0.0; m];
     let mut sweeps = 0;
@@ -284,5 +290,31 @@ mod tests {
         let mut t = vec![DVec3::ZERO; 5];
         t[2].x = f64::NAN;
         assert!(matches!(fit_units(&units, &t, &UnitFitParams::default()), Err(UnitFitError::NonFinite(_))));
+        // Finite but huge: the normal equations overflow; an error, not NaN weights.
+        let huge: Vec<Vec<DVec3>> = units.iter().map(|u| u.iter().map(|d| *d * 1e200).collect()).collect();
+        let target = mix(&huge, &[0.5, 0.5]);
+        assert_eq!(fit_units(&huge, &target, &UnitFitParams::default()), Err(UnitFitError::Overflow));
+    }
+
+    #[test]
+    fn the_sweep_bound_holds_and_gives_weights_in_the_box() {
+        let units = basis(8, 200, 11);
+        let target = mix(&units, &[0.5, 0.2, 1.2, 0.0, -0.3, 0.7, 0.4, 0.4]);
+        // A negative tolerance is never met: every run goes to its bound.
+        for max_sweeps in [0, 1, 3, 50] {
+            let params = UnitFitParams { max_sweeps, tolerance: -1.0 };
+            let fit = fit_units(&units, &target, &params).expect("fits");
+            assert_eq!(fit.sweeps, max_sweeps);
+            assert!(fit.weights.iter().all(|w| (0.0..=1.0).contains(w)), "{:?}", fit.weights);
+            // The bounded result: never worse than all weights 0.
+            assert!(fit.residual_rms.is_finite() && fit.residual_rms <= fit.target_rms, "{fit:?}");
+        }
+        let zero =
+            fit_units(&units, &target, &UnitFitParams { max_sweeps: 0, tolerance: 0.0 }).expect("fits");
+        assert!(
+            zero.weights.iter().all(|&w| w == 0.0) && (zero.residual_rms - zero.target_rms).abs() < 1e-12
+        );
+        let default = fit_units(&units, &target, &UnitFitParams::default()).expect("fits");
+        assert!(default.sweeps < UnitFitParams::default().max_sweeps, "converges before the bound");
     }
 }

@@ -511,21 +511,36 @@ impl Rig {
         let v = self.handles[h].vertex;
         let base = self.skin_point(&others, h)?;
         let f = |d: DVec3| base + self.handle_displacement_at(h, d, v) - target;
-        solve3(f, start, self.handles[h].skin_factor)
+        solve3(f, start, self.handles[h].skin_factor, SOLVE_ITERATIONS)
     }
 }
+
+/// The work bound of the direct-manipulation solve ([`Rig::solve_handle`],
+/// [`GcBaseline::solve_handle`]): Levenberg–Marquardt iterations at most. Each costs a
+/// central-difference Jacobian (6 evaluations of the skin point) and at most
+/// [`SOLVE_DAMPING_STEPS`] trial steps, so a drag evaluates the skin point at most
+/// `1 + 60 × 36` times, whatever the rig or the target; past the bound the point of
+/// least residual found is returned (with that residual), never an endless loop.
+pub const SOLVE_ITERATIONS: usize = 60;
+/// Trial steps (the damping raised tenfold each) per solve iteration at most.
+pub const SOLVE_DAMPING_STEPS: usize = 30;
 
 /// Levenberg–Marquardt on a smooth map R³ → R³ with a central-difference Jacobian:
 /// Newton steps where the map is well conditioned, gradient-like steps near a fold
 /// (a single cage vertex cannot push the skin arbitrarily far). Returns the point of
 /// least residual found and that residual. `gain` (φ_h at the skin point) scales the
-/// finite-difference step.
-fn solve3(f: impl Fn(DVec3) -> DVec3, start: DVec3, gain: f64) -> Result<(DVec3, f64), RigError> {
+/// finite-difference step. At most `max_iterations` iterations (see [`SOLVE_ITERATIONS`]).
+fn solve3(
+    f: impl Fn(DVec3) -> DVec3,
+    start: DVec3,
+    gain: f64,
+    max_iterations: usize,
+) -> Result<(DVec3, f64), RigError> {
     let mut x = start;
     let mut r = f(x);
     let mut lambda = 1e-6;
     let step = 1e-7 / gain.abs().clamp(1e-2, 1.0);
-    for _ in 0..60 {
+    for _ in 0..max_iterations {
         if r.length() < 1e-12 {
             break;
         }
@@ -535,7 +550,7 @@ fn solve3(f: impl Fn(DVec3) -> DVec3, start: DVec3, gain: f64) -> Result<(DVec3,
         let g = jac.transpose() * r;
         let scale = jtj.x_axis.x.max(jtj.y_axis.y).max(jtj.z_axis.z).max(1e-300);
         let mut improved = false;
-        for _ in 0..30 {
+        for _ in 0..SOLVE_DAMPING_STEPS {
             let damped = jtj + DMat3::from_diagonal(DVec3::splat(lambda * scale));
             if damped.determinant().abs() <= f64::MIN_POSITIVE {
                 lambda *= 10.0;
@@ -740,7 +755,7 @@ impl GcBaseline {
             // A cage that cannot be deformed (degenerate faces) counts as far off.
             self.skin_point_with(rig, &moved, h).map_or(DVec3::splat(f64::INFINITY), |p| p - target)
         };
-        solve3(f, start, gain)
+        solve3(f, start, gain, SOLVE_ITERATIONS)
     }
 }
 
@@ -915,6 +930,36 @@ mod tests {
         let far = start + DVec3::new(0.0, -0.05, 0.0);
         let (_, residual) = rig.solve_handle(&others, h, far).expect("solve");
         assert!(residual.is_finite() && residual < 0.05, "residual {residual}");
+    }
+
+    #[test]
+    fn the_drag_solve_stops_at_its_iteration_bound() {
+        // A map whose residual e^(−x) never reaches zero and whose Jacobian fades with
+        // it (the damping, scaled by the largest diagonal, soon dominates): every
+        // iteration improves a little, none converges, so the solve runs to its bound.
+        let calls = std::cell::Cell::new(0usize);
+        let f = |x: DVec3| {
+            calls.set(calls.get() + 1);
+            DVec3::new((-x.x).exp(), x.y, x.z)
+        };
+        let mut previous = f64::INFINITY;
+        for bound in [0, 1, 3, SOLVE_ITERATIONS] {
+            calls.set(0);
+            let (x, residual) = solve3(f, DVec3::ZERO, 1.0, bound).expect("solve");
+            // Each iteration: a Jacobian (6 calls) and at most SOLVE_DAMPING_STEPS trials.
+            assert!(calls.get() <= 1 + bound * (6 + SOLVE_DAMPING_STEPS), "{bound}: {} calls", calls.get());
+            // Every iteration ran (one Jacobian and at least one trial each): the bound stopped it.
+            assert!(calls.get() >= 1 + bound * 7, "{bound}: {} calls", calls.get());
+            // The documented bounded result: the best point so far and its residual.
+            assert!(x.is_finite() && (residual - (-x.x).exp()).abs() < 1e-15, "{bound}: {x} {residual}");
+            assert!(residual > 1e-12 && residual <= previous, "{bound}: {residual} after {previous}");
+            previous = residual;
+        }
+        assert!(previous < 1e-5, "60 iterations get close: {previous}");
+        // A map that is NaN everywhere: no step improves, the start comes back at once.
+        calls.set(0);
+        let (x, residual) = solve3(|_| DVec3::NAN, DVec3::ONE, 1.0, SOLVE_ITERATIONS).expect("solve");
+        assert!(x == DVec3::ONE && residual.is_nan());
     }
 
     #[test]

@@ -399,6 +399,11 @@ mod tests {
             assert!(study.hausdorff.rms < study.rest.rms, "some drag helps");
             assert!(study.undos > 0, "some drag is undone on a target the rig cannot make");
             assert!(study.drags.len() == 30 || study.stopped_early);
+            // The drag bound binds: a study of 3 drags makes 3 (kept or undone) and stops.
+            let short = run_study(&rig, &target, deformer, &StudyParams { drags: 3, ..Default::default() })
+                .expect("study");
+            assert!(short.drags.len() == 3 && !short.stopped_early, "{} drags", short.drags.len());
+            assert_eq!(short.drags[..], study.drags[..3], "the same first drags");
         }
     }
 
