@@ -949,7 +949,7 @@ mod tests {
             // Each iteration: a Jacobian (6 calls) and at most SOLVE_DAMPING_STEPS trials.
             assert!(calls.get() <= 1 + bound * (6 + SOLVE_DAMPING_STEPS), "{bound}: {} calls", calls.get());
             // Every iteration ran (one Jacobian and at least one trial each): the bound stopped it.
-            assert!(calls.get() >= 1 + bound * 7, "{bound}: {} calls", calls.get());
+            assert!(calls.get() > bound * 7, "{bound}: {} calls", calls.get());
             // The documented bounded result: the best point so far and its residual.
             assert!(x.is_finite() && (residual - (-x.x).exp()).abs() < 1e-15, "{bound}: {x} {residual}");
             assert!(residual > 1e-12 && residual <= previous, "{bound}: {residual} after {previous}");
