@@ -6,7 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 use fatpad_core::arkit::{fit_units, UnitFitParams};
-use fatpad_core::fit::{fit_pose, Deformer, FitParams};
+use fatpad_core::deformer::Deformer;
+use fatpad_core::fit::{fit_pose, FitParams};
 use fatpad_core::DVec3;
 
 /// Arguments of `fatpad arkit`.

@@ -7,12 +7,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use fatpad_core::fit::{fit_pose, Deformer, FitParams};
-use fatpad_core::rig::{BakeParams, GcBaseline, Rig};
+use fatpad_core::deformer::{Deformer, Mode};
+use fatpad_core::fit::{fit_pose, FitParams};
+use fatpad_core::rig::Rig;
 use fatpad_core::DVec3;
 use fatpad_gltf::rig::RiggedFace;
-
-use crate::PoseMode;
 
 /// Arguments of `fatpad fit`.
 #[derive(clap::Args, Debug, Clone)]
@@ -25,8 +24,8 @@ pub struct FitArgs {
     #[arg(long, value_name = "TARGET.(obj|glb)")]
     pub target: PathBuf,
     /// `fatpad`: Fat Pad cages; `gc`: the paper's baseline, one plain Green-coordinate cage.
-    #[arg(long, value_enum, default_value_t = PoseMode::Fatpad)]
-    pub mode: PoseMode,
+    #[arg(long, default_value = "fatpad", value_parser = crate::mode_arg())]
+    pub mode: Mode,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -70,12 +69,9 @@ pub fn run(args: &FitArgs, out: &mut impl std::io::Write) -> Result<()> {
     let (face, rig) = (&input.face, &input.rig);
     let target = target_welded(face, rig, &args.target)?;
     let setup = Instant::now();
-    let gc = match args.mode {
-        PoseMode::Fatpad => None,
-        PoseMode::Gc => Some(GcBaseline::new(rig, &BakeParams::default())?),
-    };
+    let gc = crate::baseline(rig, args.mode)?;
     let setup_seconds = setup.elapsed().as_secs_f64();
-    let deformer = gc.as_ref().map_or(Deformer::FatPad, Deformer::Gc);
+    let deformer = Deformer::new(args.mode, gc.as_ref());
     let started = Instant::now();
     if !(args.tikhonov.is_finite() && args.tikhonov >= 0.0) {
         anyhow::bail!("--tikhonov must be a non-negative number, got {}", args.tikhonov);
@@ -83,10 +79,7 @@ pub fn run(args: &FitArgs, out: &mut impl std::io::Write) -> Result<()> {
     let params = FitParams { tikhonov: args.tikhonov, ..FitParams::default() };
     let fit = fit_pose(rig, &target, deformer, &params)?;
     let seconds = started.elapsed().as_secs_f64();
-    let mode = match args.mode {
-        PoseMode::Fatpad => "fatpad",
-        PoseMode::Gc => "gc",
-    };
+    let mode = args.mode.name();
     if let Some(output) = &args.output {
         crate::output::write_posed(output, &input, &fit.positions, None)?;
     }

@@ -17,8 +17,10 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
+use fatpad_core::deformer::{Deformer, Mode};
 use fatpad_core::geodesic::GeodesicSolver;
 use fatpad_core::green::Cage;
+use fatpad_core::rig::{BakeParams, GcBaseline, Rig};
 use fatpad_core::{DVec3, Topology, TriMesh};
 use fatpad_gltf::ImportedMesh;
 
@@ -45,13 +47,24 @@ struct Cli {
     command: Command,
 }
 
-/// How a pose deforms the face.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum PoseMode {
-    /// Fat Pad cages: per-pad attenuated Green coordinates, two cages.
-    Fatpad,
-    /// One plain Green-coordinate cage over the whole face, no attenuation.
-    Gc,
+/// `--mode`: how a pose deforms the face, a [`Mode`] by its name.
+fn mode_arg() -> impl clap::builder::TypedValueParser<Value = Mode> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    PossibleValuesParser::new([
+        PossibleValue::new(Mode::FatPad.name())
+            .help("Fat Pad cages: per-pad attenuated Green coordinates, two cages"),
+        PossibleValue::new(Mode::Gc.name())
+            .help("One plain Green-coordinate cage over the whole face, no attenuation"),
+    ])
+    .map(|name| Mode::from_name(&name).unwrap_or_default())
+}
+
+/// The plain-GC baseline of `rig` (default bake settings) when `mode` needs one.
+pub(crate) fn baseline(rig: &Rig, mode: Mode) -> Result<Option<GcBaseline>> {
+    Ok(match mode {
+        Mode::FatPad => None,
+        Mode::Gc => Some(GcBaseline::new(rig, &BakeParams::default())?),
+    })
 }
 
 #[derive(Subcommand)]
@@ -132,8 +145,8 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
         /// `fatpad`: Fat Pad cages; `gc`: the paper's baseline, one plain Green-coordinate cage.
-        #[arg(long, value_enum, default_value_t = PoseMode::Fatpad)]
-        mode: PoseMode,
+        #[arg(long, default_value = "fatpad", value_parser = mode_arg())]
+        mode: Mode,
         /// Keep the rest face (and the rig) and add the pose as a morph target of this name,
         /// weight 1 in `mesh.weights`.
         #[arg(long, value_name = "NAME")]
@@ -492,19 +505,14 @@ fn pose_command(
     rig_path: &Path,
     pose_path: &Path,
     output: &Path,
-    mode: PoseMode,
+    mode: Mode,
     as_target: Option<&str>,
 ) -> Result<()> {
     let input = output::read_rig_input(rig_path)?;
     let rig = &input.rig;
     let pose = read_pose(pose_path, rig)?;
-    let welded = match mode {
-        PoseMode::Fatpad => rig.deform(&pose)?,
-        PoseMode::Gc => {
-            let gc = fatpad_core::rig::GcBaseline::new(rig, &fatpad_core::rig::BakeParams::default())?;
-            gc.deform(rig, &pose)?
-        }
-    };
+    let gc = baseline(rig, mode)?;
+    let welded = Deformer::new(mode, gc.as_ref()).deform(rig, &pose)?;
     output::write_posed(output, &input, &welded, as_target)
 }
 

@@ -6,12 +6,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Result};
-use fatpad_core::fit::Deformer;
-use fatpad_core::rig::{BakeParams, GcBaseline, Pose};
+use fatpad_core::deformer::{Deformer, Mode};
+use fatpad_core::rig::Pose;
 use fatpad_core::study::{run_study, StudyParams};
 use fatpad_core::{DVec3, TriMesh};
-
-use crate::PoseMode;
 
 /// Arguments of `fatpad study`.
 #[derive(clap::Args, Debug, Clone)]
@@ -22,8 +20,8 @@ pub struct StudyArgs {
     #[arg(long, value_name = "TARGET.(obj|glb)")]
     pub target: PathBuf,
     /// `fatpad`: Fat Pad cages; `gc`: the paper's baseline, one plain Green-coordinate cage.
-    #[arg(long, value_enum, default_value_t = PoseMode::Fatpad)]
-    pub mode: PoseMode,
+    #[arg(long, default_value = "fatpad", value_parser = crate::mode_arg())]
+    pub mode: Mode,
     /// Drags at most (kept and undone together).
     #[arg(long, default_value_t = StudyParams::default().drags)]
     pub drags: usize,
@@ -48,19 +46,13 @@ pub fn run(args: &StudyArgs, out: &mut impl std::io::Write) -> Result<()> {
     }
     let (face, rig) = crate::load_rig(&args.rig)?;
     let target = crate::fit::target_welded(&face, &rig, &args.target)?;
-    let gc = match args.mode {
-        PoseMode::Fatpad => None,
-        PoseMode::Gc => Some(GcBaseline::new(&rig, &BakeParams::default())?),
-    };
-    let deformer = gc.as_ref().map_or(Deformer::FatPad, Deformer::Gc);
+    let gc = crate::baseline(&rig, args.mode)?;
+    let deformer = Deformer::new(args.mode, gc.as_ref());
     let started = Instant::now();
     let params = StudyParams { drags: args.drags, ..StudyParams::default() };
     let study = run_study(&rig, &target, deformer, &params)?;
     let seconds = started.elapsed().as_secs_f64();
-    let mode = match args.mode {
-        PoseMode::Fatpad => "fatpad",
-        PoseMode::Gc => "gc",
-    };
+    let mode = args.mode.name();
     if let Some(output) = &args.output {
         let normals = TriMesh::new(study.positions.clone(), rig.triangles.clone()).vertex_normals();
         let positions: Vec<DVec3> =

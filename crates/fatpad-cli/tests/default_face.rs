@@ -11,31 +11,13 @@
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn fatpad(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
-}
-
-fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "fatpad failed: {}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn s(p: &Path) -> String {
-    p.display().to_string()
-}
+mod common;
+use common::*;
 
 fn baked(name: &str) -> (PathBuf, PathBuf) {
-    let dir = std::env::temp_dir().join(format!("fatpad-default-face-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let rig = dir.join("rig.glb");
-    ok(&fatpad(&["bake", &s(&repo().join("public/face.glb")), "-o", &s(&rig)]));
+    let dir = scratch(name);
+    let rig = bake_default_face(&dir);
     (dir, rig)
 }
 

@@ -6,28 +6,10 @@
 //! `scripts/test` runs); they are `#[ignore]`d in a plain `cargo test` and run by
 //! `scripts/test` with `--ignored`.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn fatpad(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
-}
-
-fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "fatpad failed: {}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("fatpad-faces-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
+mod common;
+use common::*;
 
 /// Bakes a face and checks what `inspect` says of its rig: every cage closed,
 /// 2-manifold, outward, with every handle, and not crossing the skin.

@@ -1,40 +1,13 @@
 //! `fatpad expression` and `fatpad fit` on the default face (the committed
 //! `public/face.glb`, which stores the 52 expression units as morph targets).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn fatpad(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
-}
-
-fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "fatpad failed: {}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("fatpad-fit-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn s(p: &Path) -> String {
-    p.display().to_string()
-}
-
-fn baked(dir: &Path) -> String {
-    let face = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../public/face.glb");
-    let rig = dir.join("rig.glb");
-    ok(&fatpad(&["bake", &s(&face), "-o", &s(&rig)]));
-    s(&rig)
-}
+mod common;
+use common::*;
 
 #[test]
 fn a_smile_is_fitted_in_both_modes_and_fat_pad_improves_on_the_rest_face() {
     let dir = scratch("smile");
-    let rig = baked(&dir);
+    let rig = s(&bake_default_face(&dir));
     let target = dir.join("smile.obj");
     ok(&fatpad(&["expression", &rig, "--unit", "mouthSmileLeft=1", "-o", &s(&target)]));
     let obj = std::fs::read_to_string(&target).expect("obj");
@@ -71,7 +44,7 @@ fn a_smile_is_fitted_in_both_modes_and_fat_pad_improves_on_the_rest_face() {
 #[test]
 fn expression_and_fit_errors_are_one_line() {
     let dir = scratch("errors");
-    let rig = baked(&dir);
+    let rig = s(&bake_default_face(&dir));
     let o = fatpad(&["expression", &rig, "--unit", "mouthSmile=1", "-o", &s(&dir.join("x.obj"))]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);

@@ -2,31 +2,10 @@
 //! model's folder, devices and FIFOs, small files that ask for gigabytes, extreme
 //! coordinates, non-finite results, and the error line as a contract.
 
-use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-fn fatpad(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn s(p: &Path) -> String {
-    p.display().to_string()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("fatpad-hostile-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+mod common;
+use common::*;
 
 /// Exit 2, exactly one line on stderr, `fatpad: error: …`, no raw control
 /// character; returns the line.
@@ -50,9 +29,6 @@ fn grid(scale: f64) -> String {
     }
     t + "f 1 2 5\nf 1 5 4\nf 2 3 6\nf 2 6 5\nf 4 5 8\nf 4 8 7\nf 5 6 9\nf 5 9 8\n"
 }
-
-const CUBE_OBJ: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
-f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 3 4 8\nf 3 8 7\nf 2 3 7\nf 2 7 6\nf 1 5 8\nf 1 8 4\n";
 
 /// A .gltf whose single triangle's buffer is `uri` (12 floats = 36 bytes).
 fn gltf_with_uri(uri: &str) -> String {
@@ -174,17 +150,10 @@ fn extreme_coordinates_give_an_error_not_a_hang_or_garbage() {
     }
 }
 
-fn baked_rig(dir: &Path) -> PathBuf {
-    let rig = dir.join("rig.glb");
-    let o = fatpad(&["bake", &s(&repo().join("public/face.glb")), "-o", &s(&rig)]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    rig
-}
-
 #[test]
 fn pose_never_writes_non_finite_numbers_and_messages_are_one_clean_line() {
     let dir = scratch("pose");
-    let rig = baked_rig(&dir);
+    let rig = bake_default_face(&dir);
     let out = dir.join("posed.obj");
     let pose = dir.join("pose.json");
     std::fs::write(&pose, r#"{"handles": {"brow.L.outer": [1e308, 1e308, 1e308]}}"#).expect("pose");
@@ -258,7 +227,7 @@ fn bake_refuses_a_wrong_extension_and_prints_one_line_when_writing_fails() {
 #[test]
 fn a_gltf_rig_with_an_external_bin_works_in_every_command() {
     let dir = scratch("external-rig");
-    let rig = baked_rig(&dir);
+    let rig = bake_default_face(&dir);
     // Rewrite the .glb as .gltf + .bin beside it (same JSON, buffer 0 external).
     let bytes = std::fs::read(&rig).expect("rig");
     let json_len = u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]) as usize;

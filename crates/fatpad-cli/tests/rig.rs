@@ -5,8 +5,7 @@
 //! units and a pose (docs/transfer.md). Fixtures are generated here with
 //! `fatpad_core::remesh`; nothing is committed.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
 use fatpad_core::hausdorff::hausdorff;
 use fatpad_core::register::Similarity;
@@ -17,25 +16,8 @@ use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::rig::RiggedFace;
 use glam::{DMat3, DQuat};
 
-fn fatpad(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
-}
-
-fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "fatpad failed: {}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("fatpad-rig-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
+mod common;
+use common::*;
 
 fn read_rig(path: &Path) -> (RiggedFace, Rig) {
     let bytes = std::fs::read(path).expect("rig file");

@@ -1,40 +1,15 @@
 //! `fatpad study` on the default face (the committed `public/face.glb`, whose 52
 //! expression units make the references).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn fatpad(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
-}
-
-fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "fatpad failed: {}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("fatpad-study-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn s(p: &Path) -> String {
-    p.display().to_string()
-}
-
-fn baked(dir: &Path) -> String {
-    let face = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../public/face.glb");
-    let rig = dir.join("rig.glb");
-    ok(&fatpad(&["bake", &s(&face), "-o", &s(&rig)]));
-    s(&rig)
-}
+mod common;
+use common::*;
 
 #[test]
 fn a_scripted_person_smiles_in_both_modes_and_the_pose_gives_the_face_back() {
     let dir = scratch("smile");
-    let rig = baked(&dir);
+    let rig = s(&bake_default_face(&dir));
     let target = dir.join("smile.obj");
     ok(&fatpad(&["expression", &rig, "--unit", "mouthSmileLeft=1", "-o", &s(&target)]));
     for mode in ["fatpad", "gc"] {
@@ -96,7 +71,7 @@ fn a_scripted_person_smiles_in_both_modes_and_the_pose_gives_the_face_back() {
 #[test]
 fn study_errors_are_one_line() {
     let dir = scratch("errors");
-    let rig = baked(&dir);
+    let rig = s(&bake_default_face(&dir));
     let small = dir.join("small.obj");
     std::fs::write(&small, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").expect("obj");
     let o = fatpad(&["study", &rig, "--target", &s(&small)]);

@@ -19,7 +19,7 @@
 //!   term per handle, each a function of its own δ_h only, so the column of δ_h's
 //!   coordinate k is the central difference of handle h's own term, over the
 //!   vertices of its pad (sparse and cheap).
-//! - **Plain GC** ([`GcBaseline`]): `V'(v) = Σ_i φ_i(v) c_i + Σ_j ψ_j(v) s_j n'_j`,
+//! - **Plain GC** ([`GcBaseline`](crate::rig::GcBaseline)): `V'(v) = Σ_i φ_i(v) c_i + Σ_j ψ_j(v) s_j n'_j`,
 //!   so `∂V'/∂c_hk = φ_h e_k + Σ_{j∋h} ψ_j ∂(s_j n'_j)/∂c_hk`, the face derivatives by
 //!   central differences; dense over the face.
 //!
@@ -32,19 +32,11 @@ use std::collections::HashMap;
 
 use glam::DVec3;
 
-use crate::green::CoordinateTable;
+use crate::deformer::Deformer;
+use crate::green::{scaled_normal, CoordinateTable};
 use crate::hausdorff::{hausdorff, HausdorffReport};
 use crate::mesh::{MeshError, TriMesh};
-use crate::rig::{GcBaseline, Pose, Rig, RigError};
-
-/// Which deformation the fit drives.
-#[derive(Clone, Copy, Debug)]
-pub enum Deformer<'a> {
-    /// Fat Pad cages: [`Rig::deform`].
-    FatPad,
-    /// The paper's baseline: one plain Green-coordinate cage ([`GcBaseline::deform`]).
-    Gc(&'a GcBaseline),
-}
+use crate::rig::{Pose, Rig, RigError};
 
 /// Settings of [`fit_pose`].
 #[derive(Clone, Debug)]
@@ -79,9 +71,9 @@ impl Default for FitParams {
     }
 }
 
-/// Why a fit cannot run.
+/// A target face that cannot be compared with the rig's (the fit's and the study's).
 #[derive(Debug, thiserror::Error)]
-pub enum FitError {
+pub enum TargetError {
     /// The target does not have the face's vertices.
     #[error("target has {target} vertices, the rig's face has {face}")]
     VertexCount {
@@ -93,6 +85,26 @@ pub enum FitError {
     /// A target vertex is NaN or infinite.
     #[error("target vertex {0} is not finite")]
     NonFinite(usize),
+}
+
+/// `target` as a face of `rig`'s vertices: as many, all finite.
+pub(crate) fn check_target(rig: &Rig, target: &[DVec3]) -> Result<(), TargetError> {
+    let n = rig.rest.len();
+    if target.len() != n {
+        return Err(TargetError::VertexCount { target: target.len(), face: n });
+    }
+    match target.iter().position(|p| !p.is_finite()) {
+        Some(v) => Err(TargetError::NonFinite(v)),
+        None => Ok(()),
+    }
+}
+
+/// Why a fit cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    /// The target is not a face of the rig's vertices.
+    #[error(transparent)]
+    Target(#[from] TargetError),
     /// Deforming failed.
     #[error(transparent)]
     Rig(#[from] RigError),
@@ -159,12 +171,7 @@ pub fn fit_pose_with_progress(
     progress: &mut dyn FnMut(f64),
 ) -> Result<FitResult, FitError> {
     let n = rig.rest.len();
-    if target.len() != n {
-        return Err(FitError::VertexCount { target: target.len(), face: n });
-    }
-    if let Some(v) = target.iter().position(|p| !p.is_finite()) {
-        return Err(FitError::NonFinite(v));
-    }
+    check_target(rig, target)?;
     progress(0.0);
     let active = active_handles(rig, target, params);
     let model = Model::new(rig, deformer);
@@ -344,17 +351,6 @@ fn cholesky_solve(a: &[f64], b: &[f64], m: usize) -> Option<Vec<f64>> {
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
-/// `s_j n'_j` of a cage face whose rest corners are `rest` and deformed corners
-/// `moved` (Lipman et al. 2008, eq. of the stretch factor; docs/design.md, "Green coordinates").
-fn scaled_normal(rest: [DVec3; 3], area: f64, moved: [DVec3; 3]) -> DVec3 {
-    let (u, v) = (rest[1] - rest[0], rest[2] - rest[0]);
-    let (u2, v2) = (moved[1] - moved[0], moved[2] - moved[0]);
-    let radicand = u2.length_squared() * v.length_squared() - 2.0 * u2.dot(v2) * u.dot(v)
-        + v2.length_squared() * u.length_squared();
-    let s = radicand.max(0.0).sqrt() / (8f64.sqrt() * area);
-    u2.cross(v2).normalize_or_zero() * s
-}
-
 /// The deformation a fit drives, with its Jacobian.
 struct Model<'a> {
     rig: &'a Rig,
@@ -376,10 +372,7 @@ impl<'a> Model<'a> {
     }
 
     fn deform(&self, pose: &Pose) -> Result<Vec<DVec3>, RigError> {
-        match self.deformer {
-            Deformer::FatPad => self.rig.deform(pose),
-            Deformer::Gc(gc) => gc.deform(self.rig, pose),
-        }
+        self.deformer.deform(self.rig, pose)
     }
 
     fn positions(&self, active: &[usize], x: &[f64]) -> Result<Vec<DVec3>, RigError> {
@@ -394,8 +387,8 @@ impl<'a> Model<'a> {
                 for (k, &h) in active.iter().enumerate() {
                     let d = offset(k);
                     for e in [DVec3::X, DVec3::Y, DVec3::Z] {
-                        let plus = handle_term(self.rig, h, d + e * FD_STEP);
-                        let minus = handle_term(self.rig, h, d - e * FD_STEP);
+                        let plus = self.rig.handle_term(h, d + e * FD_STEP);
+                        let minus = self.rig.handle_term(h, d - e * FD_STEP);
                         let values =
                             plus.iter().zip(&minus).map(|(a, b)| (*a - *b) / (2.0 * FD_STEP)).collect();
                         cols.push(Column { rows: self.rig.coordinates[h].vertices.clone(), values });
@@ -457,49 +450,17 @@ impl<'a> Model<'a> {
     }
 }
 
-/// `W_h·Δ_h(δ)` of handle `h` at each vertex of its coordinates (rig.rs: the pose
-/// is `V0 + Σ_h` of these), with `Δ_h(v) = φ_h(v)·δ + Σ_{j∋h} ψ_j(v)·(s'_j n'_j − n_j)`.
-fn handle_term(rig: &Rig, h: usize, delta: DVec3) -> Vec<DVec3> {
-    let handle = &rig.handles[h];
-    let c = &rig.coordinates[h];
-    let cage = &rig.cages[handle.cage as usize].cage;
-    let (verts, tris) = (cage.vertices(), cage.triangles());
-    let k = handle.cage_vertex;
-    let dn: Vec<DVec3> = c
-        .faces
-        .iter()
-        .map(|&f| {
-            let t = tris[f as usize];
-            let rest = t.map(|i| verts[i as usize]);
-            let moved = t.map(|i| if i == k { verts[i as usize] + delta } else { verts[i as usize] });
-            scaled_normal(rest, cage.areas()[f as usize], moved) - cage.normals()[f as usize]
-        })
-        .collect();
-    let nf = c.faces.len();
-    (0..c.vertices.len())
-        .map(|i| {
-            let mut d = delta * c.phi[i];
-            for (j, n) in dn.iter().enumerate() {
-                d += *n * c.psi[i * nf + j];
-            }
-            d * c.weights[i]
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rig::{bake, BakeParams};
+    use crate::rig::{BakeParams, GcBaseline};
 
-    /// The rig's dome fixture at 31×31.
     fn rig() -> Rig {
-        let (face, pads) = crate::rig::dome_fixture(31);
-        bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("the dome bakes")
+        crate::rig::dome_rig(31)
     }
 
     fn pose(entries: &[(&str, DVec3)]) -> Pose {
-        Pose { offsets: entries.iter().map(|(k, v)| (k.to_string(), *v)).collect() }
+        crate::rig::pose_of(entries)
     }
 
     #[test]
@@ -509,7 +470,7 @@ mod tests {
         let mut sum = rig.rest.clone();
         for (name, d) in &p.offsets {
             let h = rig.handle_index(name).expect("handle");
-            for (&v, t) in rig.coordinates[h].vertices.iter().zip(handle_term(&rig, h, *d)) {
+            for (&v, t) in rig.coordinates[h].vertices.iter().zip(rig.handle_term(h, *d)) {
                 sum[v as usize] += t;
             }
         }
@@ -626,13 +587,13 @@ mod tests {
         // Wrong size, non-finite.
         assert!(matches!(
             fit_pose(&rig, &rig.rest[1..], Deformer::FatPad, &FitParams::default()),
-            Err(FitError::VertexCount { .. })
+            Err(FitError::Target(TargetError::VertexCount { .. }))
         ));
         let mut bad = rig.rest.clone();
         bad[3].x = f64::NAN;
         assert!(matches!(
             fit_pose(&rig, &bad, Deformer::FatPad, &FitParams::default()),
-            Err(FitError::NonFinite(3))
+            Err(FitError::Target(TargetError::NonFinite(3)))
         ));
     }
 

@@ -11,6 +11,7 @@
 pub mod arkit;
 pub mod attenuation;
 pub mod cage;
+pub mod deformer;
 pub mod fit;
 pub mod geodesic;
 pub mod green;

@@ -25,7 +25,7 @@ use crate::cage::{
     build_cage, smoothed_normals, smoothed_normals_at, BuiltCage, CageError, CageHandle, CageParams,
     CageRegion, OffsetRule,
 };
-use crate::green::{Cage, CoordinateTable, DeformedCage, GreenError};
+use crate::green::{scaled_normal, Cage, CoordinateTable, DeformedCage, GreenError};
 use crate::mesh::{MeshError, Topology, TriMesh};
 
 /// Why a rig cannot be built or posed.
@@ -404,6 +404,19 @@ fn faces_around(triangles: &[[u32; 3]], vertex_count: usize) -> Vec<Vec<u32>> {
     around
 }
 
+impl HandleCoordinates {
+    /// `W_h(v)·Δ_h(v)` at the `i`-th vertex of these coordinates, `Δ_h(v) = φ_h(v)·δ +
+    /// Σ_{j∋h} ψ_j(v)·(s'_j n'_j − n_j)`, with `dn` the normal changes of [`Rig::normal_change`].
+    fn term_at(&self, i: usize, delta: DVec3, dn: &[DVec3]) -> DVec3 {
+        let nf = self.faces.len();
+        let mut d = delta * self.phi[i];
+        for (j, n) in dn.iter().enumerate() {
+            d += *n * self.psi[i * nf + j];
+        }
+        d * self.weights[i]
+    }
+}
+
 impl Rig {
     /// Index of the handle with this name.
     pub fn handle_index(&self, name: &str) -> Option<usize> {
@@ -421,15 +434,9 @@ impl Rig {
             .iter()
             .map(|&f| {
                 let t = tris[f as usize];
-                let [a, b, c] = t.map(|i| verts[i as usize]);
+                let rest = t.map(|i| verts[i as usize]);
                 let moved = t.map(|i| if i == k { verts[i as usize] + delta } else { verts[i as usize] });
-                let (u, v) = (b - a, c - a);
-                let (u2, v2) = (moved[1] - moved[0], moved[2] - moved[0]);
-                let radicand = u2.length_squared() * v.length_squared() - 2.0 * u2.dot(v2) * u.dot(v)
-                    + v2.length_squared() * u.length_squared();
-                let s = radicand.max(0.0).sqrt() / (8f64.sqrt() * areas[f as usize]);
-                let n2 = u2.cross(v2).normalize_or_zero();
-                n2 * s - normals[f as usize]
+                scaled_normal(rest, areas[f as usize], moved) - normals[f as usize]
             })
             .collect()
     }
@@ -438,29 +445,28 @@ impl Rig {
     fn add_handle(&self, h: usize, delta: DVec3, out: &mut [DVec3]) {
         let c = &self.coordinates[h];
         let dn = self.normal_change(h, delta);
-        let nf = c.faces.len();
         for (i, &v) in c.vertices.iter().enumerate() {
-            let mut d = delta * c.phi[i];
-            for (j, n) in dn.iter().enumerate() {
-                d += *n * c.psi[i * nf + j];
-            }
-            out[v as usize] += d * c.weights[i];
+            out[v as usize] += c.term_at(i, delta, &dn);
         }
+    }
+
+    /// `W_h·Δ_h(δ)` of handle `h` at each vertex of its coordinates (the pose is `V0 + Σ_h`
+    /// of these): the per-handle term the fit differentiates.
+    pub(crate) fn handle_term(&self, h: usize, delta: DVec3) -> Vec<DVec3> {
+        let c = &self.coordinates[h];
+        let dn = self.normal_change(h, delta);
+        (0..c.vertices.len()).map(|i| c.term_at(i, delta, &dn)).collect()
     }
 
     /// Displacement of one face vertex by handle `h` alone (`W_h(v)·Δ_h(v)`), zero off its pad.
     fn handle_displacement_at(&self, h: usize, delta: DVec3, vertex: u32) -> DVec3 {
         let c = &self.coordinates[h];
         let Some(i) = c.vertices.iter().position(|&v| v == vertex) else { return DVec3::ZERO };
-        let dn = self.normal_change(h, delta);
-        let mut d = delta * c.phi[i];
-        for (j, n) in dn.iter().enumerate() {
-            d += *n * c.psi[i * c.faces.len() + j];
-        }
-        d * c.weights[i]
+        c.term_at(i, delta, &self.normal_change(h, delta))
     }
 
-    fn resolve(&self, pose: &Pose) -> Result<Vec<DVec3>, RigError> {
+    /// The offset of every handle under `pose`, in rig order (zero where the pose has none).
+    pub(crate) fn resolve(&self, pose: &Pose) -> Result<Vec<DVec3>, RigError> {
         let mut deltas = vec![DVec3::ZERO; self.handles.len()];
         for (name, &d) in &pose.offsets {
             let h = self.handle_index(name).ok_or_else(|| RigError::UnknownHandle(name.clone()))?;
@@ -559,189 +565,17 @@ fn solve3(f: impl Fn(DVec3) -> DVec3, start: DVec3, gain: f64) -> Result<(DVec3,
     Ok((x, r.length()))
 }
 
-/// The paper's baseline: one plain Green-coordinate cage over the whole face built
-/// from the same handles, every vertex deformed by dense coordinates, no attenuation.
-#[derive(Clone, Debug)]
-pub struct GcBaseline {
-    /// The single cage.
-    pub cage: RigCage,
-    /// Cage vertex of each rig handle (same order as [`Rig::handles`]).
-    pub handle_vertex: Vec<u32>,
-    /// Dense coordinates of every face vertex.
-    pub table: CoordinateTable,
+/// [`dome_fixture`]`(n)` baked with the default settings (the unit tests' rig).
+#[cfg(test)]
+pub(crate) fn dome_rig(n: usize) -> Rig {
+    let (face, pads) = dome_fixture(n);
+    bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("the dome bakes")
 }
 
-/// A [`GcBaseline`] as flat arrays ([`GcBaseline::to_parts`], [`GcBaseline::from_parts`]):
-/// what a worker thread sends back after the expensive build.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct GcParts {
-    /// Rest positions of the cage vertices.
-    pub cage_vertices: Vec<DVec3>,
-    /// Cage triangles, counter-clockwise seen from outside.
-    pub cage_triangles: Vec<[u32; 3]>,
-    /// Cage vertex of each rig handle, in rig order.
-    pub handle_vertex: Vec<u32>,
-    /// φ of every face vertex, point-major (`rig.rest.len() × cage_vertices.len()`).
-    pub phi: Vec<f64>,
-    /// ψ of every face vertex, point-major (`rig.rest.len() × cage_triangles.len()`).
-    pub psi: Vec<f64>,
-}
-
-impl GcBaseline {
-    /// Builds the single cage from every handle of the rig (upper-face offset) and the
-    /// dense coordinates of every face vertex.
-    pub fn new(rig: &Rig, params: &BakeParams) -> Result<Self, RigError> {
-        Self::new_with_progress(rig, params, &mut |_| {})
-    }
-
-    /// [`GcBaseline::new`], reporting progress: `progress(fraction)` non-decreasing in
-    /// [0, 1], 1 last on success. The dense coordinates are nearly all of the work, so
-    /// the fraction is that of the face vertices done.
-    pub fn new_with_progress(
-        rig: &Rig,
-        params: &BakeParams,
-        progress: &mut dyn FnMut(f64),
-    ) -> Result<Self, RigError> {
-        let face = TriMesh::new(rig.rest.clone(), rig.triangles.clone());
-        let normals = smoothed_normals(&face, params.normal_radius);
-        let handles: Vec<CageHandle> = rig
-            .handles
-            .iter()
-            .map(|h| {
-                let rule = offset_rule(&rig.pads[h.pad as usize].name);
-                CageHandle::new(h.name.clone(), rig.rest[h.vertex as usize], normals[h.vertex as usize], rule)
-            })
-            .collect();
-        let built = build_cage(&handles, CageRegion::Upper, &params.cage, Some(&face))
-            .map_err(|source| RigError::Cage { cage: "gc", source })?;
-        let handle_vertex = built.handle_vertex.clone();
-        let cage = rig_cage("gc", built)?;
-        let table = cage.cage.coordinates_many_with_progress(&rig.rest, progress)?;
-        Ok(Self { cage, handle_vertex, table })
-    }
-
-    /// The baseline as flat arrays; [`GcBaseline::from_parts`] takes them back.
-    pub fn to_parts(&self) -> GcParts {
-        GcParts {
-            cage_vertices: self.cage.cage.vertices().to_vec(),
-            cage_triangles: self.cage.cage.triangles().to_vec(),
-            handle_vertex: self.handle_vertex.clone(),
-            phi: self.table.phi_flat().to_vec(),
-            psi: self.table.psi_flat().to_vec(),
-        }
-    }
-
-    /// A baseline from the parts [`GcBaseline::to_parts`] gives, checked against `rig`;
-    /// it deforms exactly (bit for bit) as the baseline the parts came from. Only the
-    /// cage's normals and areas are recomputed ([`Cage::new`]), no coordinate.
-    ///
-    /// The cage's `fixed` flags are not among the parts: every vertex but the handles'
-    /// is marked fixed, which is what the baseline does with them (the plain-GC helpers
-    /// and rim never move).
-    ///
-    /// Errors: [`RigError::Baseline`] if the handle count is not the rig's, a handle
-    /// vertex is out of range or used twice, or the table is not `rig.rest.len()` rows of
-    /// the cage's vertex and face counts; [`RigError::Green`] if the cage is not a valid
-    /// cage (indices out of range, non-finite vertices, open, inward…) or a coordinate is
-    /// not finite.
-    pub fn from_parts(
-        cage_vertices: Vec<DVec3>,
-        cage_triangles: Vec<[u32; 3]>,
-        handle_vertex: Vec<u32>,
-        phi: Vec<f64>,
-        psi: Vec<f64>,
-        rig: &Rig,
-    ) -> Result<GcBaseline, RigError> {
-        if handle_vertex.len() != rig.handles.len() {
-            return Err(RigError::Baseline(format!(
-                "{} handle vertices for a rig of {} handles",
-                handle_vertex.len(),
-                rig.handles.len()
-            )));
-        }
-        let (nv, nf, n) = (cage_vertices.len(), cage_triangles.len(), rig.rest.len());
-        let mut fixed = vec![true; nv];
-        for (h, &v) in handle_vertex.iter().enumerate() {
-            match fixed.get_mut(v as usize) {
-                Some(f) if *f => *f = false,
-                Some(_) => {
-                    return Err(RigError::Baseline(format!(
-                        "handle {h} (`{}`) shares cage vertex {v} with another handle",
-                        rig.handles[h].name
-                    )))
-                }
-                None => {
-                    return Err(RigError::Baseline(format!(
-                        "handle {h} (`{}`) is cage vertex {v}, the cage has {nv}",
-                        rig.handles[h].name
-                    )))
-                }
-            }
-        }
-        if nv.checked_mul(n) != Some(phi.len()) || nf.checked_mul(n) != Some(psi.len()) {
-            return Err(RigError::Baseline(format!(
-                "{} φ and {} ψ values do not make {n} face vertices × ({nv} cage vertices, {nf} faces)",
-                phi.len(),
-                psi.len()
-            )));
-        }
-        let cage = Cage::new(TriMesh::new(cage_vertices, cage_triangles))?;
-        let table = CoordinateTable::from_parts(nv, nf, phi, psi)?;
-        Ok(GcBaseline { cage: RigCage { name: "gc".into(), cage, fixed }, handle_vertex, table })
-    }
-
-    /// The posed face under plain GC: the cage's handle vertices moved by the pose.
-    pub fn deform(&self, rig: &Rig, pose: &Pose) -> Result<Vec<DVec3>, RigError> {
-        let deltas = rig.resolve(pose)?;
-        let mut verts = self.cage.cage.vertices().to_vec();
-        for (h, d) in deltas.iter().enumerate() {
-            verts[self.handle_vertex[h] as usize] += *d;
-        }
-        let deformed = DeformedCage::new(&self.cage.cage, verts)?;
-        Ok(deformed.deform_table(&self.table)?)
-    }
-
-    /// Where handle `h`'s skin point is under `pose` with plain GC.
-    pub fn skin_point(&self, rig: &Rig, pose: &Pose, h: usize) -> Result<DVec3, RigError> {
-        let deltas = rig.resolve(pose)?;
-        self.skin_point_with(rig, &deltas, h)
-    }
-
-    fn skin_point_with(&self, rig: &Rig, deltas: &[DVec3], h: usize) -> Result<DVec3, RigError> {
-        let mut verts = self.cage.cage.vertices().to_vec();
-        for (g, d) in deltas.iter().enumerate() {
-            verts[self.handle_vertex[g] as usize] += *d;
-        }
-        let deformed = DeformedCage::new(&self.cage.cage, verts)?;
-        let v = rig.handles[h].vertex as usize;
-        Ok(deformed.deform_slices(self.table.phi(v), self.table.psi(v)))
-    }
-
-    /// Direct manipulation under plain GC, like [`Rig::solve_handle`]: the offset of handle
-    /// `h` that puts its skin point (deformed by the single cage) at `target`, the other
-    /// offsets of `pose` unchanged. Returns the offset and the residual distance.
-    pub fn solve_handle(
-        &self,
-        rig: &Rig,
-        pose: &Pose,
-        h: usize,
-        target: DVec3,
-    ) -> Result<(DVec3, f64), RigError> {
-        let handle = rig.handles.get(h).ok_or_else(|| RigError::UnknownHandle(format!("#{h}")))?;
-        if !target.is_finite() {
-            return Err(RigError::NonFiniteOffset(handle.name.clone()));
-        }
-        let deltas = rig.resolve(pose)?;
-        let start = deltas[h];
-        let gain = self.table.phi(handle.vertex as usize)[self.handle_vertex[h] as usize];
-        let f = |d: DVec3| {
-            let mut moved = deltas.clone();
-            moved[h] = d;
-            // A cage that cannot be deformed (degenerate faces) counts as far off.
-            self.skin_point_with(rig, &moved, h).map_or(DVec3::splat(f64::INFINITY), |p| p - target)
-        };
-        solve3(f, start, gain)
-    }
+/// A pose of `(handle, offset)` entries (the unit tests' poses).
+#[cfg(test)]
+pub(crate) fn pose_of(entries: &[(&str, DVec3)]) -> Pose {
+    Pose { offsets: entries.iter().map(|(k, v)| (k.to_string(), *v)).collect() }
 }
 
 /// Boundary loops of a face (eyes, mouth, neck), for templates that mark openings.
@@ -807,217 +641,8 @@ pub fn dome_fixture(n: usize) -> (TriMesh, Vec<PadSpec>) {
     (face, pads)
 }
 
+mod baseline;
+pub use baseline::{GcBaseline, GcParts};
+
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn rig() -> Rig {
-        let (face, pads) = dome_fixture(41);
-        bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("the dome bakes")
-    }
-
-    fn pose(entries: &[(&str, DVec3)]) -> Pose {
-        Pose { offsets: entries.iter().map(|(k, v)| (k.to_string(), *v)).collect() }
-    }
-
-    #[test]
-    fn rest_pose_is_the_rest_mesh_exactly() {
-        let rig = rig();
-        assert_eq!(rig.deform(&Pose::default()).expect("pose"), rig.rest);
-        assert_eq!(rig.deform(&pose(&[("u.L.a", DVec3::ZERO)])).expect("pose"), rig.rest);
-        assert_eq!(
-            rig.handles[rig.handle_index("u.L.a").expect("handle")].twin,
-            rig.handle_index("u.R.a").map(|i| i as u32)
-        );
-    }
-
-    #[test]
-    fn a_handle_moves_only_its_pad_and_vertices_elsewhere_are_untouched_bit_for_bit() {
-        let rig = rig();
-        let h = rig.handle_index("u.L.a").expect("handle");
-        let out = rig.deform(&pose(&[("u.L.a", DVec3::new(0.0, 0.01, 0.0))])).expect("pose");
-        let pad: std::collections::HashSet<u32> =
-            rig.pads[rig.handles[h].pad as usize].vertices.iter().copied().collect();
-        let mut moved = 0;
-        for (v, (a, b)) in out.iter().zip(&rig.rest).enumerate() {
-            if pad.contains(&(v as u32)) {
-                moved += usize::from(a != b);
-            } else {
-                assert_eq!(a.to_array().map(f64::to_bits), b.to_array().map(f64::to_bits), "vertex {v}");
-            }
-        }
-        assert!(moved > 20, "the pad moved ({moved} vertices)");
-        // The handle's skin point moved upward, by a fraction of the cage move.
-        let dy = out[rig.handles[h].vertex as usize].y - rig.rest[rig.handles[h].vertex as usize].y;
-        assert!(dy > 0.0 && dy < 0.01 + 1e-9, "dy = {dy}");
-    }
-
-    #[test]
-    fn handles_superpose_and_the_lower_lip_ignores_the_upper() {
-        let rig = rig();
-        let a = ("u.L.a", DVec3::new(0.002, 0.01, 0.003));
-        let b = ("l.L.a", DVec3::new(0.0, -0.01, 0.0));
-        let both = rig.deform(&pose(&[a, b])).expect("pose");
-        let only_a = rig.deform(&pose(&[a])).expect("pose");
-        let only_b = rig.deform(&pose(&[b])).expect("pose");
-        for v in 0..rig.rest.len() {
-            let sum = only_a[v] - rig.rest[v] + (only_b[v] - rig.rest[v]);
-            // One rounding per handle term: 1e-15 m on a 10 cm face.
-            assert!((both[v] - rig.rest[v] - sum).length() < 1e-15, "vertex {v}");
-        }
-        // Lower-pad vertices that are in no upper pad do not follow the upper handle.
-        let upper: std::collections::HashSet<u32> =
-            rig.pads.iter().filter(|p| p.cage == 0).flat_map(|p| p.vertices.iter().copied()).collect();
-        let lower_pad = &rig.pads[rig.handles[rig.handle_index("l.L.a").expect("handle")].pad as usize];
-        for &v in lower_pad.vertices.iter().filter(|v| !upper.contains(v)) {
-            assert_eq!(only_a[v as usize], rig.rest[v as usize]);
-        }
-    }
-
-    #[test]
-    fn one_handle_equals_the_papers_formula() {
-        // V' = V + (V_gc − V)·W_h with V_gc the dense GC deformation of the cage with
-        // only h's cage vertex moved.
-        let rig = rig();
-        let h = rig.handle_index("u.R.b").expect("handle");
-        let delta = DVec3::new(-0.004, 0.006, 0.002);
-        let out = rig.deform(&pose(&[("u.R.b", delta)])).expect("pose");
-        let rc = &rig.cages[rig.handles[h].cage as usize];
-        let mut verts = rc.cage.vertices().to_vec();
-        verts[rig.handles[h].cage_vertex as usize] += delta;
-        let deformed = DeformedCage::new(&rc.cage, verts).expect("deformed cage");
-        let c = &rig.coordinates[h];
-        for (i, &v) in c.vertices.iter().enumerate() {
-            let p = rig.rest[v as usize];
-            let gc = deformed.deform(&rc.cage.coordinates(p).expect("coordinates"));
-            let expect = p + (gc - p) * c.weights[i];
-            // GC reproduce p to ~1e-15; the sparse form drops exact zeros only.
-            assert!((out[v as usize] - expect).length() < 1e-12, "vertex {v}");
-        }
-    }
-
-    #[test]
-    fn direct_manipulation_puts_the_skin_point_on_the_target() {
-        let rig = rig();
-        let h = rig.handle_index("l.R.a").expect("handle");
-        let others = pose(&[("u.R.a", DVec3::new(0.0, 0.004, 0.0)), ("l.R.b", DVec3::new(0.001, 0.0, 0.0))]);
-        let start = rig.skin_point(&others, h).expect("point");
-        let target = start + DVec3::new(0.002, -0.004, 0.001);
-        let (offset, residual) = rig.solve_handle(&others, h, target).expect("solve");
-        assert!(residual < 1e-9, "residual {residual}");
-        let mut posed = others.clone();
-        posed.offsets.insert("l.R.a".into(), offset);
-        let out = rig.deform(&posed).expect("pose");
-        assert!((out[rig.handles[h].vertex as usize] - target).length() < 1e-9);
-        assert!(offset.length() > 0.0046, "the cage moves more than the skin (φ_h < 1): {offset}");
-        // Out of reach (a single cage vertex cannot drag the skin 5 cm): the closest
-        // reachable point, never worse than not moving.
-        let far = start + DVec3::new(0.0, -0.05, 0.0);
-        let (_, residual) = rig.solve_handle(&others, h, far).expect("solve");
-        assert!(residual.is_finite() && residual < 0.05, "residual {residual}");
-    }
-
-    #[test]
-    fn plain_gc_moves_the_whole_face() {
-        let rig = rig();
-        let gc = GcBaseline::new(&rig, &BakeParams::default()).expect("baseline");
-        assert_eq!(gc.deform(&rig, &Pose::default()).expect("rest").len(), rig.rest.len());
-        let rest = gc.deform(&rig, &Pose::default()).expect("rest");
-        for (a, b) in rest.iter().zip(&rig.rest) {
-            assert!((*a - *b).length() < 1e-12, "GC reproduces the rest face");
-        }
-        let moved = gc.deform(&rig, &pose(&[("u.L.a", DVec3::new(0.0, 0.01, 0.0))])).expect("pose");
-        let pad: std::collections::HashSet<u32> = rig.pads[0].vertices.iter().copied().collect();
-        let outside = (0..rig.rest.len())
-            .filter(|&v| !pad.contains(&(v as u32)) && (moved[v] - rig.rest[v]).length() > 1e-5)
-            .count();
-        assert!(outside > 100, "plain GC is global: {outside} vertices outside the pad moved");
-    }
-
-    #[test]
-    fn a_plain_gc_drag_puts_the_skin_point_on_the_target() {
-        let rig = rig();
-        let gc = GcBaseline::new(&rig, &BakeParams::default()).expect("baseline");
-        let h = rig.handle_index("u.L.a").expect("handle");
-        let others = pose(&[("l.R.a", DVec3::new(0.0, -0.003, 0.001))]);
-        let start = gc.skin_point(&rig, &others, h).expect("point");
-        let target = start + DVec3::new(0.002, 0.004, 0.001);
-        let (offset, residual) = gc.solve_handle(&rig, &others, h, target).expect("solve");
-        assert!(residual < 1e-9, "residual {residual}");
-        let mut posed = others.clone();
-        posed.offsets.insert("u.L.a".into(), offset);
-        let v = rig.handles[h].vertex as usize;
-        let deformed = gc.deform(&rig, &posed).expect("pose");
-        assert!((deformed[v] - target).length() < 1e-9, "the deformed face agrees with the solve");
-        assert!(gc.solve_handle(&rig, &others, h, DVec3::splat(f64::NAN)).is_err());
-    }
-
-    #[test]
-    fn a_baseline_rebuilt_from_its_parts_deforms_bit_for_bit_the_same() {
-        let rig = rig();
-        let mut seen = Vec::new();
-        let gc = GcBaseline::new_with_progress(&rig, &BakeParams::default(), &mut |f| seen.push(f))
-            .expect("baseline");
-        assert!(seen.windows(2).all(|w| w[0] <= w[1]) && seen.last() == Some(&1.0), "{seen:?}");
-        let parts = gc.to_parts();
-        let GcParts { cage_vertices, cage_triangles, handle_vertex, phi, psi } = parts.clone();
-        let back = GcBaseline::from_parts(cage_vertices, cage_triangles, handle_vertex, phi, psi, &rig)
-            .expect("its own parts");
-        assert_eq!(back.to_parts(), parts);
-        assert_eq!(back.table, gc.table);
-        for (v, f) in back.cage.fixed.iter().enumerate() {
-            assert_eq!(*f, !gc.handle_vertex.contains(&(v as u32)), "cage vertex {v}");
-        }
-        let p = pose(&[("u.L.a", DVec3::new(0.002, 0.01, 0.0)), ("l.R.b", DVec3::new(0.0, -0.006, 0.003))]);
-        let bits = |v: Vec<DVec3>| v.iter().flat_map(|p| p.to_array().map(f64::to_bits)).collect::<Vec<_>>();
-        assert_eq!(bits(back.deform(&rig, &p).expect("pose")), bits(gc.deform(&rig, &p).expect("pose")));
-
-        let rebuild = |f: &dyn Fn(&mut GcParts)| {
-            let mut q = parts.clone();
-            f(&mut q);
-            GcBaseline::from_parts(q.cage_vertices, q.cage_triangles, q.handle_vertex, q.phi, q.psi, &rig)
-        };
-        let baseline = |r: Result<GcBaseline, RigError>| matches!(r, Err(RigError::Baseline(_)));
-        assert!(baseline(rebuild(&|q| {
-            q.handle_vertex.pop();
-        })));
-        assert!(baseline(rebuild(&|q| q.handle_vertex[0] = 10_000)));
-        assert!(baseline(rebuild(&|q| q.handle_vertex[1] = q.handle_vertex[0])));
-        assert!(baseline(rebuild(&|q| {
-            q.phi.pop();
-        })));
-        assert!(baseline(rebuild(&|q| q.psi.truncate(q.psi.len() - q.cage_triangles.len()))));
-        assert!(matches!(
-            rebuild(&|q| q.phi[q.cage_vertices.len() + 1] = f64::INFINITY),
-            Err(RigError::Green(GreenError::NonFiniteCoordinate { point: 1 }))
-        ));
-        assert!(matches!(
-            rebuild(&|q| q.cage_vertices[2].y = f64::NAN),
-            Err(RigError::Green(GreenError::InvalidCage(_)))
-        ));
-        assert!(matches!(
-            rebuild(&|q| q.cage_triangles[0][1] = 9_999),
-            Err(RigError::Green(GreenError::InvalidCage(_)))
-        ));
-        assert!(matches!(
-            rebuild(&|q| q.cage_triangles[0].swap(1, 2)),
-            Err(RigError::Green(GreenError::InconsistentOrientation { .. }))
-        ));
-    }
-
-    #[test]
-    fn bad_poses_are_typed_errors() {
-        let rig = rig();
-        assert!(matches!(rig.deform(&pose(&[("nope", DVec3::X)])), Err(RigError::UnknownHandle(_))));
-        assert!(matches!(
-            rig.deform(&pose(&[("u.L.a", DVec3::new(f64::NAN, 0.0, 0.0))])),
-            Err(RigError::NonFiniteOffset(_))
-        ));
-        let (face, mut pads) = dome_fixture(41);
-        pads[1].handles[0].name = "u.L.a".into();
-        assert!(matches!(
-            bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}),
-            Err(RigError::Spec(_))
-        ));
-    }
-}
+mod tests;

@@ -26,7 +26,8 @@ use std::collections::BTreeSet;
 
 use glam::DVec3;
 
-use crate::fit::Deformer;
+use crate::deformer::Deformer;
+use crate::fit::{check_target, TargetError};
 use crate::hausdorff::{one_way_distances, HausdorffReport, OneWayDistance, TriangleBvh};
 use crate::mesh::{MeshError, TriMesh};
 use crate::rig::{Pose, Rig, RigError};
@@ -55,17 +56,9 @@ impl Default for StudyParams {
 /// Why a study cannot run.
 #[derive(Debug, thiserror::Error)]
 pub enum StudyError {
-    /// The target does not have the face's vertices.
-    #[error("target has {target} vertices, the rig's face has {face}")]
-    VertexCount {
-        /// Target vertices.
-        target: usize,
-        /// Face (welded) vertices.
-        face: usize,
-    },
-    /// A target vertex is NaN or infinite.
-    #[error("target vertex {0} is not finite")]
-    NonFinite(usize),
+    /// The target is not a face of the rig's vertices.
+    #[error(transparent)]
+    Target(#[from] TargetError),
     /// More drags asked than [`StudyParams::MAX_DRAGS`].
     #[error("{asked} drags asked, at most {max}", max = StudyParams::MAX_DRAGS)]
     TooManyDrags {
@@ -176,27 +169,15 @@ pub fn run_study(
     deformer: Deformer<'_>,
     params: &StudyParams,
 ) -> Result<StudyResult, StudyError> {
-    let n = rig.rest.len();
-    if target.len() != n {
-        return Err(StudyError::VertexCount { target: target.len(), face: n });
-    }
-    if let Some(v) = target.iter().position(|p| !p.is_finite()) {
-        return Err(StudyError::NonFinite(v));
-    }
+    check_target(rig, target)?;
     if params.drags > StudyParams::MAX_DRAGS {
         return Err(StudyError::TooManyDrags { asked: params.drags });
     }
     if !(params.settled.is_finite() && params.settled >= 0.0) {
         return Err(StudyError::BadSettled(params.settled));
     }
-    let deform = |pose: &Pose| match deformer {
-        Deformer::FatPad => rig.deform(pose),
-        Deformer::Gc(gc) => gc.deform(rig, pose),
-    };
-    let solve = |pose: &Pose, h: usize, goal: DVec3| match deformer {
-        Deformer::FatPad => rig.solve_handle(pose, h, goal),
-        Deformer::Gc(gc) => gc.solve_handle(rig, pose, h, goal),
-    };
+    let deform = |pose: &Pose| deformer.deform(rig, pose);
+    let solve = |pose: &Pose, h: usize, goal: DVec3| deformer.solve_handle(rig, pose, h, goal);
     let measure = Measure::new(rig, target)?;
     let mut pose = Pose::default();
     let mut positions = deform(&pose)?;
@@ -258,15 +239,14 @@ pub fn run_study(
 mod tests {
     use super::*;
     use crate::hausdorff::hausdorff;
-    use crate::rig::{bake, dome_fixture, BakeParams, GcBaseline};
+    use crate::rig::{BakeParams, GcBaseline};
 
     fn rig() -> Rig {
-        let (face, pads) = dome_fixture(41);
-        bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("the dome bakes")
+        crate::rig::dome_rig(41)
     }
 
     fn pose(entries: &[(&str, DVec3)]) -> Pose {
-        Pose { offsets: entries.iter().map(|(k, v)| (k.to_string(), *v)).collect() }
+        crate::rig::pose_of(entries)
     }
 
     /// The invariants of every study: the curve never rises, undone drags leave the
@@ -283,18 +263,9 @@ mod tests {
             assert!(d.rms <= rms, "drag {k}: rms rose {rms} → {}", d.rms);
             if d.kept {
                 assert!(d.rms < rms && d.tried_rms == d.rms, "drag {k}");
-                let (offset, _) = match deformer {
-                    Deformer::FatPad => {
-                        rig.solve_handle(&previous, d.handle, target[rig.handles[d.handle].vertex as usize])
-                    }
-                    Deformer::Gc(gc) => gc.solve_handle(
-                        rig,
-                        &previous,
-                        d.handle,
-                        target[rig.handles[d.handle].vertex as usize],
-                    ),
-                }
-                .expect("solve");
+                let (offset, _) = deformer
+                    .solve_handle(rig, &previous, d.handle, target[rig.handles[d.handle].vertex as usize])
+                    .expect("solve");
                 let mut expect = previous.clone();
                 expect.offsets.insert(rig.handles[d.handle].name.clone(), offset);
                 assert_eq!(d.pose, expect, "drag {k} is the editor's drag");
@@ -311,11 +282,7 @@ mod tests {
         }
         assert_eq!(study.undos, undos);
         assert_eq!(study.pose, previous);
-        let deformed = match deformer {
-            Deformer::FatPad => rig.deform(&study.pose),
-            Deformer::Gc(gc) => gc.deform(rig, &study.pose),
-        }
-        .expect("pose");
+        let deformed = deformer.deform(rig, &study.pose).expect("pose");
         assert_eq!(study.positions, deformed);
         let check = hausdorff(
             &TriMesh::new(study.positions.clone(), rig.triangles.clone()),
@@ -417,11 +384,14 @@ mod tests {
         let p = StudyParams::default();
         assert!(matches!(
             run_study(&rig, &rig.rest[1..], Deformer::FatPad, &p),
-            Err(StudyError::VertexCount { .. })
+            Err(StudyError::Target(TargetError::VertexCount { .. }))
         ));
         let mut bad = rig.rest.clone();
         bad[7].z = f64::INFINITY;
-        assert!(matches!(run_study(&rig, &bad, Deformer::FatPad, &p), Err(StudyError::NonFinite(7))));
+        assert!(matches!(
+            run_study(&rig, &bad, Deformer::FatPad, &p),
+            Err(StudyError::Target(TargetError::NonFinite(7)))
+        ));
         let many = StudyParams { drags: StudyParams::MAX_DRAGS + 1, ..Default::default() };
         assert!(matches!(
             run_study(&rig, &rig.rest, Deformer::FatPad, &many),

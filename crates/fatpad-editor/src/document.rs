@@ -2,15 +2,12 @@
 
 use std::collections::BTreeMap;
 
-use fatpad_core::rig::{Pose, Rig, RigError};
+use fatpad_core::deformer::{Deformer, Mode};
+use fatpad_core::rig::{GcBaseline, Pose, Rig, RigError};
 use glam::DVec3;
 
 use crate::history::History;
 use crate::pose_file::{pose_from_json, pose_to_json, PoseFileError};
-
-/// A direct-manipulation solve: `(rig, pose, handle, target)` → (offset, residual), as
-/// [`Rig::solve_handle`].
-pub type Solve<'a> = dyn Fn(&Rig, &Pose, usize, DVec3) -> Result<(DVec3, f64), RigError> + 'a;
 
 /// Why an edit was refused. The document is left as it was.
 #[derive(Debug, thiserror::Error)]
@@ -33,6 +30,12 @@ pub enum EditError {
     /// A pose library edit that cannot be made.
     #[error(transparent)]
     Library(#[from] crate::library::LibraryError),
+    /// Plain GC asked for before its baseline was handed in ([`Document::set_baseline`]).
+    #[error("the plain-GC coordinates are not computed yet")]
+    NoBaseline,
+    /// Plain GC could not deform the pose; the document went back to Fat Pad cages.
+    #[error("Plain GC could not deform this pose ({0}); back to Fat Pad cages.")]
+    GcFailed(String),
 }
 
 /// What the paper's user study counted, for one session.
@@ -69,6 +72,10 @@ pub struct Document {
     manipulations: u32,
     undos: u32,
     redos: u32,
+    /// The plain-GC baseline, once computed (it takes seconds) and handed in.
+    baseline: Option<GcBaseline>,
+    /// The deformation in use; plain GC only with a baseline.
+    mode: Mode,
 }
 
 impl Document {
@@ -84,7 +91,40 @@ impl Document {
             manipulations: 0,
             undos: 0,
             redos: 0,
+            baseline: None,
+            mode: Mode::FatPad,
         }
+    }
+
+    /// The deformation in use, with its data: everything that poses, drags or draws cages
+    /// goes through it.
+    pub fn deformer(&self) -> Deformer<'_> {
+        Deformer::new(self.mode, self.baseline.as_ref())
+    }
+
+    /// The deformation in use.
+    pub fn mode(&self) -> Mode {
+        self.deformer().mode()
+    }
+
+    /// Whether the plain-GC baseline is there to switch to.
+    pub fn has_baseline(&self) -> bool {
+        self.baseline.is_some()
+    }
+
+    /// Hands in the plain-GC baseline of this rig (computed elsewhere: it takes seconds).
+    pub fn set_baseline(&mut self, baseline: GcBaseline) {
+        self.baseline = Some(baseline);
+    }
+
+    /// Switches the deformation (a view setting, not an edit: the pose stays, no undo step).
+    /// Plain GC needs its baseline first ([`EditError::NoBaseline`], nothing changed).
+    pub fn set_mode(&mut self, mode: Mode) -> Result<(), EditError> {
+        if mode == Mode::Gc && self.baseline.is_none() {
+            return Err(EditError::NoBaseline);
+        }
+        self.mode = mode;
+        Ok(())
     }
 
     /// The rig being posed.
@@ -102,15 +142,49 @@ impl Document {
         &self.history
     }
 
-    /// The posed face (welded vertices), `Rig::deform` of the current pose.
+    /// The posed face (welded vertices) with Fat Pad cages, `Rig::deform` of the current pose,
+    /// whatever the mode (what the library's saved poses and exports bake).
     pub fn deform(&self) -> Vec<DVec3> {
         // The pose only ever holds known handles and finite offsets (checked on every way in).
         self.rig.deform(&self.pose).unwrap_or_else(|_| self.rig.rest.clone())
     }
 
-    /// Where handle `h`'s point on the skin is now.
+    /// The posed face under the deformation in use. When plain GC cannot deform the pose (a
+    /// coordinate or an offset overflowing to a non-finite position), the document goes back
+    /// to Fat Pad cages and gives their face with [`EditError::GcFailed`]: it never shows one
+    /// deformation while claiming the other.
+    pub fn deform_shown(&mut self) -> (Vec<DVec3>, Option<EditError>) {
+        if self.mode() == Mode::FatPad {
+            return (self.deform(), None);
+        }
+        match self.deformer().deform(&self.rig, &self.pose) {
+            Ok(welded) if welded.iter().all(|p| p.is_finite()) => (welded, None),
+            failed => {
+                let why =
+                    failed.err().map_or_else(|| "a vertex went to infinity".to_owned(), |e| e.to_string());
+                self.mode = Mode::FatPad;
+                (self.deform(), Some(EditError::GcFailed(why)))
+            }
+        }
+    }
+
+    /// Where handle `h`'s point on the skin is now, under the deformation in use.
     pub fn skin_point(&self, h: usize) -> Option<DVec3> {
-        (h < self.rig.handles.len()).then(|| self.rig.skin_point(&self.pose, h).ok()).flatten()
+        (h < self.rig.handles.len())
+            .then(|| self.deformer().skin_point(&self.rig, &self.pose, h).ok())
+            .flatten()
+    }
+
+    /// The cage(s) of the deformation in use at rest, and their vertices under the current
+    /// pose, cage by cage ([`Deformer::posed_cages`]).
+    pub fn posed_cages(&self) -> Vec<(&fatpad_core::green::Cage, Vec<DVec3>)> {
+        let deformer = self.deformer();
+        let cages = deformer.cages(&self.rig);
+        // The pose holds only known handles (checked on every way in); at rest if not.
+        let posed = deformer
+            .posed_cages(&self.rig, &self.pose)
+            .unwrap_or_else(|_| cages.iter().map(|c| c.vertices().to_vec()).collect());
+        cages.into_iter().zip(posed).collect()
     }
 
     /// Whether moving a handle also moves its twin, mirrored in x.
@@ -146,18 +220,13 @@ impl Document {
         Ok(())
     }
 
-    /// Moves the held handle `h` so that its skin point goes to `target` (model space),
-    /// solving from its current offset; with symmetry on, the twin follows the mirrored move
-    /// (unless another pointer holds it). Returns the distance by which the skin point misses
-    /// the target (a single cage vertex cannot pull the skin arbitrarily far).
+    /// Moves the held handle `h` so that its skin point, under the deformation in use, goes to
+    /// `target` (model space), solving from its current offset; with symmetry on, the twin
+    /// follows the mirrored move (unless another pointer holds it). Returns the distance by
+    /// which the skin point misses the target (a single cage vertex cannot pull the skin
+    /// arbitrarily far).
     pub fn drag_to(&mut self, h: usize, target: DVec3) -> Result<f64, EditError> {
-        self.drag_to_with(h, target, &|rig, pose, h, target| rig.solve_handle(pose, h, target))
-    }
-
-    /// [`Document::drag_to`] with another deformation's direct-manipulation solve: `solve(rig,
-    /// pose, h, target)` returns the offset of `h` that puts its skin point at `target` and the
-    /// residual (the plain-GC baseline's `GcBaseline::solve_handle`, when the editor shows it).
-    pub fn drag_to_with(&mut self, h: usize, target: DVec3, solve: &Solve<'_>) -> Result<f64, EditError> {
+        let deformer = self.deformer();
         let name = self.rig.handles.get(h).ok_or(EditError::NoHandle(h))?.name.clone();
         if !self.drags.contains_key(&h) {
             return Err(EditError::NotDragging(name));
@@ -167,7 +236,7 @@ impl Document {
         }
         let twin = self.rig.handles[h].twin.map(|t| t as usize);
         let midline = twin == Some(h);
-        let (mut offset, residual) = solve(&self.rig, &self.pose, h, target)?;
+        let (mut offset, residual) = deformer.solve_handle(&self.rig, &self.pose, h, target)?;
         if self.symmetry && midline {
             offset.x = 0.0;
         }
@@ -179,7 +248,7 @@ impl Document {
             let mirror = |v: DVec3| DVec3::new(-v.x, v.y, v.z);
             let rest = |g: usize| self.rig.rest[self.rig.handles[g].vertex as usize];
             let twin_target = rest(t) + mirror(target - rest(h));
-            let (twin_offset, _) = solve(&self.rig, &next, t, twin_target)?;
+            let (twin_offset, _) = deformer.solve_handle(&self.rig, &next, t, twin_target)?;
             next.offsets.insert(self.rig.handles[t].name.clone(), twin_offset);
         }
         if next != self.pose {
@@ -336,6 +405,36 @@ mod tests {
         }
         doc.end_drag(h);
         residual
+    }
+
+    #[test]
+    fn plain_gc_needs_its_baseline_then_drags_with_its_own_solve() {
+        let (face, pads) = fatpad_core::rig::dome_fixture(21);
+        let params = fatpad_core::rig::BakeParams::default();
+        let rig = fatpad_core::rig::bake(&face, &pads, &params, &mut |_, _, _| {}).expect("the dome bakes");
+        let gc = GcBaseline::new(&rig, &params).expect("baseline");
+        let mut doc = Document::new(rig);
+        assert!(matches!(doc.set_mode(Mode::Gc), Err(EditError::NoBaseline)));
+        assert_eq!(doc.mode(), Mode::FatPad);
+        doc.set_baseline(gc);
+        doc.set_mode(Mode::Gc).expect("the baseline is there");
+        assert_eq!(doc.mode(), Mode::Gc);
+        let h = handle(&doc, "u.L.a");
+        let goal = doc.skin_point(h).expect("handle") + DVec3::new(0.0, 0.004, 0.001);
+        doc.begin_drag(h).expect("press");
+        assert!(doc.drag_to(h, goal).expect("drag") < 1e-6);
+        assert!(doc.end_drag(h), "one step");
+        let (shown, failed) = doc.deform_shown();
+        assert!(failed.is_none());
+        let v = doc.rig().handles[h].vertex as usize;
+        assert!((shown[v] - goal).length() < 1e-6, "the plain-GC face follows the finger");
+        let cages = doc.posed_cages();
+        assert_eq!(cages.len(), 1, "plain GC draws its one cage");
+        doc.set_mode(Mode::FatPad).expect("always");
+        assert_eq!(doc.deform_shown().0, doc.deform(), "the same pose, the other deformation");
+        assert_eq!(doc.posed_cages().len(), doc.rig().cages.len());
+        assert!(doc.undo());
+        assert_eq!(doc.deform_shown().0, doc.rig().rest, "undo is the rest mesh exactly");
     }
 
     #[test]

@@ -15,7 +15,7 @@ mod history;
 pub mod library;
 pub mod pose_file;
 
-pub use document::{Document, EditError, SessionStats, Solve};
+pub use document::{Document, EditError, SessionStats};
 pub use history::{History, HISTORY_LIMIT};
 pub use library::{Library, LibraryError, SavedPose};
 pub use pose_file::{pose_from_json, pose_to_json, PoseFileError};

@@ -6,7 +6,8 @@
 //! `JsError`s with a readable message; no input panics. Should something panic anyway, the
 //! message is kept for [`Compute::panic_message`] and the worker is to be replaced.
 
-use fatpad_core::fit::{fit_pose_with_progress, Deformer, FitParams};
+use fatpad_core::deformer::{Deformer, Mode};
+use fatpad_core::fit::{fit_pose_with_progress, FitParams};
 use fatpad_core::rig::{BakeParams, GcBaseline, Rig};
 use fatpad_core::DVec3;
 use fatpad_gltf::rig::read_rig_glb;
@@ -138,23 +139,20 @@ impl Compute {
         if self.reference.is_none() {
             return Err(JsError::new("no reference is set"));
         }
-        let (start, share) = match mode {
-            "fatpad" => (0.0, 1.0),
-            "gc" if self.gc.is_some() => (0.0, 1.0),
-            "gc" => {
-                self.baseline(&mut |f| report(progress, f * GC_BUILD_SHARE))?;
-                (GC_BUILD_SHARE, 1.0 - GC_BUILD_SHARE)
-            }
-            other => {
-                return Err(JsError::new(&format!("fit mode must be \"fatpad\" or \"gc\", not {other:?}")))
-            }
+        let Some(mode) = Mode::from_name(mode) else {
+            return Err(JsError::new(&format!("fit mode must be \"fatpad\" or \"gc\", not {mode:?}")));
+        };
+        let (start, share) = if mode == Mode::Gc && self.gc.is_none() {
+            self.baseline(&mut |f| report(progress, f * GC_BUILD_SHARE))?;
+            (GC_BUILD_SHARE, 1.0 - GC_BUILD_SHARE)
+        } else {
+            (0.0, 1.0)
         };
         let target = self.reference.as_ref().ok_or_else(|| JsError::new("no reference is set"))?.reference();
-        let deformer = match (mode, &self.gc) {
-            ("gc", Some(gc)) => Deformer::Gc(gc),
-            ("gc", None) => return Err(JsError::new("the plain GC baseline is missing")),
-            _ => Deformer::FatPad,
-        };
+        let deformer = Deformer::new(mode, self.gc.as_ref());
+        if deformer.mode() != mode {
+            return Err(JsError::new("the plain GC baseline is missing"));
+        }
         let fit = fit_pose_with_progress(&self.rig, target, deformer, &FitParams::default(), &mut |f| {
             report(progress, start + share * f)
         })

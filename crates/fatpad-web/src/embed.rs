@@ -133,7 +133,7 @@ impl Embed {
         };
         let (x, y) = self.canvas_point(e);
         if let Some(target) = self.viewport().drag_target(x, y, held.anchor) {
-            if self.face.drag_to(held.handle, target.as_dvec3()).is_ok() {
+            if self.face.doc.drag_to(held.handle, target.as_dvec3()).is_ok() {
                 self.upload();
             }
         }

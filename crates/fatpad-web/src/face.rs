@@ -5,27 +5,15 @@
 //! `render_to_welded` maps one to the other, so a pose is drawn by copying each render
 //! vertex's welded position.
 
-use fatpad_core::rig::GcBaseline;
 use fatpad_editor::Document;
 use fatpad_gltf::rig::{read_rig_glb, RigFileError, RiggedFace};
 use fatpad_gltf::{PosedAs, SourceDocument};
 use glam::{DVec3, Vec3};
 
-/// Which deformation draws the pose: the paper's Fat Pad cages, or its baseline, one plain
-/// Green-coordinate cage over the whole face with the same handles and the same offsets.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Mode {
-    /// `Rig::deform`: each handle moves its own pad, attenuated.
-    #[default]
-    FatPad,
-    /// `GcBaseline::deform`: dense coordinates, every vertex moves with every handle.
-    Gc,
-}
-
 /// A posed face ready to draw.
 #[derive(Debug)]
 pub struct OpenFace {
-    /// The editor document (rig, pose, history).
+    /// The editor document (rig, pose, history, the deformation in use).
     pub doc: Document,
     /// Triangles over render vertices.
     pub triangles: Vec<[u32; 3]>,
@@ -43,10 +31,6 @@ pub struct OpenFace {
     handle_normals: Vec<Vec3>,
     /// The file's face (render vertices, UVs, name, expression morph targets).
     pub source: RiggedFace,
-    /// The plain-GC baseline, once computed (off the main thread) and handed in.
-    gc: Option<GcBaseline>,
-    /// The deformation in use.
-    mode: Mode,
     /// The saved expressions of this face (the library panel), restored from its autosave.
     pub library: fatpad_editor::Library,
     /// The whole rig file, which exports keep (material, names, expression units).
@@ -100,8 +84,6 @@ impl OpenFace {
             pad_render,
             handle_normals,
             source: face,
-            gc: None,
-            mode: Mode::FatPad,
             library: fatpad_editor::Library::default(),
             document,
         })
@@ -115,67 +97,17 @@ impl OpenFace {
         Some(fatpad_gltf::PoseLibrary::from_value(value))
     }
 
-    /// The deformation in use.
-    pub fn mode(&self) -> Mode {
-        self.mode
-    }
-
-    /// Whether the plain-GC baseline is there to switch to.
-    pub fn has_gc(&self) -> bool {
-        self.gc.is_some()
-    }
-
-    /// Hands in the plain-GC baseline (computed elsewhere: it takes seconds).
-    pub fn set_gc(&mut self, gc: GcBaseline) {
-        self.gc = Some(gc);
-    }
-
-    /// Switches the deformation; plain GC needs its baseline first. Call `refresh` after.
-    pub fn set_mode(&mut self, mode: Mode) -> Result<(), &'static str> {
-        if mode == Mode::Gc && self.gc.is_none() {
-            return Err("the plain-GC coordinates are not computed yet");
-        }
-        self.mode = mode;
-        Ok(())
-    }
-
-    /// Drags held handle `h` so that its skin point, under the deformation in use, goes to
-    /// `target` (`Document::drag_to`, with the plain-GC solve in GC mode). Returns the miss.
-    pub fn drag_to(&mut self, h: usize, target: DVec3) -> Result<f64, fatpad_editor::EditError> {
-        match (&self.gc, self.mode) {
-            (Some(gc), Mode::Gc) => self
-                .doc
-                .drag_to_with(h, target, &|rig, pose, h, target| gc.solve_handle(rig, pose, h, target)),
-            _ => self.doc.drag_to(h, target),
-        }
-    }
-
-    /// Re-deforms the mesh from the document's pose, with the deformation in use. When plain
-    /// GC cannot deform the pose (a coordinate or an offset overflowing to a non-finite
-    /// position), the face switches back to Fat Pad cages, is drawn with them, and the error
-    /// says why: it never shows one deformation while claiming the other.
+    /// Re-deforms the mesh from the document's pose, with the deformation in use
+    /// (`Document::deform_shown`: when plain GC cannot deform the pose, the document goes back
+    /// to Fat Pad cages, the face is drawn with them, and the error says why).
     pub fn refresh(&mut self) -> Result<(), String> {
-        let mut result = Ok(());
-        self.welded = match (&self.gc, self.mode) {
-            (Some(gc), Mode::Gc) => match gc.deform(self.doc.rig(), self.doc.pose()) {
-                Ok(welded) if welded.iter().all(|p| p.is_finite()) => welded,
-                failed => {
-                    let why = failed
-                        .err()
-                        .map_or_else(|| "a vertex went to infinity".to_owned(), |e| e.to_string());
-                    self.mode = Mode::FatPad;
-                    result =
-                        Err(format!("Plain GC could not deform this pose ({why}); back to Fat Pad cages."));
-                    self.doc.deform()
-                }
-            },
-            _ => self.doc.deform(),
-        };
+        let (welded, failed) = self.doc.deform_shown();
+        self.welded = welded;
         for (r, &w) in self.render_to_welded.iter().enumerate() {
             let p = self.welded[w as usize].as_vec3();
             self.positions[3 * r..3 * r + 3].copy_from_slice(&p.to_array());
         }
-        result
+        failed.map_or(Ok(()), |e| Err(e.to_string()))
     }
 
     /// Posed render-vertex positions, flat `x, y, z` (what the renderer draws).
@@ -238,35 +170,15 @@ impl OpenFace {
         self.render_to_welded.iter().map(|&w| welded.get(w as usize).copied().unwrap_or(0.0)).collect()
     }
 
-    /// The cage(s) of the deformation in use: the rig's (upper and lower face) for Fat Pad,
-    /// the one baseline cage for plain GC.
-    fn shown_cages(&self) -> Vec<&fatpad_core::green::Cage> {
-        match (&self.gc, self.mode) {
-            (Some(gc), Mode::Gc) => vec![&gc.cage.cage],
-            _ => self.doc.rig().cages.iter().map(|c| &c.cage).collect(),
-        }
-    }
-
-    /// The shown cages' vertices, posed (each handle's cage vertex moved by its offset), the
-    /// cages one after the other: the points of [`OpenFace::cage_edges`]. Per drag event.
+    /// The cages of the deformation in use (`Document::posed_cages`: the rig's upper and lower
+    /// face for Fat Pad, the one baseline cage for plain GC), posed, one after the other: the
+    /// points of [`OpenFace::cage_edges`]. Per drag event.
     pub fn cage_positions(&self) -> Vec<[f32; 3]> {
-        let rig = self.doc.rig();
-        let offset = |h: &fatpad_core::rig::Handle| {
-            self.doc.pose().offsets.get(&h.name).copied().unwrap_or(DVec3::ZERO)
-        };
-        let mut cages: Vec<Vec<DVec3>> = self.shown_cages().iter().map(|c| c.vertices().to_vec()).collect();
-        let moved = match (&self.gc, self.mode) {
-            (Some(gc), Mode::Gc) => {
-                rig.handles.iter().zip(&gc.handle_vertex).map(|(h, &v)| (0, v, h)).collect()
-            }
-            _ => rig.handles.iter().map(|h| (h.cage as usize, h.cage_vertex, h)).collect::<Vec<_>>(),
-        };
-        for (cage, vertex, h) in moved {
-            if let Some(p) = cages.get_mut(cage).and_then(|c| c.get_mut(vertex as usize)) {
-                *p += offset(h);
-            }
-        }
-        cages.iter().flatten().map(|p| p.as_vec3().to_array()).collect()
+        self.doc
+            .posed_cages()
+            .iter()
+            .flat_map(|(_, posed)| posed.iter().map(|p| p.as_vec3().to_array()))
+            .collect()
     }
 
     /// The shown cages' unique edges, indexing [`OpenFace::cage_positions`]. Changes only with
@@ -274,7 +186,7 @@ impl OpenFace {
     pub fn cage_edges(&self) -> Vec<[u32; 2]> {
         let mut edges = Vec::new();
         let mut base = 0u32;
-        for cage in self.shown_cages() {
+        for cage in self.doc.deformer().cages(self.doc.rig()) {
             let mut unique: Vec<[u32; 2]> = cage
                 .triangles()
                 .iter()
@@ -354,6 +266,8 @@ impl OpenFace {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fatpad_core::deformer::Mode;
+    use fatpad_core::rig::GcBaseline;
 
     fn face() -> OpenFace {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../public/rig.glb");
@@ -424,8 +338,8 @@ mod tests {
         assert_eq!(posed_edges, edges);
         let moved = rest.iter().zip(&posed).filter(|(a, b)| a != b).count();
         assert_eq!(moved, 1, "exactly the handle's cage vertex moves");
-        assert!(face.set_mode(Mode::Gc).is_err());
-        assert_eq!(face.mode(), Mode::FatPad);
+        assert!(face.doc.set_mode(Mode::Gc).is_err());
+        assert_eq!(face.doc.mode(), Mode::FatPad);
     }
 
     #[test]
@@ -483,11 +397,11 @@ mod tests {
             rig,
         )
         .expect("finite parts");
-        face.set_gc(broken);
-        face.set_mode(Mode::Gc).expect("has gc");
+        face.doc.set_baseline(broken);
+        face.doc.set_mode(Mode::Gc).expect("has gc");
         let error = face.refresh().expect_err("plain GC overflows");
         assert!(error.contains("Plain GC could not deform this pose"), "{error}");
-        assert_eq!(face.mode(), Mode::FatPad, "the mode says what is drawn");
+        assert_eq!(face.doc.mode(), Mode::FatPad, "the mode says what is drawn");
         assert_eq!(face.welded(), face.doc.deform().as_slice());
         assert!(face.welded().iter().all(|p| p.is_finite()));
     }

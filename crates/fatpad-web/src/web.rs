@@ -12,10 +12,11 @@ use wasm_bindgen::JsCast;
 use wasm_bindgen_futures::JsFuture;
 use web_sys::{HtmlCanvasElement, HtmlElement, PointerEvent, WheelEvent};
 
-use crate::face::{Mode, OpenFace};
+use crate::face::OpenFace;
 use crate::gpu::{self, backend_name, open_gpu, physical_size, BackendChoice, Drawing, Gpu};
 use crate::input::{CameraAction, Gestures};
 use crate::view::{pick_handle, Viewport, HANDLE_HIT_RADIUS_PX};
+use fatpad_core::deformer::Mode;
 
 // Child modules, so they reach the app's state: the pose library panel and `<fatpad-face>`.
 #[path = "embed.rs"]
@@ -582,7 +583,7 @@ impl App {
         let (x, y) = self.canvas_point(e);
         let Some(target) = self.viewport().drag_target(x, y, held.anchor) else { return true };
         let Some(face) = &mut self.face else { return true };
-        if face.drag_to(held.handle, target.as_dvec3()).is_ok() {
+        if face.doc.drag_to(held.handle, target.as_dvec3()).is_ok() {
             self.pose_changed();
         }
         true
@@ -1222,7 +1223,7 @@ impl WebHandle {
                     set("undos", session.undos.into());
                     set("redos", session.redos.into());
                     set("handles", (face.doc.rig().handles.len() as u32).into());
-                    set("mode", if face.mode() == Mode::Gc { "gc" } else { "fatpad" }.into());
+                    set("mode", face.doc.mode().name().into());
                     set("view", app.view.name().into());
                 }
             }
@@ -1416,7 +1417,7 @@ impl WebHandle {
                     psi,
                     face.doc.rig(),
                 )
-                .map(|gc| face.set_gc(gc))
+                .map(|gc| face.doc.set_baseline(gc))
                 .map_err(|e| format!("Could not use the plain-GC coordinates: {e}")),
             )
         })?;
@@ -1426,34 +1427,27 @@ impl WebHandle {
     /// Switches the deformation: `"fatpad"` or `"gc"` (after `set_gc_baseline`). The pose
     /// stays: the same handle offsets, another deformation.
     pub fn set_mode(&self, name: &str) -> Result<(), JsValue> {
-        let mode = match name {
-            "fatpad" => Mode::FatPad,
-            "gc" => Mode::Gc,
-            _ => return Err(js_sys::Error::new(&format!("no mode “{name}”")).into()),
+        let Some(mode) = Mode::from_name(name) else {
+            return Err(js_sys::Error::new(&format!("no mode “{name}”")).into());
         };
         let result = self.with_face(|app| {
-            let changed = app.face.as_mut()?.set_mode(mode);
+            let changed = app.face.as_mut()?.doc.set_mode(mode);
             app.changes.push("mode");
             app.pose_changed();
             app.decorations_changed();
-            Some(changed.map_err(String::from))
+            Some(changed.map_err(|e| e.to_string()))
         })?;
         finish(result)
     }
 
     /// The deformation in use: `"fatpad"` or `"gc"`.
     pub fn mode(&self) -> Result<String, JsValue> {
-        self.with_face(|app| {
-            Some(match app.face.as_ref()?.mode() {
-                Mode::FatPad => "fatpad".to_owned(),
-                Mode::Gc => "gc".to_owned(),
-            })
-        })
+        self.with_face(|app| Some(app.face.as_ref()?.doc.mode().name().to_owned()))
     }
 
     /// Whether the plain-GC coordinates are there (`set_gc_baseline` was called for this face).
     pub fn has_gc(&self) -> Result<bool, JsValue> {
-        self.with_face(|app| Some(app.face.as_ref()?.has_gc()))
+        self.with_face(|app| Some(app.face.as_ref()?.doc.has_baseline()))
     }
 
     /// The posed face as a file: `"glb"` (binary glTF) or `"obj"`, render vertices in the

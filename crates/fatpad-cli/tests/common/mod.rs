@@ -1,0 +1,63 @@
+//! Helpers every integration test of the `fatpad` command shares: run it, read what it
+//! printed, the repository root, a fresh scratch folder, the default face baked.
+//!
+//! Each test file compiles this module on its own and uses part of it.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Runs the `fatpad` binary built for these tests.
+pub fn fatpad(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
+}
+
+/// Its stdout, after asserting that it succeeded (its stderr in the failure message).
+pub fn ok(o: &Output) -> String {
+    assert!(o.status.success(), "fatpad failed: {}", String::from_utf8_lossy(&o.stderr));
+    stdout(o)
+}
+
+/// What it printed on stdout.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// What it printed on stderr.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The repository's root.
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A path as an argument.
+pub fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// An empty folder of its own for one test (named by the test file, the process and `name`).
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "fatpad-{}-{}-{name}",
+        env!("CARGO_CRATE_NAME"),
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// The committed default face (`public/face.glb`) baked with the bundled template into
+/// `dir/rig.glb`.
+pub fn bake_default_face(dir: &Path) -> PathBuf {
+    let rig = dir.join("rig.glb");
+    ok(&fatpad(&["bake", &s(&repo().join("public/face.glb")), "-o", &s(&rig)]));
+    rig
+}
+
+/// A unit cube as OBJ text, twelve outward-facing triangles.
+pub const CUBE_OBJ: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
+f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 3 4 8\nf 3 8 7\nf 2 3 7\nf 2 7 6\nf 1 5 8\nf 1 8 4\n";

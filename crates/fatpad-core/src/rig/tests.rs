@@ -1,0 +1,207 @@
+use super::*;
+
+fn rig() -> Rig {
+    crate::rig::dome_rig(41)
+}
+
+fn pose(entries: &[(&str, DVec3)]) -> Pose {
+    crate::rig::pose_of(entries)
+}
+
+#[test]
+fn rest_pose_is_the_rest_mesh_exactly() {
+    let rig = rig();
+    assert_eq!(rig.deform(&Pose::default()).expect("pose"), rig.rest);
+    assert_eq!(rig.deform(&pose(&[("u.L.a", DVec3::ZERO)])).expect("pose"), rig.rest);
+    assert_eq!(
+        rig.handles[rig.handle_index("u.L.a").expect("handle")].twin,
+        rig.handle_index("u.R.a").map(|i| i as u32)
+    );
+}
+
+#[test]
+fn a_handle_moves_only_its_pad_and_vertices_elsewhere_are_untouched_bit_for_bit() {
+    let rig = rig();
+    let h = rig.handle_index("u.L.a").expect("handle");
+    let out = rig.deform(&pose(&[("u.L.a", DVec3::new(0.0, 0.01, 0.0))])).expect("pose");
+    let pad: std::collections::HashSet<u32> =
+        rig.pads[rig.handles[h].pad as usize].vertices.iter().copied().collect();
+    let mut moved = 0;
+    for (v, (a, b)) in out.iter().zip(&rig.rest).enumerate() {
+        if pad.contains(&(v as u32)) {
+            moved += usize::from(a != b);
+        } else {
+            assert_eq!(a.to_array().map(f64::to_bits), b.to_array().map(f64::to_bits), "vertex {v}");
+        }
+    }
+    assert!(moved > 20, "the pad moved ({moved} vertices)");
+    // The handle's skin point moved upward, by a fraction of the cage move.
+    let dy = out[rig.handles[h].vertex as usize].y - rig.rest[rig.handles[h].vertex as usize].y;
+    assert!(dy > 0.0 && dy < 0.01 + 1e-9, "dy = {dy}");
+}
+
+#[test]
+fn handles_superpose_and_the_lower_lip_ignores_the_upper() {
+    let rig = rig();
+    let a = ("u.L.a", DVec3::new(0.002, 0.01, 0.003));
+    let b = ("l.L.a", DVec3::new(0.0, -0.01, 0.0));
+    let both = rig.deform(&pose(&[a, b])).expect("pose");
+    let only_a = rig.deform(&pose(&[a])).expect("pose");
+    let only_b = rig.deform(&pose(&[b])).expect("pose");
+    for v in 0..rig.rest.len() {
+        let sum = only_a[v] - rig.rest[v] + (only_b[v] - rig.rest[v]);
+        // One rounding per handle term: 1e-15 m on a 10 cm face.
+        assert!((both[v] - rig.rest[v] - sum).length() < 1e-15, "vertex {v}");
+    }
+    // Lower-pad vertices that are in no upper pad do not follow the upper handle.
+    let upper: std::collections::HashSet<u32> =
+        rig.pads.iter().filter(|p| p.cage == 0).flat_map(|p| p.vertices.iter().copied()).collect();
+    let lower_pad = &rig.pads[rig.handles[rig.handle_index("l.L.a").expect("handle")].pad as usize];
+    for &v in lower_pad.vertices.iter().filter(|v| !upper.contains(v)) {
+        assert_eq!(only_a[v as usize], rig.rest[v as usize]);
+    }
+}
+
+#[test]
+fn one_handle_equals_the_papers_formula() {
+    // V' = V + (V_gc − V)·W_h with V_gc the dense GC deformation of the cage with
+    // only h's cage vertex moved.
+    let rig = rig();
+    let h = rig.handle_index("u.R.b").expect("handle");
+    let delta = DVec3::new(-0.004, 0.006, 0.002);
+    let out = rig.deform(&pose(&[("u.R.b", delta)])).expect("pose");
+    let rc = &rig.cages[rig.handles[h].cage as usize];
+    let mut verts = rc.cage.vertices().to_vec();
+    verts[rig.handles[h].cage_vertex as usize] += delta;
+    let deformed = DeformedCage::new(&rc.cage, verts).expect("deformed cage");
+    let c = &rig.coordinates[h];
+    for (i, &v) in c.vertices.iter().enumerate() {
+        let p = rig.rest[v as usize];
+        let gc = deformed.deform(&rc.cage.coordinates(p).expect("coordinates"));
+        let expect = p + (gc - p) * c.weights[i];
+        // GC reproduce p to ~1e-15; the sparse form drops exact zeros only.
+        assert!((out[v as usize] - expect).length() < 1e-12, "vertex {v}");
+    }
+}
+
+#[test]
+fn direct_manipulation_puts_the_skin_point_on_the_target() {
+    let rig = rig();
+    let h = rig.handle_index("l.R.a").expect("handle");
+    let others = pose(&[("u.R.a", DVec3::new(0.0, 0.004, 0.0)), ("l.R.b", DVec3::new(0.001, 0.0, 0.0))]);
+    let start = rig.skin_point(&others, h).expect("point");
+    let target = start + DVec3::new(0.002, -0.004, 0.001);
+    let (offset, residual) = rig.solve_handle(&others, h, target).expect("solve");
+    assert!(residual < 1e-9, "residual {residual}");
+    let mut posed = others.clone();
+    posed.offsets.insert("l.R.a".into(), offset);
+    let out = rig.deform(&posed).expect("pose");
+    assert!((out[rig.handles[h].vertex as usize] - target).length() < 1e-9);
+    assert!(offset.length() > 0.0046, "the cage moves more than the skin (φ_h < 1): {offset}");
+    // Out of reach (a single cage vertex cannot drag the skin 5 cm): the closest
+    // reachable point, never worse than not moving.
+    let far = start + DVec3::new(0.0, -0.05, 0.0);
+    let (_, residual) = rig.solve_handle(&others, h, far).expect("solve");
+    assert!(residual.is_finite() && residual < 0.05, "residual {residual}");
+}
+
+#[test]
+fn plain_gc_moves_the_whole_face() {
+    let rig = rig();
+    let gc = GcBaseline::new(&rig, &BakeParams::default()).expect("baseline");
+    assert_eq!(gc.deform(&rig, &Pose::default()).expect("rest").len(), rig.rest.len());
+    let rest = gc.deform(&rig, &Pose::default()).expect("rest");
+    for (a, b) in rest.iter().zip(&rig.rest) {
+        assert!((*a - *b).length() < 1e-12, "GC reproduces the rest face");
+    }
+    let moved = gc.deform(&rig, &pose(&[("u.L.a", DVec3::new(0.0, 0.01, 0.0))])).expect("pose");
+    let pad: std::collections::HashSet<u32> = rig.pads[0].vertices.iter().copied().collect();
+    let outside = (0..rig.rest.len())
+        .filter(|&v| !pad.contains(&(v as u32)) && (moved[v] - rig.rest[v]).length() > 1e-5)
+        .count();
+    assert!(outside > 100, "plain GC is global: {outside} vertices outside the pad moved");
+}
+
+#[test]
+fn a_plain_gc_drag_puts_the_skin_point_on_the_target() {
+    let rig = rig();
+    let gc = GcBaseline::new(&rig, &BakeParams::default()).expect("baseline");
+    let h = rig.handle_index("u.L.a").expect("handle");
+    let others = pose(&[("l.R.a", DVec3::new(0.0, -0.003, 0.001))]);
+    let start = gc.skin_point(&rig, &others, h).expect("point");
+    let target = start + DVec3::new(0.002, 0.004, 0.001);
+    let (offset, residual) = gc.solve_handle(&rig, &others, h, target).expect("solve");
+    assert!(residual < 1e-9, "residual {residual}");
+    let mut posed = others.clone();
+    posed.offsets.insert("u.L.a".into(), offset);
+    let v = rig.handles[h].vertex as usize;
+    let deformed = gc.deform(&rig, &posed).expect("pose");
+    assert!((deformed[v] - target).length() < 1e-9, "the deformed face agrees with the solve");
+    assert!(gc.solve_handle(&rig, &others, h, DVec3::splat(f64::NAN)).is_err());
+}
+
+#[test]
+fn a_baseline_rebuilt_from_its_parts_deforms_bit_for_bit_the_same() {
+    let rig = rig();
+    let mut seen = Vec::new();
+    let gc =
+        GcBaseline::new_with_progress(&rig, &BakeParams::default(), &mut |f| seen.push(f)).expect("baseline");
+    assert!(seen.windows(2).all(|w| w[0] <= w[1]) && seen.last() == Some(&1.0), "{seen:?}");
+    let parts = gc.to_parts();
+    let GcParts { cage_vertices, cage_triangles, handle_vertex, phi, psi } = parts.clone();
+    let back = GcBaseline::from_parts(cage_vertices, cage_triangles, handle_vertex, phi, psi, &rig)
+        .expect("its own parts");
+    assert_eq!(back.to_parts(), parts);
+    assert_eq!(back.table, gc.table);
+    for (v, f) in back.cage.fixed.iter().enumerate() {
+        assert_eq!(*f, !gc.handle_vertex.contains(&(v as u32)), "cage vertex {v}");
+    }
+    let p = pose(&[("u.L.a", DVec3::new(0.002, 0.01, 0.0)), ("l.R.b", DVec3::new(0.0, -0.006, 0.003))]);
+    let bits = |v: Vec<DVec3>| v.iter().flat_map(|p| p.to_array().map(f64::to_bits)).collect::<Vec<_>>();
+    assert_eq!(bits(back.deform(&rig, &p).expect("pose")), bits(gc.deform(&rig, &p).expect("pose")));
+
+    let rebuild = |f: &dyn Fn(&mut GcParts)| {
+        let mut q = parts.clone();
+        f(&mut q);
+        GcBaseline::from_parts(q.cage_vertices, q.cage_triangles, q.handle_vertex, q.phi, q.psi, &rig)
+    };
+    let baseline = |r: Result<GcBaseline, RigError>| matches!(r, Err(RigError::Baseline(_)));
+    assert!(baseline(rebuild(&|q| {
+        q.handle_vertex.pop();
+    })));
+    assert!(baseline(rebuild(&|q| q.handle_vertex[0] = 10_000)));
+    assert!(baseline(rebuild(&|q| q.handle_vertex[1] = q.handle_vertex[0])));
+    assert!(baseline(rebuild(&|q| {
+        q.phi.pop();
+    })));
+    assert!(baseline(rebuild(&|q| q.psi.truncate(q.psi.len() - q.cage_triangles.len()))));
+    assert!(matches!(
+        rebuild(&|q| q.phi[q.cage_vertices.len() + 1] = f64::INFINITY),
+        Err(RigError::Green(GreenError::NonFiniteCoordinate { point: 1 }))
+    ));
+    assert!(matches!(
+        rebuild(&|q| q.cage_vertices[2].y = f64::NAN),
+        Err(RigError::Green(GreenError::InvalidCage(_)))
+    ));
+    assert!(matches!(
+        rebuild(&|q| q.cage_triangles[0][1] = 9_999),
+        Err(RigError::Green(GreenError::InvalidCage(_)))
+    ));
+    assert!(matches!(
+        rebuild(&|q| q.cage_triangles[0].swap(1, 2)),
+        Err(RigError::Green(GreenError::InconsistentOrientation { .. }))
+    ));
+}
+
+#[test]
+fn bad_poses_are_typed_errors() {
+    let rig = rig();
+    assert!(matches!(rig.deform(&pose(&[("nope", DVec3::X)])), Err(RigError::UnknownHandle(_))));
+    assert!(matches!(
+        rig.deform(&pose(&[("u.L.a", DVec3::new(f64::NAN, 0.0, 0.0))])),
+        Err(RigError::NonFiniteOffset(_))
+    ));
+    let (face, mut pads) = dome_fixture(41);
+    pads[1].handles[0].name = "u.L.a".into();
+    assert!(matches!(bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}), Err(RigError::Spec(_))));
+}
