@@ -1,6 +1,12 @@
 //! Fat Pad cages built automatically from handle positions (paper, section 3,
 //! "Cage Construction"; docs/design.md, "Cages").
 //!
+//! **Why this file is long** (~1,050 lines): `build_cage` is one construction in the steps
+//! listed below, and its private helpers (offsets, helpers on the sheet, the outline, the
+//! closed back, the push off the skin) share the same intermediate state; cut apart they would
+//! only pass it around. What is separable lives beside it: the checks and the triangle
+//! predicates in `cage/check.rs`, the unit tests in `cage/tests.rs`.
+//!
 //! The paper takes the convex hull of a 3D Delaunay tetrahedralisation of the
 //! handles. A 3D hull drops every handle that sits in a concave place (beside the
 //! nose, at the mouth corners), so this module triangulates in the *front view*
@@ -538,18 +544,7 @@ fn build_with_helpers(
 /// ~1.5 cm); averaging across the hole is intended. A `radius` that is not positive
 /// and finite gives the plain area-weighted vertex normals.
 pub fn smoothed_normals(mesh: &TriMesh, radius: f64) -> Vec<DVec3> {
-    let count = mesh.positions.len();
-    let mut weighted = vec![DVec3::ZERO; count];
-    for t in &mesh.triangles {
-        if t.iter().any(|&i| i as usize >= count) {
-            continue;
-        }
-        let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
-        let n = (b - a).cross(c - a); // length = twice the area: area weighting
-        for &i in t {
-            weighted[i as usize] += n;
-        }
-    }
+    let weighted = area_weighted_normals(mesh);
     if !(radius > 0.0 && radius.is_finite()) {
         return weighted.iter().map(|n| n.normalize_or_zero()).collect();
     }
@@ -587,11 +582,9 @@ pub fn smoothed_normals(mesh: &TriMesh, radius: f64) -> Vec<DVec3> {
         .collect()
 }
 
-/// [`smoothed_normals`] at the vertices `at` only (in that order), bit for bit the
-/// same values: neighbours are summed in the order the grid of the full version visits
-/// them. What the bake needs (handle normals) without the cost of every vertex on a
-/// dense head.
-pub fn smoothed_normals_at(mesh: &TriMesh, radius: f64, at: &[u32]) -> Vec<DVec3> {
+/// Per vertex, the sum of its triangles' cross products (twice their areas along their
+/// normals: area weighting), not normalised; triangles with an index out of range skipped.
+fn area_weighted_normals(mesh: &TriMesh) -> Vec<DVec3> {
     let count = mesh.positions.len();
     let mut weighted = vec![DVec3::ZERO; count];
     for t in &mesh.triangles {
@@ -599,11 +592,20 @@ pub fn smoothed_normals_at(mesh: &TriMesh, radius: f64, at: &[u32]) -> Vec<DVec3
             continue;
         }
         let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
-        let n = (b - a).cross(c - a);
+        let n = (b - a).cross(c - a); // length = twice the area: area weighting
         for &i in t {
             weighted[i as usize] += n;
         }
     }
+    weighted
+}
+
+/// [`smoothed_normals`] at the vertices `at` only (in that order), bit for bit the
+/// same values: neighbours are summed in the order the grid of the full version visits
+/// them. What the bake needs (handle normals) without the cost of every vertex on a
+/// dense head.
+pub fn smoothed_normals_at(mesh: &TriMesh, radius: f64, at: &[u32]) -> Vec<DVec3> {
+    let weighted = area_weighted_normals(mesh);
     let plain = !(radius > 0.0 && radius.is_finite());
     let cell = |p: DVec3| (p / radius).floor().as_i64vec3().to_array();
     let r2 = radius * radius;

@@ -174,9 +174,10 @@ mod tests {
             let mut moved = Vec::new();
             for (c, (r, p)) in cages.iter().zip(rest.iter().zip(&posed)) {
                 assert_eq!(c.vertices(), r.as_slice(), "the rest pose poses the cages at rest");
-                moved.extend(r.iter().zip(p).filter(|(a, b)| a != b).map(|(a, b)| *b - *a));
+                moved.extend(r.iter().zip(p).filter(|(a, b)| a != b).map(|(a, b)| (*a, *b)));
             }
-            assert_eq!(moved, vec![offset], "{:?}: exactly the handle's cage vertex moves", deformer.mode());
+            assert_eq!(moved.len(), 1, "{:?}: exactly the handle's cage vertex moves", deformer.mode());
+            assert_eq!(moved[0].1, moved[0].0 + offset, "by the handle's offset");
         }
     }
 

@@ -3,6 +3,12 @@
 //! Surazhsky, Kirsanov, Gortler, Hoppe, "Fast exact and approximate geodesics on
 //! meshes", SIGGRAPH 2005 (§3 windows, §4 propagation and trimming).
 //!
+//! **Why this file is long** (~1,100 lines): window propagation is one algorithm whose parts
+//! (insertion with clipping, the vertex test, the competition of two windows, propagation
+//! across a face, pseudo-sources) work on the same per-edge window lists and read best in
+//! the paper's order. The event queue is in `geodesic/queue.rs`, the tests in
+//! `geodesic/tests.rs`.
+//!
 //! A *window* is a piece `[b0, b1]` of an edge whose shortest paths all come
 //! straight (in the unfolding of the faces crossed) from one source image `S`,
 //! at distance `σ + |x − S|` (σ: distance of the pseudo-source behind `S`).

@@ -1,6 +1,10 @@
 //! Green coordinates of a closed triangle cage (Lipman, Levin, Cohen-Or 2008,
 //! "Green Coordinates", ACM Transactions on Graphics 27(3)), inside and outside.
 //!
+//! **Why this file is long** (~880 lines): the closed-form integrals, the exterior
+//! extension and its blending, and the cage's precomputed per-face data belong to one
+//! formula; the tests are in `green/tests.rs`.
+//!
 //! A point η is written as `η = Σ φ_i(η) v_i + Σ ψ_j(η) n_j` over the vertices
 //! `v_i` and the outward unit face normals `n_j` of the rest cage; moving the cage
 //! moves it to `η' = Σ φ_i c'_i + Σ ψ_j s_j n'_j` (eq. 1 and §4 of the paper),

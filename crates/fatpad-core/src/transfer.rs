@@ -1,5 +1,9 @@
 //! Carrying the fat pad template over onto a face of any topology (docs/transfer.md).
 //!
+//! **Why this file is long** (~930 lines): one transfer in the steps listed below (closest
+//! points, pads, movable borders matched to openings, handles, units), each step reading the
+//! previous one's correspondence; being optimised at the time of writing, so not cut up.
+//!
 //! Input: the template face (its welded mesh, its pads as [`PadSpec`]s on its own
 //! vertices, its expression units as per-vertex offsets), the template's vertices
 //! fitted onto the user's surface (`deformed`, from a registration; the template's own

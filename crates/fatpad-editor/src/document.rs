@@ -3,40 +3,12 @@
 use std::collections::BTreeMap;
 
 use fatpad_core::deformer::{Deformer, Mode};
-use fatpad_core::rig::{GcBaseline, Pose, Rig, RigError};
+use fatpad_core::rig::{GcBaseline, Pose, Rig};
 use glam::DVec3;
 
+use crate::error::EditError;
 use crate::history::History;
 use crate::pose_file::{pose_from_json, pose_to_json, PoseFileError};
-
-/// Why an edit was refused. The document is left as it was.
-#[derive(Debug, thiserror::Error)]
-pub enum EditError {
-    /// A handle index past the rig's handles.
-    #[error("no handle number {0}")]
-    NoHandle(usize),
-    /// `drag_to` for a handle that is not held.
-    #[error("handle `{0}` is not being dragged")]
-    NotDragging(String),
-    /// A drag target that is NaN or infinite.
-    #[error("the drag target of `{0}` is not finite")]
-    NotFinite(String),
-    /// The rig refused the pose (an unknown handle or a non-finite offset).
-    #[error(transparent)]
-    Rig(#[from] RigError),
-    /// A pose file that cannot be used.
-    #[error(transparent)]
-    PoseFile(#[from] PoseFileError),
-    /// A pose library edit that cannot be made.
-    #[error(transparent)]
-    Library(#[from] crate::library::LibraryError),
-    /// Plain GC asked for before its baseline was handed in ([`Document::set_baseline`]).
-    #[error("the plain-GC coordinates are not computed yet")]
-    NoBaseline,
-    /// Plain GC could not deform the pose; the document went back to Fat Pad cages.
-    #[error("Plain GC could not deform this pose ({0}); back to Fat Pad cages.")]
-    GcFailed(String),
-}
 
 /// What the paper's user study counted, for one session.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -386,9 +358,7 @@ mod tests {
 
     /// The committed rig of the default face (`scripts/rig/regenerate.sh`).
     fn rig() -> Rig {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../public/rig.glb");
-        let bytes = std::fs::read(path).expect("public/rig.glb (scripts/rig/regenerate.sh)");
-        fatpad_gltf::rig::read_rig_glb(&bytes).expect("a valid rig").1
+        crate::default_rig()
     }
 
     fn handle(doc: &Document, name: &str) -> usize {

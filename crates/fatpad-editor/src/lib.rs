@@ -11,11 +11,22 @@
 //! plane is x = 0. No I/O, no clock (elapsed time comes from the caller), no platform.
 
 mod document;
+mod error;
 mod history;
 pub mod library;
 pub mod pose_file;
 
-pub use document::{Document, EditError, SessionStats};
+pub use document::{Document, SessionStats};
+pub use error::EditError;
 pub use history::{History, HISTORY_LIMIT};
 pub use library::{Library, LibraryError, SavedPose};
 pub use pose_file::{pose_from_json, pose_to_json, PoseFileError};
+
+/// The committed rig of the default face (`public/rig.glb`, `scripts/rig/regenerate.sh`): the
+/// unit tests' rig.
+#[cfg(test)]
+pub(crate) fn default_rig() -> fatpad_core::rig::Rig {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../public/rig.glb");
+    let bytes = std::fs::read(path).expect("public/rig.glb (scripts/rig/regenerate.sh)");
+    fatpad_gltf::rig::read_rig_glb(&bytes).expect("a valid rig").1
+}

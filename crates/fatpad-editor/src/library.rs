@@ -12,46 +12,12 @@
 use fatpad_core::rig::Pose;
 use glam::DVec3;
 
-use crate::document::{Document, EditError};
-
-/// Longest name accepted, in characters (a name becomes a glTF morph target and an
-/// animation name; a strip of thumbnails shows a few words).
-pub const MAX_NAME_CHARS: usize = 64;
-
-/// Most expressions one library holds (the strip, the export and localStorage stay small).
-pub const MAX_EXPRESSIONS: usize = 256;
+use crate::document::Document;
+use crate::error::EditError;
+pub use crate::error::{LibraryError, MAX_EXPRESSIONS, MAX_NAME_CHARS};
 
 /// Highest blend intensity: 150 %.
 pub const MAX_INTENSITY: f64 = 1.5;
-
-/// Why a library edit was refused. The library and the document are left as they were.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum LibraryError {
-    /// An empty (or blank) name.
-    #[error("an expression needs a name")]
-    EmptyName,
-    /// A name longer than [`MAX_NAME_CHARS`].
-    #[error("the name “{0}…” is longer than {MAX_NAME_CHARS} characters")]
-    NameTooLong(String),
-    /// A name with a control character (a newline, a tab).
-    #[error("the name {0:?} has a control character")]
-    ControlCharacter(String),
-    /// Another expression already has this name (names identify morph targets and animations).
-    #[error("there is already an expression named “{0}”")]
-    DuplicateName(String),
-    /// No expression at this position.
-    #[error("no expression number {0}")]
-    NoExpression(usize),
-    /// The library is full.
-    #[error("the library holds at most {MAX_EXPRESSIONS} expressions")]
-    Full,
-    /// An intensity that is not a finite number.
-    #[error("the intensity is not a finite number")]
-    NotFinite,
-    /// `blend_to` or `end_blend` without `begin_blend`.
-    #[error("no blend is in progress")]
-    NoBlend,
-}
 
 /// One saved expression.
 #[derive(Clone, Debug, PartialEq)]
@@ -243,9 +209,7 @@ mod tests {
     use fatpad_core::rig::Rig;
 
     fn rig() -> Rig {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../public/rig.glb");
-        let bytes = std::fs::read(path).expect("public/rig.glb (scripts/rig/regenerate.sh)");
-        fatpad_gltf::rig::read_rig_glb(&bytes).expect("a valid rig").1
+        crate::default_rig()
     }
 
     fn pose(entries: &[(&str, [f64; 3])]) -> Pose {

@@ -50,16 +50,7 @@ pub(crate) fn for_face(file: LibraryFile, face: &OpenFace) -> Result<(Library, O
 /// corrupted, or was made for another face; remapped by handle name when only the handle
 /// names match (the second value says so).
 pub(crate) fn from_file(text: &str, face: &OpenFace) -> Result<(Library, Option<String>), String> {
-    let file = LibraryFile::from_json(text).map_err(|e| e.to_string())?;
-    let (file, how) = file.for_rig(face.doc.rig()).map_err(|e| e.to_string())?;
-    let library = Library::from_entries(
-        file.poses.into_iter().map(|p| SavedPose { name: p.name, pose: p.pose }).collect(),
-    )
-    .map_err(|e| format!("the pose library cannot be used: {e}"))?;
-    let note = (how == RigMatch::ByHandleName).then(|| {
-        "it was made on another version of this face; its expressions were applied by handle name".to_owned()
-    });
-    Ok((library, note))
+    for_face(LibraryFile::from_json(text).map_err(|e| e.to_string())?, face)
 }
 
 /// Restores the autosaved library of the face opened under `pose_key`; without one, the

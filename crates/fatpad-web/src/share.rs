@@ -11,11 +11,21 @@
 //! f64  each component named by the mask, x then y then z
 //! ```
 
+use base64::engine::{DecodePaddingMode, GeneralPurpose, GeneralPurposeConfig};
+use base64::Engine as _;
 use fatpad_core::rig::{Pose, Rig};
 use glam::DVec3;
 
 /// What the fragment of a share link starts with (version 1).
 pub const PREFIX: &str = "p1=";
+
+/// base64url: written without padding, read with or without it.
+const URL_SAFE: GeneralPurpose = GeneralPurpose::new(
+    &base64::alphabet::URL_SAFE,
+    GeneralPurposeConfig::new()
+        .with_encode_padding(false)
+        .with_decode_padding_mode(DecodePaddingMode::Indifferent),
+);
 
 /// Why a fragment is not a pose for this face.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
@@ -86,15 +96,14 @@ pub fn encode(pose: &Pose, rig: &Rig) -> String {
             }
         }
     }
-    format!("{PREFIX}{}", base64::encode_config(bytes, base64::URL_SAFE_NO_PAD))
+    format!("{PREFIX}{}", URL_SAFE.encode(bytes))
 }
 
 /// The pose a fragment (with or without its `#`) carries for `rig`.
 pub fn decode(fragment: &str, rig: &Rig) -> Result<Pose, ShareError> {
     let fragment = fragment.strip_prefix('#').unwrap_or(fragment);
     let data = fragment.strip_prefix(PREFIX).ok_or(ShareError::NotALink)?;
-    let bytes = base64::decode_config(data, base64::URL_SAFE_NO_PAD)
-        .map_err(|e| ShareError::Base64(e.to_string()))?;
+    let bytes = URL_SAFE.decode(data).map_err(|e| ShareError::Base64(e.to_string()))?;
     let mut reader = Reader { bytes: &bytes, at: 0 };
     let print = reader.take(4)?;
     if u32::from_le_bytes([print[0], print[1], print[2], print[3]]) != fingerprint(rig) {
@@ -193,7 +202,7 @@ mod tests {
         let forge = |tail: &[u8]| {
             let mut bytes = fingerprint(&rig).to_le_bytes().to_vec();
             bytes.extend_from_slice(tail);
-            format!("p1={}", base64::encode_config(bytes, base64::URL_SAFE_NO_PAD))
+            format!("p1={}", URL_SAFE.encode(bytes))
         };
         assert!(matches!(
             decode(&forge(&[200, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0]), &rig),
