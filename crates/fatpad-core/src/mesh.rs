@@ -375,6 +375,21 @@ impl Topology {
     }
 }
 
+/// Signed volume enclosed by a closed triangle surface, cubic units: `Σ a·(b×c) / 6` over its
+/// triangles, positive for an outward-oriented one. Triangles with an index out of range are
+/// skipped.
+pub fn signed_volume(vertices: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
+    triangles
+        .iter()
+        .filter(|t| t.iter().all(|&i| (i as usize) < vertices.len()))
+        .map(|t| {
+            let [a, b, c] = t.map(|i| vertices[i as usize]);
+            a.dot(b.cross(c))
+        })
+        .sum::<f64>()
+        / 6.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -454,19 +469,4 @@ mod tests {
         assert!(mesh.validate().expect("valid").is_empty());
         assert!(Topology::new(&mesh).boundary_loops(&mesh).is_empty());
     }
-}
-
-/// Signed volume enclosed by a closed triangle surface, cubic units: `Σ a·(b×c) / 6` over its
-/// triangles, positive for an outward-oriented one. Triangles with an index out of range are
-/// skipped.
-pub fn signed_volume(vertices: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
-    triangles
-        .iter()
-        .filter(|t| t.iter().all(|&i| (i as usize) < vertices.len()))
-        .map(|t| {
-            let [a, b, c] = t.map(|i| vertices[i as usize]);
-            a.dot(b.cross(c))
-        })
-        .sum::<f64>()
-        / 6.0
 }
