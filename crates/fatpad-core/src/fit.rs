@@ -453,14 +453,11 @@ impl<'a> Model<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rig::pose_of as pose;
     use crate::rig::{BakeParams, GcBaseline};
 
     fn rig() -> Rig {
         crate::rig::dome_rig(31)
-    }
-
-    fn pose(entries: &[(&str, DVec3)]) -> Pose {
-        crate::rig::pose_of(entries)
     }
 
     #[test]

@@ -238,15 +238,12 @@ pub fn run_study(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rig::pose_of as pose;
     use crate::hausdorff::hausdorff;
     use crate::rig::{BakeParams, GcBaseline};
 
     fn rig() -> Rig {
         crate::rig::dome_rig(41)
-    }
-
-    fn pose(entries: &[(&str, DVec3)]) -> Pose {
-        crate::rig::pose_of(entries)
     }
 
     /// The invariants of every study: the curve never rises, undone drags leave the

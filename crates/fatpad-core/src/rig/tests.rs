@@ -1,11 +1,8 @@
 use super::*;
+use crate::rig::pose_of as pose;
 
 fn rig() -> Rig {
     crate::rig::dome_rig(41)
-}
-
-fn pose(entries: &[(&str, DVec3)]) -> Pose {
-    crate::rig::pose_of(entries)
 }
 
 #[test]
