@@ -238,8 +238,8 @@ pub fn run_study(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rig::pose_of as pose;
     use crate::hausdorff::hausdorff;
+    use crate::rig::pose_of as pose;
     use crate::rig::{BakeParams, GcBaseline};
 
     fn rig() -> Rig {
