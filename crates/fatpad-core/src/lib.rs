@@ -12,6 +12,7 @@ pub mod arkit;
 pub mod attenuation;
 pub mod cage;
 pub mod combinations;
+pub mod deformer;
 pub mod fit;
 pub mod geodesic;
 pub mod green;

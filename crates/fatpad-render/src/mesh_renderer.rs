@@ -1,6 +1,10 @@
 //! The lit mesh pass: one indexed triangle mesh, depth tested, optionally multisampled, with
 //! the editor's overlays in the same pass: a ghost (a solid model) of a reference expression and the
 //! cage wireframe.
+//!
+//! **Why this file is long** (~810 lines): the pass's pipelines (skin, colour modes, ghost,
+//! wireframe) share one camera bind-group layout, one depth and MSAA target set and one render
+//! pass, so they are built and recreated together.
 
 use std::fmt;
 
@@ -811,16 +815,4 @@ fn linear_to_srgb(c: f64) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn srgb_encoding_matches_reference_points() {
-        // Reference values of the sRGB curve: 0.5 linear is 0.7354 encoded, 0.0031308 the knee.
-        assert!((linear_to_srgb(0.5) - 0.735_356_9).abs() < 1e-6);
-        assert!((linear_to_srgb(0.0031308) - 0.040_45).abs() < 1e-5);
-        assert_eq!(linear_to_srgb(-1.0), 0.0);
-        // 1.055 − 0.055 is 1 up to rounding.
-        assert!((linear_to_srgb(2.0) - 1.0).abs() < 1e-12);
-    }
-}
+mod tests;
