@@ -160,7 +160,13 @@ mod tests {
         let h = rig.handle_index("u.L.a").expect("handle");
         for deformer in [Deformer::FatPad, Deformer::new(Mode::Gc, Some(&gc))] {
             let start = deformer.skin_point(&rig, &Pose::default(), h).expect("rest");
-            assert_eq!(start, rig.rest[rig.handles[h].vertex as usize]);
+            let rest_point = rig.rest[rig.handles[h].vertex as usize];
+            match deformer {
+                // Fat Pad cages: the rest pose is the rest mesh, bit for bit.
+                Deformer::FatPad => assert_eq!(start, rest_point),
+                // Plain GC reproduces the rest through the coordinates, to rounding.
+                Deformer::Gc(_) => assert!((start - rest_point).length() < 1e-12, "{start} vs {rest_point}"),
+            }
             let goal = start + DVec3::new(0.0, 0.004, 0.001);
             let (offset, miss) = deformer.solve_handle(&rig, &Pose::default(), h, goal).expect("solve");
             assert!(miss < 1e-6, "{:?}: misses by {miss}", deformer.mode());
