@@ -353,11 +353,12 @@ def doc_tables(text):
 
 def check_doc(args):
     """Recomputes the headline rows of both tables (scripted person and best fit) and
-    compares them with the document, timing columns left out. Exit 1 on the first
-    difference, naming it. The 52 unit rows are not recomputed (too slow for a test)."""
+    compares them with the document, timing columns left out. Exit 1 naming every
+    stale cell. The 52 unit rows are not recomputed (too slow for a test)."""
     tables = doc_tables(open(args.check).read())
     stale = f"{args.check} is stale (run scripts/evaluate/run.sh)"
     checked = 0
+    differences = []
     for header, make in ((STUDY_HEADER, lambda t, k, u: study_row(t, study(args, k, u))),
                          (HEADER, lambda t, k, u: row(t, evaluate(args, k, u)))):
         columns = [c.strip() for c in header.splitlines()[0].strip().strip("|").split("|")]
@@ -373,9 +374,11 @@ def check_doc(args):
                 if col.endswith(" s"):
                     continue  # times vary from run to run
                 if i >= len(want) or want[i] != got[i]:
-                    sys.exit(f"{stale}: row {title!r}, column {col!r}: the document says "
-                             f"{want[i] if i < len(want) else None!r}, a fresh run gives {got[i]!r}")
+                    differences.append(f"row {title!r}, column {col!r}: the document says "
+                                       f"{want[i] if i < len(want) else None!r}, a fresh run gives {got[i]!r}")
                 checked += 1
+    if differences:
+        sys.exit(f"{stale}: " + "; ".join(differences))
     print(f"ok: {args.check}: {checked} cells of the {len(HEADLINE)} headline rows of both tables match a fresh run "
           "(timing columns and the unit rows not checked)")
 
