@@ -214,19 +214,25 @@ for (const run of RUNS) {
         assert.equal(await page.isDisabled("#undo"), false);
         assert.equal(await page.isDisabled("#redo"), true);
 
-        // A broken file or a plain glTF without a rig: a readable message, the pose kept.
+        // A broken file: a readable message, the pose kept.
         const before = await positions(page);
         const poseBefore = await page.evaluate(() => window.fatpad.getPose());
-        for (const [file, expected] of [
-          ["broken.glb", /Could not read the model “broken\.glb”/],
-          ["blob.glb", /no fatpad rig/],
-        ]) {
-          await page.setInputFiles("#model-file", { name: file, mimeType: "model/gltf-binary", buffer: readFileSync(join(fixtures, file)) });
-          await page.waitForSelector("#error:not([hidden])");
-          assert.match(await page.textContent("#error"), expected);
-          assert.equal(await page.locator("#error *").count(), 0, "text, not markup");
-          assert.deepEqual(await positions(page), before);
-        }
+        await page.setInputFiles("#model-file", { name: "broken.glb", mimeType: "model/gltf-binary", buffer: readFileSync(join(fixtures, "broken.glb")) });
+        await page.waitForSelector("#error:not([hidden])");
+        assert.match(await page.textContent("#error"), /Could not read the model “broken\.glb”/);
+        assert.equal(await page.locator("#error *").count(), 0, "text, not markup");
+        assert.deepEqual(await positions(page), before);
+        // A plain glTF without a rig opens the rig panel (web/rigging.js); the open face and
+        // its pose stay until a rig is made; Cancel closes the panel.
+        const openedBefore = await page.evaluate(() => window.fatpad.rigging.opened);
+        await page.setInputFiles("#model-file", { name: "blob.glb", mimeType: "model/gltf-binary", buffer: readFileSync(join(fixtures, "blob.glb")) });
+        await page.waitForFunction((n) => window.fatpad.rigging.opened > n, openedBefore, { timeout: 60_000 });
+        assert.equal(await page.isHidden("#rig-panel"), false);
+        assert.deepEqual(await positions(page), before);
+        assert.deepEqual(await page.evaluate(() => window.fatpad.getPose()), poseBefore);
+        await page.click("#rig-cancel");
+        await page.waitForFunction(() => document.getElementById("rig-panel").hidden);
+        assert.deepEqual(await positions(page), before);
         // Dropped on the page: the same.
         await page.evaluate(() => {
           const dt = new DataTransfer();

@@ -417,11 +417,12 @@ describe("<fatpad-face>", () => {
     const gz = (name) => gzipSync(readFileSync(join(DIST, name))).length;
     const files = readdirSync(DIST);
     const glue = files.find((f) => /^fatpad-web-.*\.js$/.test(f));
-    const wasm = files.find((f) => /_bg\.wasm$/.test(f));
+    // The page's wasm (the rig worker's fatpad-rig_bg.wasm loads only when a head is rigged).
+    const wasm = files.find((f) => /^fatpad-web-.*_bg\.wasm$/.test(f));
     const manifest = JSON.parse(readFileSync(join(DIST, "fatpad-wasm.json"), "utf8"));
     assert.deepEqual(manifest, { js: glue, wasm }, "fatpad-wasm.json names this build's files");
     const embed = gz("fatpad-face.js") + gz(glue) + gz(wasm);
-    const editor = ["app.js", "library.js", "compute.js", "worker.js"].reduce((s, f) => s + gz(f), 0) + gz(glue) + gz(wasm);
+    const editor = ["app.js", "library.js", "rigging.js", "compute.js", "worker.js"].reduce((s, f) => s + gz(f), 0) + gz(glue) + gz(wasm);
     console.log(`# shipped gzip: embed ${(embed / 1024).toFixed(0)} KB (fatpad-face.js ${(gz("fatpad-face.js") / 1024).toFixed(1)} KB + glue + wasm), editor ${(editor / 1024).toFixed(0)} KB`);
     assert.ok(embed <= editor);
   });
