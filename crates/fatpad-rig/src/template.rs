@@ -1,6 +1,6 @@
 //! The fat pad template of a topology: pads, their cage, handles and movable
-//! borders as base.obj vertex sets (data written by
-//! `scripts/template/make_template.py`, format in `docs/template.md`).
+//! borders as base.obj vertex sets (data written by `fatpad template generate` from
+//! `public/templates/hm08/rules.json`, format in `docs/template.md`).
 //!
 //! A template is keyed by base.obj vertex indices, so it applies to every face of
 //! its topology; [`Template::to_face`] maps it onto one face's welded vertices.
