@@ -8,24 +8,10 @@
 //! about x = 0, so a handle and its twin mirror each other (< 3 mm off on the SOMA
 //! body; 5.3 mm on the wrap, whose vertices are not all symmetric: see the test).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn fatpad(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
-}
-
-fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "fatpad failed: {}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// The unpacked anny wheel (`$FATPAD_ANNY_DIR`, else `target/anny-0.6.2`).
-fn anny_dir() -> PathBuf {
-    std::env::var_os("FATPAD_ANNY_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/anny-0.6.2"))
-}
+mod common;
+use common::*;
 
 /// The faces of `path` (an OBJ, polygons triangulated as fans) above `top − 26 cm`: the
 /// head and a little neck, as an OBJ text with only the vertices kept.
@@ -96,16 +82,8 @@ fn rig_real_head(name: &str, obj: &str, symmetry_limit_mm: f64) {
         assert!(p["vertices"].as_u64().is_some_and(|n| n >= 12), "{name}: a tiny pad: {p}");
     }
 
-    let inspect: serde_json::Value =
-        serde_json::from_str(ok(&fatpad(&["inspect", &output.display().to_string(), "--json"])).trim())
-            .expect("JSON");
+    let inspect = inspect_with_valid_cages(&output, name);
     let r = &inspect["rig"];
-    for c in r["cages"].as_array().expect("cages") {
-        for key in ["closed", "manifold", "outward", "handles_present"] {
-            assert_eq!(c[key], true, "{name}: {key}: {c}");
-        }
-        assert_eq!(c["skin_crossings"], 0, "{name}: {c}");
-    }
     let handles = r["handles"].as_array().expect("handles");
     assert_eq!(handles.len(), 55);
     let position = |h: &serde_json::Value| -> [f64; 3] {

@@ -89,16 +89,8 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     assert_eq!(report["handles"].as_array().map(Vec::len), Some(55), "{report}");
     assert_eq!(report["empty_pads"].as_array().map(Vec::len), Some(0));
 
-    let inspect: serde_json::Value =
-        serde_json::from_str(ok(&fatpad(&["inspect", &output.display().to_string(), "--json"])).trim())
-            .expect("JSON");
+    let inspect = inspect_with_valid_cages(&output, name);
     let r = &inspect["rig"];
-    for c in r["cages"].as_array().expect("cages") {
-        for key in ["closed", "manifold", "outward", "handles_present"] {
-            assert_eq!(c[key], true, "{name}: {key}: {c}");
-        }
-        assert_eq!(c["skin_crossings"], 0, "{name}: {c}");
-    }
     let listed = r["handles"].as_array().expect("handles listed");
     assert_eq!(listed.len(), 55);
     for h in listed {

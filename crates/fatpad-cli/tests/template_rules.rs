@@ -4,19 +4,13 @@
 //! which `scripts/test` runs first); without it they say so and skip, and under
 //! `CI=true` a skip fails.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
 
-fn fatpad(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fatpad")).args(args).output().expect("fatpad runs")
-}
+mod common;
+use common::*;
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 fn hm08() -> PathBuf {
@@ -24,9 +18,7 @@ fn hm08() -> PathBuf {
 }
 
 fn anny() -> Option<String> {
-    let dir = std::env::var("FATPAD_ANNY_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|_| repo().join("target/anny-0.6.2"));
+    let dir = anny_dir();
     if dir.join("anny/data/mpfb2/3dobjs/base.obj").is_file() {
         return Some(dir.display().to_string());
     }

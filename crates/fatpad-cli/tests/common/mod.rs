@@ -61,3 +61,23 @@ pub fn bake_default_face(dir: &Path) -> PathBuf {
 /// A unit cube as OBJ text, twelve outward-facing triangles.
 pub const CUBE_OBJ: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
 f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 3 4 8\nf 3 8 7\nf 2 3 7\nf 2 7 6\nf 1 5 8\nf 1 8 4\n";
+
+/// The unpacked anny wheel (`$FATPAD_ANNY_DIR`, else `target/anny-0.6.2`;
+/// `scripts/face/fetch-anny.sh`).
+pub fn anny_dir() -> PathBuf {
+    std::env::var_os("FATPAD_ANNY_DIR").map(PathBuf::from).unwrap_or_else(|| repo().join("target/anny-0.6.2"))
+}
+
+/// `fatpad inspect RIG --json` of a rig file, after checking what a user checks of its
+/// cages: closed, manifold, outward, every handle present, no skin crossing them.
+pub fn inspect_with_valid_cages(rig: &Path, name: &str) -> serde_json::Value {
+    let inspect: serde_json::Value =
+        serde_json::from_str(ok(&fatpad(&["inspect", &s(rig), "--json"])).trim()).expect("JSON");
+    for c in inspect["rig"]["cages"].as_array().expect("cages") {
+        for key in ["closed", "manifold", "outward", "handles_present"] {
+            assert_eq!(c[key], true, "{name}: {key}: {c}");
+        }
+        assert_eq!(c["skin_crossings"], 0, "{name}: {c}");
+    }
+    inspect
+}
