@@ -88,6 +88,27 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     .expect("JSON report");
     assert_eq!(report["handles"].as_array().map(Vec::len), Some(55), "{report}");
     assert_eq!(report["empty_pads"].as_array().map(Vec::len), Some(0));
+    // The file's own frame, named: its unit and its up and front axes.
+    let frame = &report["frame"];
+    let units = match truth.scale {
+        s if s == 1.0 => "metres",
+        s if s == 100.0 => "centimetres",
+        s if s == 1000.0 => "millimetres",
+        s => panic!("no unit of {s} per metre in these tests"),
+    };
+    let up = truth.rotation * DVec3::Y;
+    let axis = |v: DVec3| {
+        ["+X", "-X", "+Y", "-Y", "+Z", "-Z"][[DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z]
+            .iter()
+            .position(|a| a.dot(v) > 0.9)
+            .expect("an axis")]
+    };
+    assert_eq!(frame["units"], units, "{frame}");
+    assert_eq!(frame["up_axis"], axis(up), "{frame}");
+    assert_eq!(frame["front_axis"], axis(truth.rotation * DVec3::Z), "{frame}");
+    let found_up: Vec<f64> =
+        frame["up"].as_array().expect("up").iter().filter_map(serde_json::Value::as_f64).collect();
+    assert!((DVec3::from_slice(&found_up) - up).length() < 0.05, "up {found_up:?} vs {up}");
 
     let inspect = inspect_with_valid_cages(&output, name);
     let r = &inspect["rig"];
@@ -104,6 +125,9 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     let (face, rig) = read_rig(&output);
     assert_eq!(rig.rest.len(), mesh.positions.len(), "the head's own vertices");
     let file = fatpad_gltf::load_mesh(&input).expect("the head file");
+    let stored = fatpad_gltf::load_mesh(&output).expect("the rig file");
+    let stored = fatpad_rig::FileFrame::stored(stored.extras.as_ref()).expect("the rig's frame");
+    assert_eq!((stored.units, stored.up_axis), (Some(units), Some(axis(up))), "the rig file's frame");
     assert!(rig.rest == file.welded.mesh.positions, "the file's own positions, bit for bit");
     // Everything compared in the template's frame.
     let rest: Vec<DVec3> = rig.rest.iter().map(|&p| back.apply(p)).collect();
@@ -116,7 +140,18 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
         let i = rig.handle_index(&h.name).expect("every handle");
         d.push((rest[rig.handles[i].vertex as usize] - reference.rest[h.vertex as usize]).length() * 1e3);
         if d[d.len() - 1] > 3.0 {
-            eprintln!("{name}: handle {} {:.2} mm", h.name, d[d.len() - 1]);
+            let target = reference.rest[h.vertex as usize];
+            let (nv, nd) = rest
+                .iter()
+                .enumerate()
+                .map(|(v, p)| (v, (*p - target).length() * 1e3))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            let pad = &rig.pads[rig.handles[i].pad as usize];
+            let in_pad = pad.vertices.contains(&(nv as u32));
+            let taken: Vec<&str> =
+                rig.handles.iter().filter(|g| g.vertex as usize == nv).map(|g| g.name.as_str()).collect();
+            eprintln!("{name}: handle {} {:.2} mm; nearest vertex {nv} {nd:.2} mm in pad {in_pad} taken by {taken:?}", h.name, d[d.len() - 1]);
         }
     }
     let handle_max_mm = d.iter().copied().fold(0.0, f64::max);
@@ -231,6 +266,41 @@ fn a_decimated_default_face_rigs() {
     assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
     assert!(f.unit_rms_max_mm <= 0.3);
     assert!(f.pose_rms_mm <= 0.5);
+}
+
+/// The size figure: the 50k-vertex head's rig file (the default face subdivided
+/// twice, metres, as `cargo bench -p fatpad-cli --bench rig` rigs it) is at most 12 MB,
+/// its morph targets quantised (`KHR_mesh_quantization`, normalized i16) and its rest
+/// pose the head's own positions bit for bit.
+#[test]
+fn a_50k_head_rig_file_is_at_most_12_mb_with_quantised_units() {
+    let mesh = subdivide(&subdivide(&default_surface()));
+    assert!(mesh.positions.len() > 50_000);
+    let dir = scratch("size-50k");
+    let input = dir.join("head.glb");
+    write_glb(&input, &mesh);
+    let output = dir.join("rig.glb");
+    ok(&fatpad(&["rig", &input.display().to_string(), "-o", &output.display().to_string()]));
+    let bytes = std::fs::read(&output).expect("rig file");
+    eprintln!("50k head: {} vertices, rig file {:.2} MB", mesh.positions.len(), bytes.len() as f64 / 1e6);
+    assert!(bytes.len() <= 12_000_000, "rig file {} bytes", bytes.len());
+    let doc =
+        fatpad_gltf::SourceDocument::parse(&bytes, &fatpad_gltf::no_external).expect("glb").json().clone();
+    assert_eq!(doc["extensionsRequired"], serde_json::json!(["KHR_mesh_quantization"]));
+    let (face, rig) = read_rig(&output);
+    assert_eq!(face.targets.len(), 52, "every unit");
+    let file = fatpad_gltf::load_mesh(&input).expect("the head file");
+    assert!(rig.rest == file.welded.mesh.positions, "the rest pose, bit for bit");
+    // The quantised units still match the originals as surfaces (what `rig_and_compare`
+    // measures, here on one unit): the 15 µm step is far under the 0.3 mm asked.
+    let (ref_face, reference) = hm08();
+    let moved = |f: &RiggedFace, r: &Rig| {
+        let u = welded_unit(f, r, "jawOpen");
+        TriMesh::new(r.rest.iter().zip(&u).map(|(p, o)| *p + *o).collect(), r.triangles.clone())
+    };
+    let h = hausdorff(&moved(&face, &rig), &moved(&ref_face, &reference)).expect("hausdorff");
+    eprintln!("50k head: jawOpen RMS Hausdorff {:.3} mm", h.rms * 1e3);
+    assert!(h.rms <= 0.3e-3, "jawOpen RMS {} mm", h.rms * 1e3);
 }
 
 #[test]

@@ -127,6 +127,10 @@ pub(crate) const FLOAT: u32 = 5126;
 pub(crate) const UNSIGNED_INT: u32 = 5125;
 /// glTF `componentType` of u8 components.
 pub(crate) const UNSIGNED_BYTE: u32 = 5121;
+/// The glTF extension that allows quantised (integer) vertex attributes and morph targets.
+pub(crate) const MESH_QUANTIZATION: &str = "KHR_mesh_quantization";
+/// glTF `componentType` SHORT (i16).
+pub(crate) const SHORT: u32 = 5122;
 /// glTF `componentType` UNSIGNED_SHORT.
 pub(crate) const UNSIGNED_SHORT: u32 = 5123;
 const ARRAY_BUFFER: u32 = 34962;
@@ -219,6 +223,62 @@ impl Buffers {
         }
         self.accessors.push(accessor);
         self.accessors.len() - 1
+    }
+
+    /// A morph target's `POSITION` accessor like [`Buffers::position_target`], quantised
+    /// as `KHR_mesh_quantization` allows (`SHORT`, `normalized`: a reader gets
+    /// `max(q / 32767, −1)`, `q = round(x · 32767)`, at most 1/65534 of a unit off) when
+    /// every offset is within ±1 unit of the mesh; `None` (nothing written) otherwise,
+    /// for the caller to write f32. Sparse (u16 or u32 indices) or dense with an 8-byte
+    /// stride (glTF aligns vertex attributes to 4 bytes), whichever is smaller.
+    pub(crate) fn position_target_i16(&mut self, deltas: &[f32], name: Option<&str>) -> Option<usize> {
+        if deltas.iter().any(|x| !x.is_finite() || x.abs() > 1.0) {
+            return None;
+        }
+        let n = deltas.len() / 3;
+        let q: Vec<i16> = deltas.iter().map(|&x| (f64::from(x) * 32767.0).round() as i16).collect();
+        let mut lo = [i16::MAX; 3];
+        let mut hi = [i16::MIN; 3];
+        for p in q.chunks_exact(3) {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let mut accessor = json!({
+            "componentType": SHORT, "normalized": true, "count": n, "type": "VEC3",
+            "min": lo, "max": hi,
+        });
+        if let Some(name) = name {
+            accessor["name"] = json!(name);
+        }
+        let moved: Vec<usize> = (0..n).filter(|&v| q[3 * v..3 * v + 3].iter().any(|&x| x != 0)).collect();
+        let index_size = if n <= usize::from(u16::MAX) + 1 { 2 } else { 4 };
+        if moved.len() * (6 + index_size) >= n * 8 {
+            let data: Vec<u8> =
+                q.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 0]).flat_map(i16::to_le_bytes).collect();
+            let view = self.view(&data, Some(ARRAY_BUFFER));
+            self.views[view]["byteStride"] = json!(8);
+            accessor["bufferView"] = json!(view);
+        } else if !moved.is_empty() {
+            let (indices, index_type): (Vec<u8>, u32) = if index_size == 2 {
+                (moved.iter().flat_map(|&v| (v as u16).to_le_bytes()).collect(), UNSIGNED_SHORT)
+            } else {
+                (moved.iter().flat_map(|&v| (v as u32).to_le_bytes()).collect(), UNSIGNED_INT)
+            };
+            let values: Vec<u8> = moved
+                .iter()
+                .flat_map(|&v| q[3 * v..3 * v + 3].iter().flat_map(|x| x.to_le_bytes()))
+                .collect();
+            let (vi, vv) = (self.view(&indices, None), self.view(&values, None));
+            accessor["sparse"] = json!({
+                "count": moved.len(),
+                "indices": {"bufferView": vi, "componentType": index_type},
+                "values": {"bufferView": vv},
+            });
+        }
+        self.accessors.push(accessor);
+        Some(self.accessors.len() - 1)
     }
 
     /// A vertex attribute accessor (`ARRAY_BUFFER`) of f32 values, `ty` `SCALAR`,
@@ -326,6 +386,17 @@ pub(crate) fn document_with<E: From<ExportError>>(
     mesh: &GlbMesh,
     extras: impl FnOnce(&mut Buffers) -> Result<Option<Value>, E>,
 ) -> Result<(Value, Vec<u8>), E> {
+    document_with_targets(mesh, false, extras)
+}
+
+/// [`document_with`]; with `quantise_targets`, each morph target whose offsets are all
+/// within ±1 unit is written as normalized i16 ([`Buffers::position_target_i16`]) and
+/// the document uses and requires `KHR_mesh_quantization`.
+pub(crate) fn document_with_targets<E: From<ExportError>>(
+    mesh: &GlbMesh,
+    quantise_targets: bool,
+    extras: impl FnOnce(&mut Buffers) -> Result<Option<Value>, E>,
+) -> Result<(Value, Vec<u8>), E> {
     let n = mesh.positions.len();
     if n == 0 || mesh.triangles.is_empty() {
         return Err(ExportError::Empty { vertices: n, triangles: mesh.triangles.len() }.into());
@@ -380,9 +451,14 @@ pub(crate) fn document_with<E: From<ExportError>>(
         json!({}),
     );
     let mut targets = Vec::with_capacity(mesh.targets.len());
+    let mut quantised_any = false;
     for (name, deltas) in &mesh.targets {
         let deltas = to_f32("morph target", &flatten(deltas), 3)?;
-        targets.push(json!({"POSITION": buffers.position_target(&deltas, Some(name))}));
+        let quantised =
+            if quantise_targets { buffers.position_target_i16(&deltas, Some(name)) } else { None };
+        quantised_any |= quantised.is_some();
+        let a = quantised.unwrap_or_else(|| buffers.position_target(&deltas, Some(name)));
+        targets.push(json!({"POSITION": a}));
     }
 
     let mut primitive = json!({"attributes": attributes, "indices": indices, "mode": 4});
@@ -411,7 +487,7 @@ pub(crate) fn document_with<E: From<ExportError>>(
         gltf_mesh["extras"] = extras;
     }
     let Buffers { bin, views, accessors } = buffers;
-    let doc = json!({
+    let mut doc = json!({
         "asset": {"version": "2.0", "generator": concat!("fatpad-gltf ", env!("CARGO_PKG_VERSION"))},
         "scene": 0,
         "scenes": [{"nodes": [0]}],
@@ -421,6 +497,10 @@ pub(crate) fn document_with<E: From<ExportError>>(
         "bufferViews": views,
         "buffers": [{"byteLength": bin.len()}],
     });
+    if quantised_any {
+        doc["extensionsUsed"] = json!([MESH_QUANTIZATION]);
+        doc["extensionsRequired"] = json!([MESH_QUANTIZATION]);
+    }
     Ok((doc, bin))
 }
 

@@ -30,7 +30,7 @@ use serde_json::{json, Map, Value};
 
 use crate::accessor::type_name;
 use crate::document::{DocumentError, MeshEdit, SourceDocument, Written};
-use crate::export::{document_with, Buffers};
+use crate::export::{document_with_targets, Buffers};
 use crate::identity::{data_fingerprint, face_fingerprint, rig_data_fingerprint, CageArrays};
 use crate::{
     no_external, ExportError, External, GlbMesh, GltfAsset, ImportError, ImportedMesh, MeshSelector,
@@ -686,6 +686,11 @@ pub fn write_rig_document(
 
 /// The face alone as a source document (one mesh, one primitive).
 fn face_source(face: &RiggedFace) -> Result<SourceDocument, RigFileError> {
+    face_source_with(face, false)
+}
+
+/// [`face_source`], its morph targets quantised where they fit (`quantise_targets`).
+fn face_source_with(face: &RiggedFace, quantise_targets: bool) -> Result<SourceDocument, RigFileError> {
     let mesh = GlbMesh {
         positions: face.positions.clone(),
         triangles: face.triangles.clone(),
@@ -695,7 +700,7 @@ fn face_source(face: &RiggedFace) -> Result<SourceDocument, RigFileError> {
         extras: None,
         targets: face.targets.clone(),
     };
-    let (json, bin) = document_with(&mesh, |_| Ok::<_, ExportError>(None))?;
+    let (json, bin) = document_with_targets(&mesh, quantise_targets, |_| Ok::<_, ExportError>(None))?;
     Ok(SourceDocument::from_parts(json, bin))
 }
 
@@ -707,6 +712,16 @@ fn face_source(face: &RiggedFace) -> Result<SourceDocument, RigFileError> {
 /// [`write_rig_document`].
 pub fn write_rig_glb(face: &RiggedFace, rig: &Rig) -> Result<Vec<u8>, RigFileError> {
     Ok(write_rig_document(&face_source(face)?, &MeshEdit::default(), face, rig)?.glb)
+}
+
+/// [`write_rig_glb`] with the morph targets quantised: each target whose offsets are
+/// all within ±1 unit of the mesh is stored as `KHR_mesh_quantization` normalized i16
+/// (sparse where smaller), at most 1/65534 of a unit off (15 µm in metres); the others
+/// stay f32. The file then requires `KHR_mesh_quantization` (three.js, Blender and the
+/// Khronos validator read it). Positions, normals and the rig are written as by
+/// [`write_rig_glb`]: the rest pose is bit for bit the face's.
+pub fn write_rig_glb_quantised(face: &RiggedFace, rig: &Rig) -> Result<Vec<u8>, RigFileError> {
+    Ok(write_rig_document(&face_source_with(face, true)?, &MeshEdit::default(), face, rig)?.glb)
 }
 
 /// The same rig file as [`write_rig_glb`] as `.gltf` JSON with the buffer in a data URI.

@@ -16,8 +16,8 @@ use fatpad_core::rng::SplitMix64;
 use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::rig::stored_rig;
 use fatpad_gltf::{
-    assemble_glb, no_external, read_gltf, read_rig_glb, write_glb, write_rig_glb, write_rig_gltf_embedded,
-    GlbMesh, GltfAsset, MeshSelector, RigFileError, RiggedFace, RIG_SCHEMA,
+    assemble_glb, no_external, read_gltf, read_rig_glb, write_glb, write_rig_glb, write_rig_glb_quantised,
+    write_rig_gltf_embedded, GlbMesh, GltfAsset, MeshSelector, RigFileError, RiggedFace, RIG_SCHEMA,
 };
 use serde_json::{json, Value};
 
@@ -306,6 +306,60 @@ fn morph_targets_and_embedded_gltf_round_trip() {
     assert_eq!(json_of(&cube)["meshes"][0]["extras"]["targetNames"], json!(["bulge"]));
     mesh.extras = Some(json!(3));
     assert!(write_glb(&mesh).is_err(), "targetNames need object extras");
+}
+
+#[test]
+fn quantised_morph_targets_read_back_within_a_step_and_the_rest_pose_is_exact() {
+    let Fixture { rig, face, .. } = fixture();
+    let mut face = face.clone();
+    let n = face.positions.len();
+    let wave = |r: usize| (r as f64 * 0.37).sin();
+    face.targets = vec![
+        // Sparse (a tenth of the vertices move), offsets up to 8 mm: quantised.
+        (
+            "jawOpen".into(),
+            (0..n)
+                .map(|r| if r % 10 == 0 { DVec3::new(0.0, -0.008 * wave(r), 0.001) } else { DVec3::ZERO })
+                .collect(),
+        ),
+        // Dense (every vertex moves): quantised, stored with an 8-byte stride.
+        (
+            "cheekPuff".into(),
+            (0..n).map(|r| DVec3::new(0.003 * wave(r), 0.0005, -0.002 * wave(r + 1))).collect(),
+        ),
+        // An offset over one unit: stays f32.
+        ("far".into(), (0..n).map(|r| DVec3::new(if r == 3 { 1.5 } else { 0.0 }, 0.0, 0.0)).collect()),
+    ];
+    let plain = write_rig_glb(&face, rig).expect("f32 targets");
+    let glb = write_rig_glb_quantised(&face, rig).expect("quantised targets");
+    assert!(glb.len() < plain.len(), "{} < {}", glb.len(), plain.len());
+    let doc = json_of(&glb);
+    assert_eq!(doc["extensionsRequired"], json!(["KHR_mesh_quantization"]));
+    assert_eq!(doc["extensionsUsed"], json!(["KHR_mesh_quantization"]));
+    let targets = &doc["meshes"][0]["primitives"][0]["targets"];
+    let accessor = |t: usize| &doc["accessors"][targets[t]["POSITION"].as_u64().expect("a") as usize];
+    for t in 0..2 {
+        assert_eq!(accessor(t)["componentType"], json!(5122), "SHORT");
+        assert_eq!(accessor(t)["normalized"], json!(true));
+    }
+    assert!(accessor(0)["sparse"].is_object() && accessor(1)["sparse"].is_null());
+    assert_eq!(accessor(2)["componentType"], json!(5126), "FLOAT");
+
+    let (read, read_rig) = read_rig_glb(&glb).expect("reads");
+    let (plain_face, plain_rig) = read_rig_glb(&plain).expect("reads");
+    assert_eq!(read.positions, plain_face.positions, "the rest pose, bit for bit");
+    assert_eq!(read_rig.rest, plain_rig.rest);
+    assert_eq!(read.normals, plain_face.normals);
+    let step = 1.0 / 65534.0 + 1e-9;
+    for ((name, d), (_, d2)) in read.targets.iter().zip(&face.targets) {
+        let worst = d.iter().zip(d2).map(|(a, b)| (*a - *b).abs().max_element()).fold(0.0, f64::max);
+        assert!(worst <= step, "{name}: {worst}");
+        // An offset that is zero stays exactly zero (the sparse accessor's base).
+        assert!(d.iter().zip(d2).all(|(a, b)| *b != DVec3::ZERO || *a == DVec3::ZERO), "{name}");
+    }
+    if let Some(dir) = std::env::var_os("FATPAD_RIG_GLB_OUT") {
+        std::fs::write(std::path::Path::new(&dir).join("rig-quantised.glb"), &glb).expect("write");
+    }
 }
 
 #[test]

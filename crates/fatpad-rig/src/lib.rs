@@ -11,10 +11,12 @@
 //! the registration's stiffness levels and the bake's pads are not interrupted inside).
 
 pub mod face;
+pub mod frame;
 pub mod pipeline;
 pub mod template;
 
 pub use face::{face_from, load_face_bytes, load_head, pad_specs, FaceInput};
+pub use frame::FileFrame;
 pub use pipeline::{
     parse_landmarks, propose_landmarks, report_json, rig_glb, rig_head, stored_frame, stored_landmarks,
     template_landmarks, Fit, LandmarksProblem, Proposal, RigResult, TemplateRig, TINY_PAD,

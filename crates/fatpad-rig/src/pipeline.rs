@@ -16,6 +16,7 @@ use fatpad_gltf::ImportedMesh;
 use serde_json::{json, Value};
 
 use crate::face::{load_face_bytes, pad_specs, FaceInput};
+use crate::frame::FileFrame;
 use crate::template::Template;
 use crate::{Flow, Progress, RigError, RigStage};
 
@@ -268,6 +269,18 @@ pub fn rig_head(
     Ok(RigResult { rig, transfer: tr, fit, render_units })
 }
 
+/// The file's frame as the report and the rig file give it: `to_template` (the
+/// similarity: `scale`, `rotation` column-major, `translation`) and the frame named
+/// ([`FileFrame::to_json`]: `units`, `metres_per_unit`, `up`, `front`, `up_axis`,
+/// `front_axis`).
+fn frame_json(s: &Similarity) -> Value {
+    let mut frame = FileFrame::of(s).to_json();
+    frame["to_template"] = json!({
+        "scale": s.scale, "rotation": s.rotation.to_cols_array(), "translation": s.translation.to_array()
+    });
+    frame
+}
+
 /// The report of a rig as one JSON object (what `fatpad rig --json` prints, less
 /// `bytes`): `input`, `output` and `seconds` are the caller's (file names, its clock).
 pub fn report_json(
@@ -315,9 +328,7 @@ pub fn report_json(
         "welded_vertices": head.welded.mesh.positions.len(),
         "welded_triangles": head.welded.mesh.triangles.len(),
         "landmarks": r.fit.landmarks.iter().map(|(n, p)| json!({"name": n, "position": p.to_array()})).collect::<Vec<_>>(),
-        "frame": {
-            "to_template": {"scale": s.scale, "rotation": s.rotation.to_cols_array(), "translation": s.translation.to_array()},
-        },
+        "frame": frame_json(s),
         "residual_rms_mm": r.fit.residual_rms_m * 1e3,
         "residual_max_mm": r.fit.residual_max_m * 1e3,
         "handles": handles,
@@ -339,7 +350,7 @@ pub fn rig_glb(head: &ImportedMesh, r: &RigResult, report: &Value) -> Result<Vec
         targets: r.render_units.clone(),
         ..fatpad_gltf::rig::RiggedFace::from_imported(head, None)
     };
-    let bytes = fatpad_gltf::rig::write_rig_glb(&rigged, &r.rig)?;
+    let bytes = fatpad_gltf::rig::write_rig_glb_quantised(&rigged, &r.rig)?;
     with_transfer_extras(&bytes, report).map_err(RigError::Extras)
 }
 

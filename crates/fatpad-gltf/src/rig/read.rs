@@ -480,10 +480,16 @@ pub fn read_targets(
                 Some(index) => {
                     let index = index.value();
                     match asset.accessor_type(index) {
-                        Some((Type::Vec3, ComponentType::F32, _)) | None => {}
+                        // KHR_mesh_quantization's morph target types besides FLOAT.
+                        Some((
+                            Type::Vec3,
+                            ComponentType::F32 | ComponentType::I8 | ComponentType::I16,
+                            _,
+                        ))
+                        | None => {}
                         Some((ty, ct, _)) => {
                             return Err(err(format!(
-                                "POSITION accessor {index} is {} {ct:?}, not VEC3 FLOAT",
+                                "POSITION accessor {index} is {} {ct:?}, not VEC3 FLOAT, BYTE or SHORT",
                                 type_name(ty)
                             )))
                         }
