@@ -246,13 +246,19 @@ fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
     let m = default_surface();
     let n = m.positions.len();
     let f = rig_and_compare("remeshed", &remesh(&m, n).expect("remesh"), &z_up(1000.0));
-    // A handle lands on the nearest vertex of the head (nothing is resampled): on this
-    // remesh, whose quadric decimation thins the dense eyelids and the temple, that is
-    // up to 6.5 mm off (docs/transfer.md, limits). Pad areas (indicator ≥ ½ on both
-    // meshes): the small pads (nostrils, lateral orbital) measure 0.80, under the
-    // issue's 0.85: the measured limit, not the target.
-    assert!(f.handle_max_mm <= 7.0 && f.handle_median_mm <= 2.0);
-    assert!(f.jaccard_min >= 0.78, "pad Jaccard {}", f.jaccard_min);
+    // A handle lands on a vertex of the head (nothing is resampled): on this remesh,
+    // whose quadric decimation thins the dense eyelids and the temple, no vertex lies
+    // within 3 mm of the temple handles' true points (the nearest is 5.5 mm off, and
+    // it is the one chosen): docs/transfer.md, limits. Pad areas (indicator ≥ ½ on both
+    // meshes; pad membership at ½, `fatpad_rig::pipeline::transfer_params`): 0.865 at the
+    // worst pad, over the 0.85.
+    assert!(
+        f.handle_max_mm <= 5.6 && f.handle_median_mm <= 1.5,
+        "handles {} / {} mm",
+        f.handle_max_mm,
+        f.handle_median_mm
+    );
+    assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
     // The target is 0.3 mm; with the final registration (softer last stiffness)
     // this remesh measures 0.376 mm at its worst unit: the measured limit, not the target.
     assert!(f.unit_rms_max_mm <= 0.4, "units RMS {} mm", f.unit_rms_max_mm);

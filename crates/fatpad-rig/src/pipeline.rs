@@ -207,6 +207,19 @@ fn register_head(
     })
 }
 
+/// The transfer's settings: the core's defaults, with a head vertex joining a pad where
+/// the template's pad indicator (interpolated at its correspondence) is at least ½, the
+/// level at which pad areas are compared (`fatpad_core::transfer::pad_area_jaccard`): the
+/// head's pad border then lies, on average, where the template's ½-level is, whatever
+/// the head's density. The core's default, ¾, keeps a refinement of the template's
+/// triangles to exactly the template's pad triangles, but moves the border of a pad on
+/// any other head inward by a quarter of a template edge plus up to half a head edge:
+/// the narrow pads (nostrils, lateral orbital, central forehead) on the 3k isotropic
+/// remesh measured 0.80–0.85 Jaccard with it, 0.865 or more with ½ (docs/transfer.md).
+pub fn transfer_params() -> TransferParams {
+    TransferParams { membership: 0.5, ..TransferParams::default() }
+}
+
 /// Everything [`rig_head`] did, for the report and the file.
 pub struct RigResult {
     /// The rig in the file's frame.
@@ -241,7 +254,7 @@ pub fn rig_head(
         TriMesh::new(user.positions.iter().map(|&p| to_t.apply(p)).collect(), user.triangles.clone());
     let deformed_t: Vec<DVec3> = fit.deformed.iter().map(|&p| to_t.apply(p)).collect();
     let t = TemplateFace { mesh: template.mesh(), pads: &template.pads, units: &template.units };
-    let tr = transfer(&t, &deformed_t, &user_t, &TransferParams::default())?;
+    let tr = transfer(&t, &deformed_t, &user_t, &transfer_params())?;
     reporter.report(RigStage::Transfer, 1, 1);
     reporter.check()?;
     let params = tr.bake_params(&BakeParams::default());
