@@ -90,10 +90,10 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     assert_eq!(report["empty_pads"].as_array().map(Vec::len), Some(0));
     // The file's own frame, named: its unit and its up and front axes.
     let frame = &report["frame"];
-    let units = match truth.scale {
-        s if s == 1.0 => "metres",
-        s if s == 100.0 => "centimetres",
-        s if s == 1000.0 => "millimetres",
+    let units = match truth.scale.round() as u32 {
+        1 => "metres",
+        100 => "centimetres",
+        1000 => "millimetres",
         s => panic!("no unit of {s} per metre in these tests"),
     };
     let up = truth.rotation * DVec3::Y;
@@ -146,7 +146,7 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
                 .enumerate()
                 .map(|(v, p)| (v, (*p - target).length() * 1e3))
                 .min_by(|a, b| a.1.total_cmp(&b.1))
-                .unwrap();
+                .expect("a vertex");
             let pad = &rig.pads[rig.handles[i].pad as usize];
             let in_pad = pad.vertices.contains(&(nv as u32));
             let taken: Vec<&str> =
@@ -173,7 +173,10 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
         }
     }
 
-    // Units: the transferred expressions against the originals, as surfaces.
+    // Units: the transferred expressions against the originals, as surfaces. The rest
+    // surfaces' own distance is the floor of that measure (printed).
+    let rest_h = hausdorff(&own, &ref_mesh).expect("hausdorff");
+    eprintln!("{name}: rest surfaces RMS Hausdorff {:.3} mm", rest_h.rms * 1e3);
     let mut unit_rms_max_mm: f64 = 0.0;
     for unit in ["jawOpen", "mouthSmileLeft", "browInnerUp", "eyeBlinkLeft", "cheekPuff"] {
         let a: Vec<DVec3> = welded_unit(&face, &rig, unit).iter().map(|&o| back.apply_vector(o)).collect();
@@ -185,6 +188,9 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
         );
         let h = hausdorff(&ma, &mb).expect("hausdorff");
         unit_rms_max_mm = unit_rms_max_mm.max(h.rms * 1e3);
+        if h.rms > 0.3e-3 {
+            eprintln!("{name}: unit {unit} RMS Hausdorff {:.3} mm", h.rms * 1e3);
+        }
     }
 
     // A pose with handles all over the face.
