@@ -88,6 +88,27 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     .expect("JSON report");
     assert_eq!(report["handles"].as_array().map(Vec::len), Some(55), "{report}");
     assert_eq!(report["empty_pads"].as_array().map(Vec::len), Some(0));
+    // The file's own frame, named: its unit and its up and front axes.
+    let frame = &report["frame"];
+    let units = match truth.scale.round() as u32 {
+        1 => "metres",
+        100 => "centimetres",
+        1000 => "millimetres",
+        s => panic!("no unit of {s} per metre in these tests"),
+    };
+    let up = truth.rotation * DVec3::Y;
+    let axis = |v: DVec3| {
+        ["+X", "-X", "+Y", "-Y", "+Z", "-Z"][[DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z]
+            .iter()
+            .position(|a| a.dot(v) > 0.9)
+            .expect("an axis")]
+    };
+    assert_eq!(frame["units"], units, "{frame}");
+    assert_eq!(frame["up_axis"], axis(up), "{frame}");
+    assert_eq!(frame["front_axis"], axis(truth.rotation * DVec3::Z), "{frame}");
+    let found_up: Vec<f64> =
+        frame["up"].as_array().expect("up").iter().filter_map(serde_json::Value::as_f64).collect();
+    assert!((DVec3::from_slice(&found_up) - up).length() < 0.05, "up {found_up:?} vs {up}");
 
     let inspect = inspect_with_valid_cages(&output, name);
     let r = &inspect["rig"];
@@ -104,6 +125,9 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     let (face, rig) = read_rig(&output);
     assert_eq!(rig.rest.len(), mesh.positions.len(), "the head's own vertices");
     let file = fatpad_gltf::load_mesh(&input).expect("the head file");
+    let stored = fatpad_gltf::load_mesh(&output).expect("the rig file");
+    let stored = fatpad_rig::FileFrame::stored(stored.extras.as_ref()).expect("the rig's frame");
+    assert_eq!((stored.units, stored.up_axis), (Some(units), Some(axis(up))), "the rig file's frame");
     assert!(rig.rest == file.welded.mesh.positions, "the file's own positions, bit for bit");
     // Everything compared in the template's frame.
     let rest: Vec<DVec3> = rig.rest.iter().map(|&p| back.apply(p)).collect();
@@ -116,7 +140,18 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
         let i = rig.handle_index(&h.name).expect("every handle");
         d.push((rest[rig.handles[i].vertex as usize] - reference.rest[h.vertex as usize]).length() * 1e3);
         if d[d.len() - 1] > 3.0 {
-            eprintln!("{name}: handle {} {:.2} mm", h.name, d[d.len() - 1]);
+            let target = reference.rest[h.vertex as usize];
+            let (nv, nd) = rest
+                .iter()
+                .enumerate()
+                .map(|(v, p)| (v, (*p - target).length() * 1e3))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .expect("a vertex");
+            let pad = &rig.pads[rig.handles[i].pad as usize];
+            let in_pad = pad.vertices.contains(&(nv as u32));
+            let taken: Vec<&str> =
+                rig.handles.iter().filter(|g| g.vertex as usize == nv).map(|g| g.name.as_str()).collect();
+            eprintln!("{name}: handle {} {:.2} mm; nearest vertex {nv} {nd:.2} mm in pad {in_pad} taken by {taken:?}", h.name, d[d.len() - 1]);
         }
     }
     let handle_max_mm = d.iter().copied().fold(0.0, f64::max);
@@ -138,7 +173,10 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
         }
     }
 
-    // Units: the transferred expressions against the originals, as surfaces.
+    // Units: the transferred expressions against the originals, as surfaces. The rest
+    // surfaces' own distance is the floor of that measure (printed).
+    let rest_h = hausdorff(&own, &ref_mesh).expect("hausdorff");
+    eprintln!("{name}: rest surfaces RMS Hausdorff {:.3} mm", rest_h.rms * 1e3);
     let mut unit_rms_max_mm: f64 = 0.0;
     for unit in ["jawOpen", "mouthSmileLeft", "browInnerUp", "eyeBlinkLeft", "cheekPuff"] {
         let a: Vec<DVec3> = welded_unit(&face, &rig, unit).iter().map(|&o| back.apply_vector(o)).collect();
@@ -150,6 +188,9 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
         );
         let h = hausdorff(&ma, &mb).expect("hausdorff");
         unit_rms_max_mm = unit_rms_max_mm.max(h.rms * 1e3);
+        if h.rms > 0.3e-3 {
+            eprintln!("{name}: unit {unit} RMS Hausdorff {:.3} mm", h.rms * 1e3);
+        }
     }
 
     // A pose with handles all over the face.
@@ -211,13 +252,19 @@ fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
     let m = default_surface();
     let n = m.positions.len();
     let f = rig_and_compare("remeshed", &remesh(&m, n).expect("remesh"), &z_up(1000.0));
-    // A handle lands on the nearest vertex of the head (nothing is resampled): on this
-    // remesh, whose quadric decimation thins the dense eyelids and the temple, that is
-    // up to 6.5 mm off (docs/transfer.md, limits). Pad areas (indicator ≥ ½ on both
-    // meshes): the small pads (nostrils, lateral orbital) measure 0.80, under the
-    // issue's 0.85: the measured limit, not the target.
-    assert!(f.handle_max_mm <= 7.0 && f.handle_median_mm <= 2.0);
-    assert!(f.jaccard_min >= 0.78, "pad Jaccard {}", f.jaccard_min);
+    // A handle lands on a vertex of the head (nothing is resampled): on this remesh,
+    // whose quadric decimation thins the dense eyelids and the temple, no vertex lies
+    // within 3 mm of the temple handles' true points (the nearest is 5.5 mm off, and
+    // it is the one chosen): docs/transfer.md, limits. Pad areas (indicator ≥ ½ on both
+    // meshes; pad membership at ½, `fatpad_rig::pipeline::transfer_params`): 0.865 at the
+    // worst pad, over the 0.85.
+    assert!(
+        f.handle_max_mm <= 5.6 && f.handle_median_mm <= 1.5,
+        "handles {} / {} mm",
+        f.handle_max_mm,
+        f.handle_median_mm
+    );
+    assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
     // The target is 0.3 mm; with the final registration (softer last stiffness)
     // this remesh measures 0.376 mm at its worst unit: the measured limit, not the target.
     assert!(f.unit_rms_max_mm <= 0.4, "units RMS {} mm", f.unit_rms_max_mm);
@@ -231,6 +278,41 @@ fn a_decimated_default_face_rigs() {
     assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
     assert!(f.unit_rms_max_mm <= 0.3);
     assert!(f.pose_rms_mm <= 0.5);
+}
+
+/// The size figure: the 50k-vertex head's rig file (the default face subdivided
+/// twice, metres, as `cargo bench -p fatpad-cli --bench rig` rigs it) is at most 12 MB,
+/// its morph targets quantised (`KHR_mesh_quantization`, normalized i16) and its rest
+/// pose the head's own positions bit for bit.
+#[test]
+fn a_50k_head_rig_file_is_at_most_12_mb_with_quantised_units() {
+    let mesh = subdivide(&subdivide(&default_surface()));
+    assert!(mesh.positions.len() > 50_000);
+    let dir = scratch("size-50k");
+    let input = dir.join("head.glb");
+    write_glb(&input, &mesh);
+    let output = dir.join("rig.glb");
+    ok(&fatpad(&["rig", &input.display().to_string(), "-o", &output.display().to_string()]));
+    let bytes = std::fs::read(&output).expect("rig file");
+    eprintln!("50k head: {} vertices, rig file {:.2} MB", mesh.positions.len(), bytes.len() as f64 / 1e6);
+    assert!(bytes.len() <= 12_000_000, "rig file {} bytes", bytes.len());
+    let doc =
+        fatpad_gltf::SourceDocument::parse(&bytes, &fatpad_gltf::no_external).expect("glb").json().clone();
+    assert_eq!(doc["extensionsRequired"], serde_json::json!(["KHR_mesh_quantization"]));
+    let (face, rig) = read_rig(&output);
+    assert_eq!(face.targets.len(), 52, "every unit");
+    let file = fatpad_gltf::load_mesh(&input).expect("the head file");
+    assert!(rig.rest == file.welded.mesh.positions, "the rest pose, bit for bit");
+    // The quantised units still match the originals as surfaces (what `rig_and_compare`
+    // measures, here on one unit): the 15 µm step is far under the 0.3 mm asked.
+    let (ref_face, reference) = hm08();
+    let moved = |f: &RiggedFace, r: &Rig| {
+        let u = welded_unit(f, r, "jawOpen");
+        TriMesh::new(r.rest.iter().zip(&u).map(|(p, o)| *p + *o).collect(), r.triangles.clone())
+    };
+    let h = hausdorff(&moved(&face, &rig), &moved(&ref_face, &reference)).expect("hausdorff");
+    eprintln!("50k head: jawOpen RMS Hausdorff {:.3} mm", h.rms * 1e3);
+    assert!(h.rms <= 0.3e-3, "jawOpen RMS {} mm", h.rms * 1e3);
 }
 
 #[test]

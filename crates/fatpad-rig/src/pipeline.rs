@@ -16,6 +16,7 @@ use fatpad_gltf::ImportedMesh;
 use serde_json::{json, Value};
 
 use crate::face::{load_face_bytes, pad_specs, FaceInput};
+use crate::frame::FileFrame;
 use crate::template::Template;
 use crate::{Flow, Progress, RigError, RigStage};
 
@@ -206,6 +207,19 @@ fn register_head(
     })
 }
 
+/// The transfer's settings: the core's defaults, with a head vertex joining a pad where
+/// the template's pad indicator (interpolated at its correspondence) is at least ½, the
+/// level at which pad areas are compared (`fatpad_core::transfer::pad_area_jaccard`): the
+/// head's pad border then lies, on average, where the template's ½-level is, whatever
+/// the head's density. The core's default, ¾, keeps a refinement of the template's
+/// triangles to exactly the template's pad triangles, but moves the border of a pad on
+/// any other head inward by a quarter of a template edge plus up to half a head edge:
+/// the narrow pads (nostrils, lateral orbital, central forehead) on the 3k isotropic
+/// remesh measured 0.80–0.85 Jaccard with it, 0.865 or more with ½ (docs/transfer.md).
+pub fn transfer_params() -> TransferParams {
+    TransferParams { membership: 0.5, ..TransferParams::default() }
+}
+
 /// Everything [`rig_head`] did, for the report and the file.
 pub struct RigResult {
     /// The rig in the file's frame.
@@ -240,7 +254,7 @@ pub fn rig_head(
         TriMesh::new(user.positions.iter().map(|&p| to_t.apply(p)).collect(), user.triangles.clone());
     let deformed_t: Vec<DVec3> = fit.deformed.iter().map(|&p| to_t.apply(p)).collect();
     let t = TemplateFace { mesh: template.mesh(), pads: &template.pads, units: &template.units };
-    let tr = transfer(&t, &deformed_t, &user_t, &TransferParams::default())?;
+    let tr = transfer(&t, &deformed_t, &user_t, &transfer_params())?;
     reporter.report(RigStage::Transfer, 1, 1);
     reporter.check()?;
     let params = tr.bake_params(&BakeParams::default());
@@ -266,6 +280,18 @@ pub fn rig_head(
         .collect();
     reporter.report(RigStage::MapBack, 1, 1);
     Ok(RigResult { rig, transfer: tr, fit, render_units })
+}
+
+/// The file's frame as the report and the rig file give it: `to_template` (the
+/// similarity: `scale`, `rotation` column-major, `translation`) and the frame named
+/// ([`FileFrame::to_json`]: `units`, `metres_per_unit`, `up`, `front`, `up_axis`,
+/// `front_axis`).
+fn frame_json(s: &Similarity) -> Value {
+    let mut frame = FileFrame::of(s).to_json();
+    frame["to_template"] = json!({
+        "scale": s.scale, "rotation": s.rotation.to_cols_array(), "translation": s.translation.to_array()
+    });
+    frame
 }
 
 /// The report of a rig as one JSON object (what `fatpad rig --json` prints, less
@@ -315,9 +341,7 @@ pub fn report_json(
         "welded_vertices": head.welded.mesh.positions.len(),
         "welded_triangles": head.welded.mesh.triangles.len(),
         "landmarks": r.fit.landmarks.iter().map(|(n, p)| json!({"name": n, "position": p.to_array()})).collect::<Vec<_>>(),
-        "frame": {
-            "to_template": {"scale": s.scale, "rotation": s.rotation.to_cols_array(), "translation": s.translation.to_array()},
-        },
+        "frame": frame_json(s),
         "residual_rms_mm": r.fit.residual_rms_m * 1e3,
         "residual_max_mm": r.fit.residual_max_m * 1e3,
         "handles": handles,
@@ -339,7 +363,7 @@ pub fn rig_glb(head: &ImportedMesh, r: &RigResult, report: &Value) -> Result<Vec
         targets: r.render_units.clone(),
         ..fatpad_gltf::rig::RiggedFace::from_imported(head, None)
     };
-    let bytes = fatpad_gltf::rig::write_rig_glb(&rigged, &r.rig)?;
+    let bytes = fatpad_gltf::rig::write_rig_glb_quantised(&rigged, &r.rig)?;
     with_transfer_extras(&bytes, report).map_err(RigError::Extras)
 }
 
