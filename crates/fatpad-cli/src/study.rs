@@ -25,6 +25,12 @@ pub struct StudyArgs {
     /// Drags at most (kept and undone together).
     #[arg(long, default_value_t = StudyParams::default().drags)]
     pub drags: usize,
+    /// Candidate rig (docs/rig-candidates.md): every Fat Pad handle moves the cage
+    /// vertices within this radius of its own (metres), by a smooth share of its offset
+    /// (`Rig::with_reach`). 0, the default: the paper's one cage vertex per handle.
+    /// Plain GC is unchanged.
+    #[arg(long, value_name = "METRES", default_value_t = 0.0)]
+    pub reach: f64,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -45,6 +51,7 @@ pub fn run(args: &StudyArgs, out: &mut impl std::io::Write) -> Result<()> {
         bail!("--drags {} is more than {}", args.drags, StudyParams::MAX_DRAGS);
     }
     let (face, rig) = crate::load_rig(&args.rig)?;
+    let rig = rig.with_reach(&fatpad_core::rig::ReachParams { radius: args.reach })?;
     let target = crate::fit::target_welded(&face, &rig, &args.target)?;
     let gc = crate::baseline(&rig, args.mode)?;
     let deformer = Deformer::new(args.mode, gc.as_ref());
@@ -86,6 +93,7 @@ pub fn run(args: &StudyArgs, out: &mut impl std::io::Write) -> Result<()> {
             "target": args.target.display().to_string(),
             "mode": mode,
             "drags_asked": args.drags,
+            "reach": args.reach,
             "rest_rms_hausdorff": study.rest.rms,
             "rest_max_hausdorff": study.rest.max,
             "curve": curve,

@@ -176,6 +176,12 @@ pub struct HandleCoordinates {
     pub faces: Vec<u32>,
     /// ψ of those faces at each vertex, row-major (`vertices.len() × faces.len()`).
     pub psi: Vec<f64>,
+    /// The cage vertices the handle moves and the share of its offset each takes
+    /// (`(cage vertex, share)`). Empty: its own cage vertex alone, by the whole offset
+    /// (the paper's rule; what a bake makes). [`Rig::with_reach`] fills it with a
+    /// neighbourhood; `phi` is then `Σ share·φ` of those vertices and `faces` the faces
+    /// around any of them.
+    pub moved: Vec<(u32, f64)>,
 }
 
 /// The whole rig of a face.
@@ -365,6 +371,7 @@ pub fn bake(
                 phi: Vec::with_capacity(vertices.len()),
                 faces: faces.clone(),
                 psi: Vec::with_capacity(vertices.len() * faces.len()),
+                moved: Vec::new(),
             };
             for v in vertices {
                 let r = row[v];
@@ -437,13 +444,21 @@ impl Rig {
         let cage = &self.cages[handle.cage as usize].cage;
         let (verts, tris, normals, areas) = (cage.vertices(), cage.triangles(), cage.normals(), cage.areas());
         let k = handle.cage_vertex;
-        self.coordinates[h]
-            .faces
+        let c = &self.coordinates[h];
+        let share = |i: u32| -> f64 {
+            if c.moved.is_empty() {
+                f64::from(u8::from(i == k))
+            } else {
+                c.moved.iter().find(|&&(v, _)| v == i).map_or(0.0, |&(_, s)| s)
+            }
+        };
+        c.faces
             .iter()
             .map(|&f| {
                 let t = tris[f as usize];
                 let rest = t.map(|i| verts[i as usize]);
-                let moved = t.map(|i| if i == k { verts[i as usize] + delta } else { verts[i as usize] });
+                // A share of 1 or 0 gives exactly `v + δ` or `v`: the paper's rule, bit for bit.
+                let moved = t.map(|i| verts[i as usize] + delta * share(i));
                 scaled_normal(rest, areas[f as usize], moved) - normals[f as usize]
             })
             .collect()
@@ -666,6 +681,8 @@ pub fn dome_fixture(n: usize) -> (TriMesh, Vec<PadSpec>) {
 
 mod baseline;
 pub use baseline::{GcBaseline, GcParts};
+mod reach;
+pub use reach::{ReachError, ReachParams};
 
 #[cfg(test)]
 mod tests;

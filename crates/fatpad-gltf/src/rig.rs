@@ -531,6 +531,7 @@ impl StoredCoordinates {
             phi: self.phi.values(),
             faces: c.faces.clone(),
             psi: self.psi.values(),
+            moved: c.moved.clone(),
         }
     }
 }

@@ -384,6 +384,7 @@ fn read_rig_mesh(
             psi: r.scalars(get(v, "psi", &at)?, &key("psi"), Some(psi_count))?,
             vertices,
             faces,
+            moved: Vec::new(),
         });
     }
 
