@@ -173,12 +173,16 @@ def study(args, key, units):
     """`fatpad study --json` in both modes on the expression's target."""
     target = make_target(args, key, units)
     drags = ["--drags", str(STUDY_DRAGS), "--json"]
+    # --study-args: a candidate rig setting for the Fat Pad studies (docs/rig-candidates.md).
+    fp = args.study_args.split()
     out = {
-        mode: json.loads(run([args.fatpad, "study", args.rig, "--target", target, "--mode", mode, *drags]))
+        mode: json.loads(run([args.fatpad, "study", args.rig, "--target", target, "--mode", mode, *drags,
+                              *(fp if mode == "fatpad" else [])]))
         for mode in ("fatpad", "gc")
     }
     # The same face baked with the smooth fall-off (same pads, handles and cages).
-    out["smooth"] = json.loads(run([args.fatpad, "study", args.rig_smooth, "--target", target, "--mode", "fatpad", *drags]))
+    out["smooth"] = json.loads(run([args.fatpad, "study", args.rig_smooth, "--target", target, "--mode", "fatpad",
+                                    *drags, *fp]))
     return out
 
 
@@ -395,6 +399,8 @@ def main():
     p.add_argument("--check", metavar="DOC.md", help="only recompute the headline rows and compare them with DOC.md")
     p.add_argument("--no-pictures-if-zero", default="1")
     p.add_argument("--study-only", action="store_true", help="run the study only, print its summary (JSON)")
+    p.add_argument("--study-args", default="",
+                   help="extra `fatpad study` arguments for the Fat Pad studies, e.g. '--reach 0.04' (with --study-only)")
     args = p.parse_args()
     HEADLINE[:] = read_headline(args.fatpad)
     os.makedirs(args.work, exist_ok=True)

@@ -8,7 +8,8 @@
 # Environment: FATPAD_EVAL_VENV (default target/evaluate-venv),
 # FATPAD_EVAL_DIR (scratch, default target/evaluate), PICTURES=0 to skip pictures,
 # STUDY_ONLY=1 to run only the scripted-person study and print its figures
-# (target/evaluate/study.json; docs untouched).
+# (target/evaluate/study.json; docs untouched); STUDY_ARGS="--reach 0.04" with
+# STUDY_ONLY=1 passes a candidate rig setting to the Fat Pad studies (docs/rig-candidates.md).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
 cd "$ROOT"
@@ -25,4 +26,4 @@ fi
 "$VENV/bin/pip" install --quiet "numpy==2.4.6" "matplotlib==3.11.2"
 "$VENV/bin/python" scripts/evaluate/evaluate.py --fatpad "$FATPAD" --rig "$WORK/rig.glb" --rig-smooth "$WORK/rig-smooth.glb" --work "$WORK" \
     --template scripts/evaluate/evaluation.md.in --out docs/evaluation.md --pictures docs/evaluation \
-    ${PICTURES:+--no-pictures-if-zero "$PICTURES"} ${STUDY_ONLY:+--study-only}
+    ${PICTURES:+--no-pictures-if-zero "$PICTURES"} ${STUDY_ONLY:+--study-only} ${STUDY_ARGS:+--study-args "$STUDY_ARGS"}

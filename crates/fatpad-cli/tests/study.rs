@@ -82,9 +82,32 @@ fn study_errors_are_one_line() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--drags 100000") && err.lines().count() == 1, "{err}");
+    let o = fatpad(&["study", &rig, "--target", &s(&small), "--reach", "-0.01"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("reach radius -0.01") && err.lines().count() == 1, "{err}");
     // The bake's cage offset (the study's candidate change) is checked too.
     let face = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../public/face.glb");
     let o = fatpad(&["bake", &s(&face), "--cage-offset", "0", "-o", &s(&dir.join("r.glb"))]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--cage-offset"), "{o:?}");
+}
+
+#[test]
+fn handles_with_reach_get_a_scripted_person_closer_to_a_smile() {
+    // docs/rig-candidates.md: `--reach 0.04` (each handle moves the cage vertices within
+    // 4 cm of its own) removes more of a one-sided smile than the paper's rig in 6 drags.
+    let dir = scratch("reach");
+    let rig = s(&bake_default_face(&dir));
+    let target = dir.join("smile.obj");
+    ok(&fatpad(&["expression", &rig, "--unit", "mouthSmileLeft=1", "-o", &s(&target)]));
+    let rms = |reach: &str| {
+        let out =
+            ok(&fatpad(&["study", &rig, "--target", &s(&target), "--drags", "6", "--reach", reach, "--json"]));
+        let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
+        assert_eq!(v["reach"].as_f64(), reach.parse().ok(), "{v}");
+        v["rms_hausdorff"].as_f64().expect("rms")
+    };
+    let (paper, broad) = (rms("0"), rms("0.04"));
+    assert!(broad < 0.95 * paper, "reach 4 cm: {broad} m, the paper's rig {paper} m");
 }
