@@ -28,7 +28,8 @@ pub struct StudyArgs {
     /// Candidate rig (docs/rig-candidates.md): every Fat Pad handle moves the cage
     /// vertices within this radius of its own (metres), by a smooth share of its offset
     /// (`Rig::with_reach`). 0, the default: the paper's one cage vertex per handle.
-    /// Plain GC is unchanged.
+    /// Plain GC is unchanged. The printed pose is in that rig's offsets: `fatpad pose`
+    /// (the rig as baked) gives another face for it.
     #[arg(long, value_name = "METRES", default_value_t = 0.0)]
     pub reach: f64,
     /// Print one JSON object instead of text.

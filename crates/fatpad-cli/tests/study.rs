@@ -102,8 +102,17 @@ fn handles_with_reach_get_a_scripted_person_closer_to_a_smile() {
     let target = dir.join("smile.obj");
     ok(&fatpad(&["expression", &rig, "--unit", "mouthSmileLeft=1", "-o", &s(&target)]));
     let rms = |reach: &str| {
-        let out =
-            ok(&fatpad(&["study", &rig, "--target", &s(&target), "--drags", "6", "--reach", reach, "--json"]));
+        let out = ok(&fatpad(&[
+            "study",
+            &rig,
+            "--target",
+            &s(&target),
+            "--drags",
+            "6",
+            "--reach",
+            reach,
+            "--json",
+        ]));
         let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
         assert_eq!(v["reach"].as_f64(), reach.parse().ok(), "{v}");
         v["rms_hausdorff"].as_f64().expect("rms")

@@ -84,7 +84,8 @@ impl Rig {
                     .map(|(c, p)| (c as u32, params.share(p.distance(verts[k]))))
                     .filter(|&(_, s)| s > 0.0)
                     .collect();
-                let mut faces: Vec<u32> = moved.iter().flat_map(|&(c, _)| around[c as usize].clone()).collect();
+                let mut faces: Vec<u32> =
+                    moved.iter().flat_map(|&(c, _)| around[c as usize].clone()).collect();
                 faces.sort_unstable();
                 faces.dedup();
                 let old = &self.coordinates[h];
@@ -138,7 +139,11 @@ mod tests {
             let gc = rc.cage.coordinates(p).expect("coordinates");
             let full = deformed.deform(&gc);
             let expect = p + (full - p) * c.weights[i];
-            assert!((face[v as usize] - expect).length() < 1e-9, "vertex {v}: {} vs {expect}", face[v as usize]);
+            assert!(
+                (face[v as usize] - expect).length() < 1e-9,
+                "vertex {v}: {} vs {expect}",
+                face[v as usize]
+            );
         }
         // The skin point follows more of the drag than the paper's single vertex.
         assert!(broad.handles[h].skin_factor > rig.handles[h].skin_factor + 0.1);
