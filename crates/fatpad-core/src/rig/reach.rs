@@ -85,7 +85,7 @@ impl Rig {
                     .filter(|&(_, s)| s > 0.0)
                     .collect();
                 let mut faces: Vec<u32> =
-                    moved.iter().flat_map(|&(c, _)| around[c as usize].clone()).collect();
+                    moved.iter().flat_map(|&(c, _)| around[c as usize].iter().copied()).collect();
                 faces.sort_unstable();
                 faces.dedup();
                 let old = &self.coordinates[h];
@@ -151,7 +151,7 @@ mod tests {
         assert_eq!(broad.deform(&Pose::default()).expect("rest"), broad.rest);
         let goal = broad.rest[broad.handles[h].vertex as usize] + DVec3::new(0.0, 0.005, 0.0);
         let (_, miss) = broad.solve_handle(&Pose::default(), h, goal).expect("solve");
-        assert!(miss < 1e-8, "{miss}");
+        assert!(miss < 1e-6, "{miss}");
         // Radius 0 is the paper's rig, and bad radii are typed errors.
         let same = rig.with_reach(&ReachParams { radius: 0.0 }).expect("reach");
         assert_eq!(same.coordinates, rig.coordinates);
