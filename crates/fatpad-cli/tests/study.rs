@@ -82,7 +82,7 @@ fn study_errors_are_one_line() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--drags 100000") && err.lines().count() == 1, "{err}");
-    let o = fatpad(&["study", &rig, "--target", &s(&small), "--reach", "-0.01"]);
+    let o = fatpad(&["study", &rig, "--target", &s(&small), "--reach=-0.01"]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("reach radius -0.01") && err.lines().count() == 1, "{err}");
