@@ -180,7 +180,8 @@ pub struct HandleCoordinates {
     /// (`(cage vertex, share)`). Empty: its own cage vertex alone, by the whole offset
     /// (the paper's rule; what a bake makes). [`Rig::with_reach`] fills it with a
     /// neighbourhood; `phi` is then `Σ share·φ` of those vertices and `faces` the faces
-    /// around any of them.
+    /// around any of them. The rig file (schema 3) does not store it: a rig with moved
+    /// neighbourhoods is refused by the writer.
     pub moved: Vec<(u32, f64)>,
 }
 

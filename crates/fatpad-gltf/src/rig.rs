@@ -511,6 +511,10 @@ struct StoredCoordinates {
 
 impl StoredCoordinates {
     fn new(c: &HandleCoordinates, path: &str) -> Result<Self, RigFileError> {
+        if !c.moved.is_empty() {
+            let why = "a handle that moves several cage vertices (`Rig::with_reach`) is not in this schema";
+            return Err(field(format!("{path}.moved"), why));
+        }
         // Offsets and scales are f32: refuse, naming it, the first value that overflows.
         for (key, values) in [("weights", &c.weights), ("phi", &c.phi), ("psi", &c.psi)] {
             f32s(&format!("{path}.{key}"), values)?;
@@ -531,7 +535,7 @@ impl StoredCoordinates {
             phi: self.phi.values(),
             faces: c.faces.clone(),
             psi: self.psi.values(),
-            moved: c.moved.clone(),
+            moved: Vec::new(),
         }
     }
 }

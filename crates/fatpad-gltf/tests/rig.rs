@@ -461,6 +461,9 @@ fn the_writer_refuses_what_would_not_read_back() {
     let mut bad = rig.clone();
     bad.coordinates[2].psi[0] = 1e300;
     assert_eq!(field(write(face, &bad)), "coordinates[2].psi[0]", "overflows f32");
+    // Handles that move a neighbourhood of cage vertices (a candidate rig) are not in schema 3.
+    let broad = rig.with_reach(&fatpad_core::rig::ReachParams { radius: 0.05 }).expect("reach");
+    assert!(field(write(face, &broad)).ends_with(".moved"));
     let mut moved = face.clone();
     moved.positions[7].x += 1e-3;
     assert_eq!(field(write(&moved, rig)), "renderToWelded[7]");
