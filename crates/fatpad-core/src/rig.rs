@@ -458,8 +458,17 @@ impl Rig {
             .map(|&f| {
                 let t = tris[f as usize];
                 let rest = t.map(|i| verts[i as usize]);
-                // A share of 1 or 0 gives exactly `v + δ` or `v`: the paper's rule, bit for bit.
-                let moved = t.map(|i| verts[i as usize] + delta * share(i));
+                // Shares of 0 and 1 are `v` and `v + δ` exactly: the paper's rule, bit for bit.
+                let moved = t.map(|i| {
+                    let (v, s) = (verts[i as usize], share(i));
+                    if s == 0.0 {
+                        v
+                    } else if s == 1.0 {
+                        v + delta
+                    } else {
+                        v + delta * s
+                    }
+                });
                 scaled_normal(rest, areas[f as usize], moved) - normals[f as usize]
             })
             .collect()
