@@ -32,20 +32,22 @@ async function boot() {
   const exports = await bindings.default({ module_or_path: fetch(wasmUrl, { mode: "cors", credentials: "same-origin" }) });
   wasmMemory = exports?.memory ?? null;
   const handle = new bindings.WebHandle();
-  handle.set_listener(changed);
   const canvas = document.getElementById("viewport");
   return { handle, started: handle.start(canvas, status, error) };
 }
 
 /** The wasm instance's memory (for `fatpad.memory()`). */
 let wasmMemory = null;
-/** `fatpad.events`: "change" events, `detail` the kinds ("pose", "history", "mode", "model", "gpu"). */
+/** `fatpad.events`: "change" events, `detail` the kinds ("pose", "history", "figures",
+ * "mode", "model", "gpu"). */
 const events = new EventTarget();
 
-/** The wasm says what changed (instead of the page polling): refresh what depends on it. */
+/** The wasm says what changed (instead of the page polling): its canvas sends a bubbling
+ * `fatpad-change` event, `detail` the kinds. Refresh what depends on them. */
 function changed(kinds) {
   const list = Array.from(kinds);
-  refreshButtons();
+  if (list.includes("history") || list.includes("model")) refreshButtons();
+  if (list.includes("figures")) figuresSoon();
   if (list.includes("mode")) {
     try {
       $("mode").setAttribute("aria-pressed", String(window.fatpad.handle?.mode() === "gc"));
@@ -57,6 +59,7 @@ function changed(kinds) {
   events.dispatchEvent(new CustomEvent("change", { detail: list }));
 }
 
+document.addEventListener("fatpad-change", (e) => changed(e.detail));
 const booted = boot();
 const ready = booted.then(({ started }) => started);
 
@@ -208,6 +211,17 @@ function refreshButtons() {
   $("redo").disabled = !state[1];
 }
 
+/** The button opens the file input; `use(file)` gets the file picked (the input is cleared, so
+ * the same file can be picked again). */
+function pickFile(button, input, use) {
+  $(button).addEventListener("click", () => $(input).click());
+  $(input).addEventListener("change", (e) => {
+    const file = e.target.files?.[0];
+    e.target.value = "";
+    if (file) use(file);
+  });
+}
+
 const quietly = (f) => () => {
   try {
     f();
@@ -235,10 +249,13 @@ async function worker() {
   compute?.terminate();
   compute = new ComputeClient(new URL("worker.js", document.baseURI).href);
   computeModel = model;
+  // The rig file's bytes come out of the wasm memory once and are moved (not copied) to the
+  // worker, whose wasm reads its own rig from them.
   await compute.init(
     new URL(script.dataset.fatpadJs, document.baseURI).href,
     new URL(script.dataset.fatpadWasm, document.baseURI).href,
     call((h) => h.model_bytes()),
+    { transfer: true },
   );
   if (restart && reference.positions) await compute.setReference(reference.positions);
   return compute;
@@ -323,18 +340,22 @@ async function measureNow() {
   const generation = reference.generation;
   reference.measuring = (async () => {
     const client = await worker();
-    const distance = await client.measure(call((h) => h.welded_positions()));
+    const [rms, max, map] = await client.measure(call((h) => h.welded_positions()));
     if (generation === reference.generation) {
-      reference.distance = distance;
+      reference.distance = [rms, max];
       reference.measuredAt = deforms;
+      // The distance view's colours: measured in the worker, shown by the wasm.
+      call((h) => h.set_distance_map(map));
       showDistance();
     }
-    return distance;
+    return [rms, max];
   })();
   try {
     return await reference.measuring;
   } finally {
     reference.measuring = null;
+    // The pose may have changed while this one was measured: measure the latest.
+    if (generation === reference.generation) measureSoon();
   }
 }
 
@@ -457,14 +478,33 @@ function clock(seconds) {
   return `${Math.floor(s / 60)}:${String(s % 60).padStart(2, "0")}`;
 }
 
-setInterval(() => {
-  const st = window.fatpad.stats();
-  if (st.seconds === undefined) return;
+/** The figures the wasm last reported ("figures" change) and when; the clock runs on from there. */
+let figures = null;
+let figuresFrame = 0;
+
+/** Reads the figures once per animation frame however many changes a drag sends. */
+function figuresSoon() {
+  if (figuresFrame) return;
+  figuresFrame = requestAnimationFrame(() => {
+    figuresFrame = 0;
+    figures = { at: performance.now(), stats: window.fatpad.stats() };
+    showFigures();
+  });
+}
+
+function showFigures() {
+  const st = figures?.stats;
+  if (st?.seconds === undefined) return;
+  const seconds = st.seconds + (performance.now() - figures.at) / 1000;
   const plural = (n, word) => `${n} ${word}${n === 1 ? "" : "s"}`;
   $("figures").textContent =
-    `${clock(st.seconds)} · ${plural(st.manipulations, "move")} · ${plural(st.undos, "undo")} · ` +
+    `${clock(seconds)} · ${plural(st.manipulations, "move")} · ${plural(st.undos, "undo")} · ` +
     `deform ${st.deformMs.toFixed(2)} ms · frame ${st.frameMs.toFixed(2)} ms`;
-}, 500);
+}
+
+// The session clock ticks on its own; nothing here asks the wasm (the figures come with
+// "figures" changes).
+setInterval(showFigures, 1000);
 
 // ---- controls ----
 
@@ -532,11 +572,8 @@ $("reference").addEventListener("change", () => {
   if (id.startsWith("file:")) return;
   chooseReference(id).catch(() => {});
 });
-$("reference-load").addEventListener("click", () => $("reference-file").click());
-$("reference-file").addEventListener("change", async (e) => {
-  const file = e.target.files?.[0];
-  e.target.value = "";
-  if (!file || !sizeAllowed(file, "the reference")) return;
+pickFile("reference-load", "reference-file", async (file) => {
+  if (!sizeAllowed(file, "the reference")) return;
   const bytes = new Uint8Array(await file.arrayBuffer());
   chooseReferenceFile(bytes, file.name).catch(() => {
     $("reference").value = reference.id;
@@ -585,18 +622,8 @@ $("export-obj").addEventListener("click", () => {
   if (bytes) download(bytes, "posed-face.obj", "model/obj");
 });
 
-$("open").addEventListener("click", () => $("model-file").click());
-$("model-file").addEventListener("change", (e) => {
-  const file = e.target.files?.[0];
-  e.target.value = "";
-  if (file) openModelFile(file);
-});
-
-$("import-pose").addEventListener("click", () => $("pose-file").click());
-$("pose-file").addEventListener("change", async (e) => {
-  const file = e.target.files?.[0];
-  e.target.value = "";
-  if (!file) return;
+pickFile("open", "model-file", openModelFile);
+pickFile("import-pose", "pose-file", async (file) => {
   // A pose file is a few kilobytes; anything huge is not one (and is refused as bad JSON).
   const text = file.size > 1 << 20 ? "" : await file.text();
   quietly(() => window.fatpad.setPose(text))();
@@ -634,7 +661,7 @@ document.addEventListener("drop", (e) => {
 });
 
 // The pose library panel, its File-menu exports and its `window.fatpad` methods.
-installLibrary(window.fatpad, { call, fail, after, download, worker });
+installLibrary(window.fatpad, { call, fail, after, download, worker, pickFile });
 
 // Rigging a plain head: the rig panel, its worker, File → Save rigged model.
 const rigging = installRigging({

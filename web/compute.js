@@ -4,9 +4,10 @@
 //
 //   const compute = new ComputeClient(new URL("worker.js", import.meta.url));
 //   await compute.init(jsUrl, wasmUrl, rigBytes);     // again whenever another model is opened
+//                                                     // ({ transfer: true }: hands rigBytes over)
 //   const parts = await compute.gcBaseline((f) => …); // { cageVertices, cageTriangles, handleVertex, phi, psi }
 //   await compute.setReference(weldedXyz);            // Float64Array, the rig's welded order
-//   const [rms, max] = await compute.measure(posedWeldedXyz);
+//   const [rms, max, map] = await compute.measure(posedWeldedXyz); // map: Float32Array per vertex
 //   const poseJson = await compute.fit("fatpad" | "gc", (f) => …);
 //   const glb = await compute.libraryGlb(libraryJson);  // Uint8Array
 //   const { weights, residual_rms_mm } = await compute.arkitWeights(poseJson);
@@ -38,12 +39,13 @@ export class ComputeClient {
 
   /**
    * Loads the wasm in the worker (first call) and reads the rig from `rigBytes` (the rigged
-   * .glb the page opened; copied, the caller keeps it). `jsUrl` and `wasmUrl` are the page's
+   * .glb the page opened): copied, the caller keeps it; with `{ transfer: true }` its buffer
+   * is moved to the worker instead (no copy; the caller's array is emptied). `jsUrl` and `wasmUrl` are the page's
    * wasm-bindgen glue and wasm (app.js's `data-fatpad-js` / `data-fatpad-wasm`); `wasmUrl` may
    * also be a compiled `WebAssembly.Module`. Calling it again (another model) replaces the
    * worker's state: reference and baseline are dropped. Resolves with `{ vertexCount }`.
    */
-  init(jsUrl, wasmUrl, rigBytes) {
+  init(jsUrl, wasmUrl, rigBytes, { transfer = false } = {}) {
     try {
       if (!this.#worker) this.#start();
     } catch (e) {
@@ -52,7 +54,8 @@ export class ComputeClient {
     this.#dropNextMeasure(new Error("superseded: another model was opened"));
     const rig = rigBytes instanceof Uint8Array ? rigBytes : new Uint8Array(rigBytes);
     const wasm = typeof wasmUrl === "string" || wasmUrl instanceof URL ? absolute(wasmUrl) : wasmUrl;
-    return this.#request({ type: "init", jsUrl: absolute(jsUrl), wasmUrl: wasm, rig });
+    const whole = rig.byteOffset === 0 && rig.byteLength === rig.buffer.byteLength;
+    return this.#request({ type: "init", jsUrl: absolute(jsUrl), wasmUrl: wasm, rig }, transfer && whole ? [rig.buffer] : []);
   }
 
   /**
@@ -71,8 +74,10 @@ export class ComputeClient {
   }
 
   /**
-   * `[rms, max]`, metres: the symmetric RMS and maximum Hausdorff distances of the posed face
-   * (welded x, y, z) to the reference, as `fatpad fit` reports them. Coalesced (see above).
+   * `[rms, max, map]`: the symmetric RMS and maximum Hausdorff distances of the posed face
+   * (welded x, y, z) to the reference, metres, as `fatpad fit` reports them, and the distance
+   * map (a Float32Array, per welded vertex its distance to the reference's surface, metres).
+   * Coalesced (see above).
    */
   measure(positions) {
     const copy = Float64Array.from(positions);

@@ -18,7 +18,7 @@ export const DRAG_HOLD_MS = 350;
 const DRAG_SLOP_PX = 8;
 
 /** Adds the library to `fatpad` (window.fatpad) and wires the panel. */
-export function installLibrary(fatpad, { call, fail, after, download, worker }) {
+export function installLibrary(fatpad, { call, fail, after, download, worker, pickFile }) {
   const $ = (id) => document.getElementById(id);
   const panel = $("library-panel");
   const strip = $("library-strip");
@@ -359,11 +359,7 @@ export function installLibrary(fatpad, { call, fail, after, download, worker }) 
   slider.addEventListener("pointerup", end);
   slider.addEventListener("pointercancel", end);
 
-  $("library-import").addEventListener("click", () => $("library-file").click());
-  $("library-file").addEventListener("change", async (e) => {
-    const file = e.target.files?.[0];
-    e.target.value = "";
-    if (!file) return;
+  pickFile("library-import", "library-file", async (file) => {
     const text = file.size > 4 << 20 ? "" : await file.text();
     quiet(() => fatpad.importLibrary(text));
   });

@@ -1,6 +1,6 @@
 // The share link: the page's address with the pose in the fragment (`#p1=…`, made by the wasm:
 // exact f64 offsets, see docs/share-link.md), and the "Copy link" button's copy. Opening such a
-// link applies the pose on start (crates/fatpad-web/src/web.rs, `open_share_link`).
+// link applies the pose on start (crates/fatpad-web/src/web/runner.rs, `open_share_link`).
 
 /** This page's address (query kept, e.g. `?model=`) with `fragment` as its fragment. */
 export function shareLink(fragment) {

@@ -1,7 +1,7 @@
 // The editor's compute worker (a module worker, created by web/compute.js): runs the heavy
 // computations of the same wasm module as the page — the plain-GC baseline's dense Green
-// coordinates, the fit of a pose to the reference, the distance to the reference — so the
-// page keeps drawing.
+// coordinates, the fit of a pose to the reference, the distance to the reference and its
+// per-vertex map — so the page keeps drawing.
 //
 // Messages in:
 //   { id, type: "init", jsUrl, wasmUrl, rig: Uint8Array }   load the glue and the wasm (once), read the rig
@@ -18,7 +18,8 @@
 //   { id, progress }                      a fraction in [0, 1] (gc, fit)
 //   { id, ok: true, value }               init: { vertexCount }; gc: the baseline's parts (typed
 //                                         arrays, transferred); setReference: undefined;
-//                                         measure: [rms, max] metres; fit: the pose JSON string;
+//                                         measure: [rms, max, map] metres, map a Float32Array
+//                                         per welded vertex (transferred); fit: the pose JSON string;
 //                                         libraryGlb: Uint8Array (transferred); arkit:
 //                                         { weights: { NAME: w }, residual_rms_mm, … }
 //   { id, ok: false, error, fatal }       error: a readable message; fatal: the wasm trapped
@@ -104,8 +105,10 @@ function run(message) {
     case "setReference":
       ready().set_reference(message.positions);
       return { value: undefined };
-    case "measure":
-      return { value: Array.from(ready().measure(message.positions)) };
+    case "measure": {
+      const [rms, max, map] = ready().measure(message.positions);
+      return { value: [rms, max, map], transfer: [map.buffer] };
+    }
     case "fit":
       return { value: ready().fit(String(message.mode), progressOf(message.id, "fit")) };
     case "crashForTests":

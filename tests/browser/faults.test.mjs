@@ -4,27 +4,18 @@
 // the middle of auto-pose or of the plain-GC coordinates leaves an error and a working editor;
 // a 200 MB file is refused before it is read; a model on another origin is refused and says so.
 // The autosave is debounced (not written on every pointermove).
-import { after, before, describe, test } from "node:test";
+import { describe, test } from "node:test";
 import assert from "node:assert/strict";
 import { createServer } from "node:http";
 import { readFileSync } from "node:fs";
 import { join } from "node:path";
 
-import { serve } from "./server.mjs";
 import {
-  BACKENDS, DIST, GL_FLAGS, handleNamed, meanDiff, openBrowser, poseBits, removeProfiles, shot, touchDrag, unexpected,
+  BACKENDS, countPoseWrites, DIST, GL_FLAGS, handleNamed, meanDiff, openBrowser, poseBits, serveDist, shot, touchDrag,
+  unexpected,
 } from "./session.mjs";
 
-let server;
-
-before(async () => {
-  server = await serve({ "/": DIST });
-});
-
-after(async () => {
-  await server?.close();
-  removeProfiles();
-});
+const server = serveDist();
 
 const statusLog = (page) =>
   page.evaluate(() => {
@@ -158,14 +149,7 @@ test("the autosave is written at most every 0.5 s during a drag and once when it
   try {
     await page.goto(`${server.url}?backend=webgl2`);
     await page.evaluate(() => window.fatpad.ready);
-    await page.evaluate(() => {
-      window.poseWrites = [];
-      const setItem = Storage.prototype.setItem;
-      Storage.prototype.setItem = function (k, v) {
-        if (String(k).startsWith("fatpad.pose:")) window.poseWrites.push(performance.now());
-        return setItem.call(this, k, v);
-      };
-    });
+    await countPoseWrites(page);
     const h = await handleNamed(page, "chin.center");
     const t0 = await page.evaluate(() => performance.now());
     await touchDrag(page, cdp, [{ x: h.x, y: h.y, dx: 0, dy: 30 }], { steps: 30 });

@@ -5,10 +5,12 @@ import { mkdirSync, mkdtempSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
+import { after, before } from "node:test";
 import { chromium } from "playwright-core";
 
 import { BASE_FLAGS, CHROMIUM, WEBGL_FLAGS, WEBGPU_FLAGS, consoleProblem } from "./chromium.mjs";
 import { decodePng } from "./png.mjs";
+import { serve } from "./server.mjs";
 
 export const ROOT = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
 export const DIST = join(ROOT, "dist");
@@ -44,6 +46,35 @@ export async function openBrowser(flags = GL_FLAGS, { viewport = { width: 960, h
 }
 
 /** Removes the profiles made by `openBrowser`. */
+/** Serves dist/ to the tests of the calling file (started before them, stopped after, with
+ * the browser profiles removed): `server.url` once they run. */
+export function serveDist() {
+  let server;
+  before(async () => {
+    server = await serve({ "/": DIST });
+  });
+  after(async () => {
+    await server?.close();
+    removeProfiles();
+  });
+  return {
+    get url() {
+      return server.url;
+    },
+  };
+}
+
+/** Counts the page's writes of the autosaved pose: `window.poseWrites`, their times (ms). */
+export const countPoseWrites = (page) =>
+  page.evaluate(() => {
+    window.poseWrites = [];
+    const setItem = Storage.prototype.setItem;
+    Storage.prototype.setItem = function (k, v) {
+      if (String(k).startsWith("fatpad.pose:")) window.poseWrites.push(performance.now());
+      return setItem.call(this, k, v);
+    };
+  });
+
 export function removeProfiles() {
   for (const dir of profiles.splice(0)) rmSync(dir, { recursive: true, force: true });
 }

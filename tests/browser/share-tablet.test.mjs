@@ -2,22 +2,12 @@
 // pose bit for bit; a damaged link leaves the autosaved pose) and tablet habits (two-finger tap
 // undo, three-finger tap redo, neither stealing the two-finger pan or a two-handle drag; a long
 // press on a handle names it), with touch through Chromium's input pipeline.
-import { after, before, test } from "node:test";
+import { test } from "node:test";
 import assert from "node:assert/strict";
 
-import { serve } from "./server.mjs";
-import { DIST, GL_FLAGS, fingerTap, handleNamed, openBrowser, poseBits, removeProfiles, shot, touchDrag, unexpected } from "./session.mjs";
+import { GL_FLAGS, fingerTap, handleNamed, openBrowser, poseBits, serveDist, shot, touchDrag, unexpected } from "./session.mjs";
 
-let server;
-
-before(async () => {
-  server = await serve({ "/": DIST });
-});
-
-after(async () => {
-  await server?.close();
-  removeProfiles();
-});
+const server = serveDist();
 
 test("a share link opens the same pose, bit for bit, in a fresh profile; a damaged one keeps the saved pose", async () => {
   const a = await openBrowser(GL_FLAGS, { permissions: ["clipboard-read", "clipboard-write"] });

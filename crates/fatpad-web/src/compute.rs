@@ -62,11 +62,12 @@ pub struct Compute {
 impl Compute {
     /// Reads the rig from a rigged `.glb` (`fatpad bake`); the same bytes the page opened.
     #[wasm_bindgen(constructor)]
-    pub fn new(rig_glb: &[u8]) -> Result<Compute, JsError> {
+    /// The bytes are moved into the worker's wasm memory once and kept (no further copy).
+    pub fn new(rig_glb: Vec<u8>) -> Result<Compute, JsError> {
         crate::panic::install(|_| {});
         let (face, rig) =
-            read_rig_glb(rig_glb).map_err(|e| JsError::new(&format!("cannot read the rig: {e}")))?;
-        Ok(Self { rig, face, rig_glb: rig_glb.to_vec(), gc: None, reference: None })
+            read_rig_glb(&rig_glb).map_err(|e| JsError::new(&format!("cannot read the rig: {e}")))?;
+        Ok(Self { rig, face, rig_glb, gc: None, reference: None })
     }
 
     /// The first panic message of this wasm instance, if it panicked (the instance must then
@@ -121,14 +122,19 @@ impl Compute {
         self.reference.is_some()
     }
 
-    /// `[rms, max]`: the symmetric RMS and maximum Hausdorff distances, metres, between the
-    /// posed face (welded positions, flat `x, y, z`) and the reference, as `fatpad fit`
-    /// reports them.
+    /// `[rms, max, map]`: the symmetric RMS and maximum Hausdorff distances, metres, between
+    /// the posed face (welded positions, flat `x, y, z`) and the reference, as `fatpad fit`
+    /// reports them, and the distance map the page colours the skin with: a `Float32Array`,
+    /// per welded vertex its distance to the reference's surface, metres.
     pub fn measure(&self, posed_welded_xyz: &[f64]) -> Result<js_sys::Array, JsError> {
         let distance = self.reference.as_ref().ok_or_else(|| JsError::new("no reference is set"))?;
         let posed = points(posed_welded_xyz, self.rig.rest.len(), "the posed face")?;
-        let (rms, max) = distance.measure(&posed).map_err(|e| JsError::new(&e.to_string()))?;
-        Ok(js_sys::Array::of2(&JsValue::from_f64(rms), &JsValue::from_f64(max)))
+        let (rms, max, map) = distance.measure_with_map(&posed).map_err(|e| JsError::new(&e.to_string()))?;
+        Ok(js_sys::Array::of3(
+            &JsValue::from_f64(rms),
+            &JsValue::from_f64(max),
+            &js_sys::Float32Array::from(map.as_slice()),
+        ))
     }
 
     /// Fits a pose to the reference (`fatpad fit` with its default settings): `mode` is

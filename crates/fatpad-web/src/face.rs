@@ -161,13 +161,12 @@ impl OpenFace {
             .collect()
     }
 
-    /// Per render vertex, how far the posed face is from the surface of a reference whose
-    /// triangles are in `reference` (a BVH over the rig's welded triangles), metres: the
-    /// point-to-surface distance of `fatpad fit`'s Hausdorff figures, one way (pose → reference).
-    pub fn distance_to(&self, reference: &fatpad_core::hausdorff::TriangleBvh) -> Vec<f32> {
-        let welded: Vec<f32> =
-            self.welded.iter().map(|&p| reference.closest_point(p).distance as f32).collect();
-        self.render_to_welded.iter().map(|&w| welded.get(w as usize).copied().unwrap_or(0.0)).collect()
+    /// Per render vertex, its welded vertex's value of `welded` (one per welded vertex, e.g.
+    /// the worker's point-to-surface distances to the reference,
+    /// `ReferenceDistance::measure_with_map`); `None` when the count is not the rig's.
+    pub fn per_render_vertex(&self, welded: &[f32]) -> Option<Vec<f32>> {
+        (welded.len() == self.welded.len())
+            .then(|| self.render_to_welded.iter().map(|&w| welded.get(w as usize).copied().unwrap_or(0.0)).collect())
     }
 
     /// The cages of the deformation in use (`Document::posed_cages`: the rig's upper and lower
@@ -274,6 +273,15 @@ mod tests {
         OpenFace::from_glb(&std::fs::read(path).expect("public/rig.glb")).expect("a rig")
     }
 
+    /// Drags handle `name` by `offset` from its skin point, as one gesture.
+    fn drag(face: &mut OpenFace, name: &str, offset: DVec3) {
+        let h = face.doc.rig().handle_index(name).expect("handle");
+        let start = face.handle_point(h).as_dvec3();
+        face.doc.begin_drag(h).expect("handle");
+        face.doc.drag_to(h, start + offset).expect("finite");
+        face.doc.end_drag(h);
+    }
+
     #[test]
     fn a_drag_changes_only_the_pads_render_vertices_and_undo_restores_them_exactly() {
         let mut face = face();
@@ -329,11 +337,7 @@ mod tests {
         let (rest, edges) = (face.cage_positions(), face.cage_edges());
         assert!(!edges.is_empty());
         assert!(edges.iter().flatten().all(|&i| (i as usize) < rest.len()));
-        let h = face.doc.rig().handle_index("brow.L.outer").expect("handle");
-        let start = face.handle_point(h).as_dvec3();
-        face.doc.begin_drag(h).expect("handle");
-        face.doc.drag_to(h, start + DVec3::new(0.0, 0.004, 0.0)).expect("finite");
-        face.doc.end_drag(h);
+        drag(&mut face, "brow.L.outer", DVec3::new(0.0, 0.004, 0.0));
         let (posed, posed_edges) = (face.cage_positions(), face.cage_edges());
         assert_eq!(posed_edges, edges);
         let moved = rest.iter().zip(&posed).filter(|(a, b)| a != b).count();
@@ -345,11 +349,7 @@ mod tests {
     #[test]
     fn the_exported_obj_has_the_posed_render_vertices_in_file_order() {
         let mut face = face();
-        let h = face.doc.rig().handle_index("upperLip.L.corner").expect("handle");
-        let start = face.handle_point(h).as_dvec3();
-        face.doc.begin_drag(h).expect("handle");
-        face.doc.drag_to(h, start + DVec3::new(0.003, 0.003, 0.0)).expect("finite");
-        face.doc.end_drag(h);
+        drag(&mut face, "upperLip.L.corner", DVec3::new(0.003, 0.003, 0.0));
         face.refresh().expect("deforms");
         let obj = fatpad_gltf::read_obj(&face.export_obj()).expect("our OBJ reads back");
         assert_eq!(obj.file_positions.len(), face.positions.len() / 3);
@@ -365,16 +365,18 @@ mod tests {
     #[test]
     fn the_distance_map_is_zero_at_the_reference_and_grows_where_the_pose_leaves_it() {
         let mut face = face();
-        let rest = fatpad_core::TriMesh::new(face.doc.rig().rest.clone(), face.doc.rig().triangles.clone());
-        let bvh = fatpad_core::hausdorff::TriangleBvh::new(&rest).expect("valid face");
-        assert!(face.distance_to(&bvh).iter().all(|&d| d < 1e-6));
-        let h = face.doc.rig().handle_index("chin.center").expect("handle");
-        let start = face.handle_point(h).as_dvec3();
-        face.doc.begin_drag(h).expect("handle");
-        face.doc.drag_to(h, start + DVec3::new(0.0, 0.0, 0.004)).expect("finite");
-        face.doc.end_drag(h);
+        let rig = face.doc.rig();
+        let reference =
+            crate::reference::ReferenceDistance::new(&rig.triangles, rig.rest.clone()).expect("valid face");
+        let map = |face: &OpenFace| {
+            let (_, _, welded) = reference.measure_with_map(face.welded()).expect("same topology");
+            assert!(face.per_render_vertex(&welded[1..]).is_none(), "a map of another count is refused");
+            face.per_render_vertex(&welded).expect("one value per welded vertex")
+        };
+        assert!(map(&face).iter().all(|&d| d < 1e-6));
+        drag(&mut face, "chin.center", DVec3::new(0.0, 0.0, 0.004));
         face.refresh().expect("deforms");
-        let far = face.distance_to(&bvh).iter().fold(0.0f32, |a, &d| a.max(d));
+        let far = map(&face).iter().fold(0.0f32, |a, &d| a.max(d));
         assert!(far > 0.002, "pulling the chin 4 mm out leaves the rest surface by {far} m");
     }
 

@@ -34,4 +34,4 @@ pub use compute::Compute;
 #[cfg(target_arch = "wasm32")]
 pub use rigging::model_needs_rig;
 #[cfg(target_arch = "wasm32")]
-pub use web::WebHandle;
+pub use web::{FaceView, WebHandle};

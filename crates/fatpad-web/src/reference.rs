@@ -232,6 +232,13 @@ impl ReferenceDistance {
     /// of the two directions' vertex-sampled RMS, and of their maxima), which `fatpad fit`
     /// reports.
     pub fn measure(&self, posed: &[DVec3]) -> Result<(f64, f64), ReferenceError> {
+        self.measure_with_map(posed).map(|(rms, max, _)| (rms, max))
+    }
+
+    /// [`ReferenceDistance::measure`], and the distance map: per posed vertex, its distance
+    /// to the reference's surface (the pose → reference direction of the Hausdorff figures),
+    /// metres.
+    pub fn measure_with_map(&self, posed: &[DVec3]) -> Result<(f64, f64, Vec<f32>), ReferenceError> {
         let expected = self.reference.positions.len();
         if posed.len() != expected {
             return Err(ReferenceError::VertexCount {
@@ -243,10 +250,12 @@ impl ReferenceDistance {
         let posed = TriMesh::new(posed.to_vec(), self.triangles.clone());
         let bvh_posed = TriangleBvh::new(&posed)
             .map_err(|source| ReferenceError::Mesh { what: "the posed face", source })?;
-        let to_reference = OneWayDistance::from_distances(&posed, &one_way_distances(&posed, &self.bvh));
+        let map = one_way_distances(&posed, &self.bvh);
+        let to_reference = OneWayDistance::from_distances(&posed, &map);
         let to_posed =
             OneWayDistance::from_distances(&self.reference, &one_way_distances(&self.reference, &bvh_posed));
-        Ok((to_reference.rms.max(to_posed.rms), to_reference.max.max(to_posed.max)))
+        let map = map.iter().map(|&d| d as f32).collect();
+        Ok((to_reference.rms.max(to_posed.rms), to_reference.max.max(to_posed.max), map))
     }
 }
 

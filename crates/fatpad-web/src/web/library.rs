@@ -1,5 +1,5 @@
-//! wasm-only: the pose library panel's side of `WebHandle` (a child module of `web`, so it
-//! reaches the open face and the renderer). The model is `fatpad_editor::Library` (saved
+//! wasm-only: the pose library panel's side of `WebHandle` (it reaches the open face and the
+//! renderer). The model is `fatpad_editor::Library` (saved
 //! poses, apply, rename, delete, reorder, blend), the file `fatpad_gltf::library` (versioned,
 //! with the rig's identity; `docs/library-format.md`); this module wires them to the page,
 //! autosaves the library beside the pose and renders the strip's thumbnails.
@@ -9,7 +9,11 @@ use fatpad_gltf::library::{NamedPose, PoseLibrary as LibraryFile, RigMatch};
 use fatpad_render::OrbitCamera;
 use wasm_bindgen::prelude::*;
 
-use super::{finish, App, WebHandle, AUTOSAVE_PREFIX};
+use super::app::{App, View};
+use super::dom::js_object;
+use super::page::finish;
+use super::WebHandle;
+use crate::storage::AUTOSAVE_PREFIX;
 use crate::face::OpenFace;
 
 /// localStorage key prefix of the autosaved library; the model's URL or file name follows
@@ -75,10 +79,10 @@ pub(crate) fn restore(face: &mut OpenFace, pose_key: &str) {
 
 impl App {
     /// Writes the library to localStorage beside the pose.
-    fn save_library(&self) {
+    pub(crate) fn save_library(&self) {
         let Some(face) = &self.face else { return };
         // A full or refused storage leaves the library on screen intact.
-        let _ = crate::storage::write(&library_key(&self.autosave_key), &to_file(face).to_json());
+        let _ = crate::storage::write(&library_key(&self.autosave.key), &to_file(face).to_json());
     }
 
     /// Draws the face posed as `welded` (the rig's vertices) from the front, skin only, into the
@@ -87,36 +91,34 @@ impl App {
     fn draw_posed(&mut self, welded: &[glam::DVec3], draw: &mut dyn FnMut()) {
         let Some(face) = &self.face else { return };
         let positions = face.to_render(welded);
-        if self.renderer.update_positions(&self.gpu.queue, &positions).is_err() {
+        if self.stage.renderer.update_positions(&self.stage.gpu.queue, &positions).is_err() {
             return;
         }
-        let camera = self.camera;
-        if let Some(bounds) = &self.bounds {
-            self.camera = OrbitCamera::framing(bounds, self.aspect());
+        let camera = self.stage.camera;
+        if let Some(bounds) = &self.stage.bounds {
+            self.stage.camera = OrbitCamera::framing(bounds, self.stage.aspect());
         }
         if !self.render() {
             draw();
         }
-        self.camera = camera;
+        self.stage.camera = camera;
     }
 }
 
 /// `{ names: [..], defaultName, blending }` of the library.
 fn describe(library: &Library) -> JsValue {
-    let object = js_sys::Object::new();
     let (names, poses) = (js_sys::Array::new(), js_sys::Array::new());
     for e in library.entries() {
         names.push(&JsValue::from_str(&e.name));
         poses.push(&JsValue::from_str(&fatpad_editor::pose_to_json(&e.pose)));
     }
-    let set = |k: &str, v: &JsValue| {
-        let _ = js_sys::Reflect::set(&object, &JsValue::from_str(k), v);
-    };
-    set("names", &names);
-    set("poses", &poses);
-    set("defaultName", &JsValue::from_str(&library.default_name()));
-    set("blending", &library.blending().map_or(JsValue::NULL, |(name, _)| JsValue::from_str(name)));
-    object.into()
+    js_object(&[
+        ("names", names.into()),
+        ("poses", poses.into()),
+        ("defaultName", JsValue::from_str(&library.default_name())),
+        ("blending", library.blending().map_or(JsValue::NULL, |(name, _)| JsValue::from_str(name))),
+    ])
+    .into()
 }
 
 #[wasm_bindgen]
@@ -240,10 +242,10 @@ impl WebHandle {
                     Some((i, face.doc.rig().deform(&entry.pose).ok()?))
                 })
                 .collect();
-            let canvas = app.gpu.canvas.clone();
-            let color_mode = !matches!(app.view, super::View::Skin);
-            app.renderer.set_color_mode(false);
-            app.renderer.set_lines_visible(false);
+            let canvas = app.stage.gpu.canvas.clone();
+            let color_mode = !matches!(app.view, View::Skin);
+            app.stage.renderer.set_color_mode(false);
+            app.stage.renderer.set_lines_visible(false);
             let mut failed = None;
             for (i, welded) in &poses {
                 app.draw_posed(welded, &mut || {
@@ -252,10 +254,10 @@ impl WebHandle {
                     }
                 });
             }
-            app.renderer.set_color_mode(color_mode);
-            app.renderer.set_lines_visible(app.cage_visible);
+            app.stage.renderer.set_color_mode(color_mode);
+            app.stage.renderer.set_lines_visible(app.cage_visible);
             if let Some(face) = &app.face {
-                let _ = app.renderer.update_positions(&app.gpu.queue, face.positions());
+                let _ = app.stage.renderer.update_positions(&app.stage.gpu.queue, face.positions());
             }
             app.render();
             Some(failed)
