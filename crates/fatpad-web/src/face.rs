@@ -165,8 +165,9 @@ impl OpenFace {
     /// the worker's point-to-surface distances to the reference,
     /// `ReferenceDistance::measure_with_map`); `None` when the count is not the rig's.
     pub fn per_render_vertex(&self, welded: &[f32]) -> Option<Vec<f32>> {
-        (welded.len() == self.welded.len())
-            .then(|| self.render_to_welded.iter().map(|&w| welded.get(w as usize).copied().unwrap_or(0.0)).collect())
+        (welded.len() == self.welded.len()).then(|| {
+            self.render_to_welded.iter().map(|&w| welded.get(w as usize).copied().unwrap_or(0.0)).collect()
+        })
     }
 
     /// The cages of the deformation in use (`Document::posed_cages`: the rig's upper and lower

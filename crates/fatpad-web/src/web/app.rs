@@ -11,9 +11,9 @@ use wasm_bindgen::JsCast;
 use web_sys::HtmlElement;
 
 use super::dom::{create_markers, js_object, marker_positions, place_markers, Grip};
+use super::library;
 use super::page::{show_error, watch_errors, Autosave};
 use super::stage::{home_camera, now_ms, Frame, Stage, Timing};
-use super::library;
 use crate::face::OpenFace;
 use crate::gpu::{self, Gpu};
 use crate::input::Gestures;
@@ -163,7 +163,10 @@ impl App {
     pub fn open_face(&mut self, mut face: OpenFace, key: &str) -> Result<Option<String>, String> {
         let points = face.points();
         if !self.health.lost {
-            self.stage.renderer.set_mesh(&self.stage.gpu.device, &points, &face.triangles).map_err(|e| e.to_string())?;
+            self.stage
+                .renderer
+                .set_mesh(&self.stage.gpu.device, &points, &face.triangles)
+                .map_err(|e| e.to_string())?;
         }
         self.stage.bounds = Bounds::from_positions(&points);
         self.frame_home();
@@ -212,7 +215,10 @@ impl App {
         self.health.generation += 1;
         if let Some(face) = &self.face {
             let points = face.points();
-            self.stage.renderer.set_mesh(&self.stage.gpu.device, &points, &face.triangles).map_err(|e| e.to_string())?;
+            self.stage
+                .renderer
+                .set_mesh(&self.stage.gpu.device, &points, &face.triangles)
+                .map_err(|e| e.to_string())?;
         }
         self.pose_changed();
         self.held_changed();

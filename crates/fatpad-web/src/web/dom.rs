@@ -188,7 +188,10 @@ pub(crate) trait PointerInput: 'static {
 /// Sends the canvas' pointer and wheel events to `owner`. Presses capture the pointer (a drag
 /// that leaves the canvas keeps going and its `pointerup` arrives), the wheel does not scroll
 /// the page and right-drag pans without a context menu.
-pub(crate) fn attach_pointer<S: PointerInput>(owner: &Rc<S>, canvas: &HtmlCanvasElement) -> Result<(), JsValue> {
+pub(crate) fn attach_pointer<S: PointerInput>(
+    owner: &Rc<S>,
+    canvas: &HtmlCanvasElement,
+) -> Result<(), JsValue> {
     let target: &web_sys::EventTarget = canvas.as_ref();
     let listeners = owner.listeners();
     let canvas_down = canvas.clone();

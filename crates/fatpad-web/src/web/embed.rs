@@ -15,7 +15,10 @@ use fatpad_render::{Bounds, OrbitCamera};
 use wasm_bindgen::prelude::*;
 use web_sys::{HtmlCanvasElement, HtmlElement, PointerEvent};
 
-use super::dom::{attach_pointer, create_markers, js_object, place_markers, FrameLoop, Grip, Listeners, PointerInput, SizeObserver};
+use super::dom::{
+    attach_pointer, create_markers, js_object, place_markers, FrameLoop, Grip, Listeners, PointerInput,
+    SizeObserver,
+};
 use super::stage::{home_camera, Frame, Stage};
 use crate::face::OpenFace;
 use crate::gpu::{open_gpu, BackendChoice};
@@ -110,7 +113,8 @@ impl Shared {
     fn request_redraw(self: &Rc<Self>) {
         self.frames.request(self, |shared| {
             shared.frames.fired();
-            let retry = shared.embed.try_borrow_mut().map_or(true, |mut e| e.as_mut().is_some_and(Embed::render));
+            let retry =
+                shared.embed.try_borrow_mut().map_or(true, |mut e| e.as_mut().is_some_and(Embed::render));
             if retry {
                 shared.request_redraw();
             }
@@ -242,7 +246,10 @@ impl FaceView {
         };
         let mut stage = Stage::new(open_gpu(canvas, choice).await.map_err(fail)?).map_err(fail)?;
         let points = face.points();
-        stage.renderer.set_mesh(&stage.gpu.device, &points, &face.triangles).map_err(|e| fail(e.to_string()))?;
+        stage
+            .renderer
+            .set_mesh(&stage.gpu.device, &points, &face.triangles)
+            .map_err(|e| fail(e.to_string()))?;
         stage.bounds = Bounds::from_positions(&points);
         let home = orbit_camera(stage.bounds.as_ref(), stage.aspect(), 0.0, 0.0, 1.0);
         stage.camera = home;
@@ -391,7 +398,11 @@ impl FaceView {
             for (h, handle) in e.face.doc.rig().handles.iter().enumerate() {
                 let at = viewport.project(e.face.handle_point(h)).unwrap_or((f32::NAN, f32::NAN));
                 let (x, y) = e.stage.client_point(at);
-                out.push(&js_object(&[("name", handle.name.as_str().into()), ("x", x.into()), ("y", y.into())]));
+                out.push(&js_object(&[
+                    ("name", handle.name.as_str().into()),
+                    ("x", x.into()),
+                    ("y", y.into()),
+                ]));
             }
             Ok(out)
         })

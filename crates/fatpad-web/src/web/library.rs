@@ -13,8 +13,8 @@ use super::app::{App, View};
 use super::dom::js_object;
 use super::page::finish;
 use super::WebHandle;
-use crate::storage::AUTOSAVE_PREFIX;
 use crate::face::OpenFace;
+use crate::storage::AUTOSAVE_PREFIX;
 
 /// localStorage key prefix of the autosaved library; the model's URL or file name follows
 /// (the same as the pose's).

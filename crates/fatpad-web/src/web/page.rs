@@ -160,7 +160,7 @@ pub(crate) fn dispatch_changes(target: &web_sys::EventTarget, kinds: &[&'static 
         js_sys::Reflect::set(&init, &"detail".into(), &detail)?;
         js_sys::Reflect::set(&init, &"bubbles".into(), &JsValue::TRUE)?;
         let args = js_sys::Array::of2(&JsValue::from_str(CHANGE_EVENT), &init);
-        js_sys::Reflect::construct(&class, &args)?.dyn_into::<web_sys::Event>().map_err(JsValue::from)
+        js_sys::Reflect::construct(&class, &args)?.dyn_into::<web_sys::Event>()
     })();
     match made {
         // A listener's exception is reported by the browser, not here.
