@@ -25,13 +25,22 @@ let server;
 let dir;
 const heads = {};
 
+/**
+ * The remesher is built with the whole workspace's features (`--workspace`, as `cargo test
+ * --workspace` in scripts/test built it, so nothing is recompiled there); `cargo run -p
+ * fatpad-cli` would resolve features for the CLI alone and rebuild every dependency.
+ */
 function makeHead(name, vertices) {
   const out = join(dir, name);
-  execFileSync(
-    "cargo",
-    ["run", "--quiet", "--profile", "test", "-p", "fatpad-cli", "--example", "remesh", "--", join(ROOT, "public", "face.glb"), String(vertices), out, "--cm"],
-    { cwd: ROOT, stdio: ["ignore", "inherit", "inherit"] },
-  );
+  execFileSync("cargo", ["build", "--quiet", "--profile", "test", "--workspace", "--examples"], {
+    cwd: ROOT,
+    stdio: ["ignore", "inherit", "inherit"],
+  });
+  const target = process.env.CARGO_TARGET_DIR ?? join(ROOT, "target");
+  execFileSync(join(target, "debug", "examples", "remesh"), [join(ROOT, "public", "face.glb"), String(vertices), out, "--cm"], {
+    cwd: ROOT,
+    stdio: ["ignore", "inherit", "inherit"],
+  });
   heads[name] = readFileSync(out);
 }
 
