@@ -193,6 +193,19 @@ impl FrameProblem<'_> {
         trimmed_mean(&dist[..forward]) * 0.5 + trimmed_mean(&dist[forward..]) * 0.5
     }
 
+    /// What picks the orientation among the search's survivors: the robust residual
+    /// averaged with the untrimmed mean distance (both directions). The trimmed
+    /// residual alone cannot see a small feature such as the nose (its distances are in
+    /// the trimmed 20 %), so on a head nearly symmetric front to back the right way
+    /// round and back to front tie and either could win; the untrimmed mean counts
+    /// the nose and breaks the tie.
+    fn selection_residual(&self, s: &Similarity, hints: &mut Hints) -> f64 {
+        let (_, _, dist, forward) = self.pairs(s, hints);
+        let mean = |d: &[f64]| d.iter().sum::<f64>() / d.len().max(1) as f64;
+        let (fwd, back) = dist.split_at(forward);
+        0.25 * (trimmed_mean(fwd) + trimmed_mean(back) + mean(fwd) + mean(back))
+    }
+
     /// The trimmed mean distance of the target's samples to the template under `s`.
     fn target_residual(&self, s: &Similarity, hints: &mut Hints) -> f64 {
         let (_, _, dist, forward) = self.pairs(s, hints);
@@ -454,7 +467,7 @@ pub(crate) fn frame_with_landmarks(
         let survivors = scored.len();
         for (k, (_, s, mut hints)) in scored.into_iter().enumerate() {
             let s = problem.icp_until(s, params.frame_iterations - early, 1e-13, &mut hints);
-            let e = problem.residual_hinted(&s, &mut hints);
+            let e = problem.selection_residual(&s, &mut hints);
             if best.is_none_or(|(b, _)| e < b) {
                 best = Some((e, s));
             }
