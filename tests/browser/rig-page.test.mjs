@@ -1,6 +1,6 @@
 // End-to-end: rigging your own head in the page (web/rigging.js), on WebGPU and on WebGL2.
 // The head is made in the setup by the project's own remesher (crates/fatpad-cli/examples/
-// remesh.rs: the default face remeshed to ~5k vertices, in centimetres; no rig): open it,
+// remesh.rs: the default face remeshed to ~5k vertices, in centimetres and Z-up; no rig): open it,
 // drag a landmark pin with a finger, rig in the worker (the open face stays until the rig is
 // ready), drag a handle of the new rig and see its skin point follow the finger, save the rig
 // and reopen it with no computation. Cancelling keeps the open face. Prints (does not assert)
@@ -37,7 +37,7 @@ function makeHead(name, vertices) {
     stdio: ["ignore", "inherit", "inherit"],
   });
   const target = process.env.CARGO_TARGET_DIR ?? join(ROOT, "target");
-  execFileSync(join(target, "debug", "examples", "remesh"), [join(ROOT, "public", "face.glb"), String(vertices), out, "--cm"], {
+  execFileSync(join(target, "debug", "examples", "remesh"), [join(ROOT, "public", "face.glb"), String(vertices), out, "--cm-z-up"], {
     cwd: ROOT,
     stdio: ["ignore", "inherit", "inherit"],
   });
@@ -119,6 +119,17 @@ for (const run of BACKENDS) {
         assert.equal(stats.handles, 55);
         assert.ok(result.report.landmarks.length >= 1);
         await shot(page, `rig-page-${slug}-rigged`);
+        // The head is Z-up in its file, rigged and shown in that frame: the camera turns to the
+        // facing the rig stored, so the face is seen upright from the front (brows well above
+        // the chin, left and right of the face on the screen's left and right), not from above.
+        {
+          const hs = await page.evaluate(() => window.fatpad.handles());
+          const at = (n) => hs.find((h) => h.name === n);
+          const [browL, browR, chinL] = ["brow.L.outer", "brow.R.outer", "chin.L.lateral"].map(at);
+          const height = await page.evaluate(() => document.querySelector("canvas").getBoundingClientRect().height);
+          assert.ok(chinL.y - browL.y > 0.15 * height, `upright from the front: brow at y ${browL.y.toFixed(0)}, chin at y ${chinL.y.toFixed(0)} px`);
+          assert.ok(browL.x > browR.x + 20, `the face's left on the screen's right (seen from the front): L ${browL.x.toFixed(0)}, R ${browR.x.toFixed(0)}`);
+        }
 
         // The new face poses like the default one: the skin point follows the finger.
         const handles = await page.evaluate(() => window.fatpad.handles());

@@ -683,6 +683,8 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
         "pads": rig.pads.len(),
         "handles": handles,
         "landmarks": transfer.and_then(|t| t.get("landmarks")).cloned().unwrap_or(serde_json::Value::Null),
+        // The head's units and axes as `fatpad rig` detected them (null for the default face).
+        "frame": transfer.and_then(|t| t.get("frame")).cloned().unwrap_or(serde_json::Value::Null),
         "cages": cages,
         "weak_handles": weak,
     });

@@ -120,6 +120,11 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
         assert!(h["skin_factor"].as_f64().is_some_and(|f| f > 0.0), "{h}");
     }
     assert!(r["landmarks"].is_array(), "the landmarks the rig was made from: {r}");
+    assert_eq!(r["frame"]["up_axis"], axis(up), "inspect lists the frame the rig was made in: {r}");
+    // The reader hands viewers the same facing (the page turns its camera to it).
+    let (read_face, _) = read_rig(&output);
+    let facing = read_face.facing.expect("a transfer rig stores its facing");
+    assert!((facing.up - up).length() < 0.05, "facing up {} vs {up}", facing.up);
 
     let (ref_face, reference) = hm08();
     let (face, rig) = read_rig(&output);

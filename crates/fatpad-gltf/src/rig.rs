@@ -75,6 +75,37 @@ pub struct RiggedFace {
     pub targets: Vec<(String, Vec<DVec3>)>,
     /// The mesh's name.
     pub name: Option<String>,
+    /// Which way the head faces in its file, when `fatpad rig` stored it
+    /// (`mesh.extras.fatpadTransfer.frame`); `None`: the default face's convention, +Y up,
+    /// looking along +Z. Read only (the rig writers never write it from here): viewers turn
+    /// their camera to it, so a Z-up head is seen from the front.
+    pub facing: Option<Facing>,
+}
+
+/// The up and front directions of a head in its file's frame (unit vectors).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Facing {
+    /// Where the top of the head points.
+    pub up: DVec3,
+    /// Where the face looks.
+    pub front: DVec3,
+}
+
+impl Facing {
+    /// The facing stored in a mesh's extras (`fatpadTransfer.frame.up` and `.front`, as
+    /// `[x, y, z]`); `None` when absent, not finite, not unit-length or not perpendicular.
+    pub fn from_extras(extras: Option<&Value>) -> Option<Self> {
+        let frame = extras?.pointer("/fatpadTransfer/frame")?;
+        let vector = |key: &str| -> Option<DVec3> {
+            let a = frame.get(key)?.as_array()?;
+            let c: Vec<f64> = a.iter().map(Value::as_f64).collect::<Option<_>>()?;
+            let [x, y, z] = c[..] else { return None };
+            let v = DVec3::new(x, y, z);
+            (v.is_finite() && (v.length() - 1.0).abs() < 1e-3).then_some(v)
+        };
+        let (up, front) = (vector("up")?, vector("front")?);
+        (up.dot(front).abs() < 1e-3).then_some(Self { up, front })
+    }
 }
 
 impl RiggedFace {
@@ -97,6 +128,7 @@ impl RiggedFace {
             base_vertex,
             targets: Vec::new(),
             name: mesh.name.clone(),
+            facing: Facing::from_extras(mesh.extras.as_ref()),
         }
     }
 

@@ -70,6 +70,7 @@ fn render_face(face: &TriMesh) -> RiggedFace {
         render_to_welded,
         targets: Vec::new(),
         name: Some("dome".into()),
+        facing: None,
     }
 }
 

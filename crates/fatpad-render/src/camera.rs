@@ -5,7 +5,7 @@
 //! [`OrbitCamera::pan`]. When `fatpad-editor` exists the camera state moves there; the math
 //! stays here because the renderer needs the same matrices.
 
-use glam::{Mat4, Vec3};
+use glam::{Mat3, Mat4, Vec3};
 
 /// An axis-aligned bounding box in world space.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,11 +55,11 @@ pub struct CameraUniform {
     pub fill_dir: [f32; 4],
 }
 
-/// A camera orbiting `target` at `distance`, +Y up.
+/// A camera orbiting `target` at `distance`, `basis`'s Y up (+Y unless the model says otherwise).
 ///
-/// `yaw` turns around +Y (0 looks from +Z towards −Z, i.e. at a face that looks along +Z);
-/// `pitch` tilts up (positive looks from above) and is clamped short of the poles so the view
-/// never flips.
+/// `yaw` turns around the up axis (0 looks from the front, `basis`'s +Z, towards −Z, i.e. at a
+/// face that looks along +Z); `pitch` tilts up (positive looks from above) and is clamped short
+/// of the poles so the view never flips.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OrbitCamera {
     /// The point the camera looks at and orbits around.
@@ -72,11 +72,22 @@ pub struct OrbitCamera {
     pub pitch: f32,
     /// Vertical field of view, radians.
     pub fov_y: f32,
+    /// The model's right, up and front axes (columns, orthonormal, right-handed): identity
+    /// for +Y up and a face looking along +Z; [`OrbitCamera::facing`] makes one for a head
+    /// that faces another way (a Z-up scan), so the home view is still its front.
+    pub basis: Mat3,
 }
 
 impl Default for OrbitCamera {
     fn default() -> Self {
-        Self { target: Vec3::ZERO, distance: 1.0, yaw: 0.0, pitch: 0.0, fov_y: 30f32.to_radians() }
+        Self {
+            target: Vec3::ZERO,
+            distance: 1.0,
+            yaw: 0.0,
+            pitch: 0.0,
+            fov_y: 30f32.to_radians(),
+            basis: Mat3::IDENTITY,
+        }
     }
 }
 
@@ -97,7 +108,17 @@ impl OrbitCamera {
         cam
     }
 
-    /// Re-targets the camera on `bounds` from the front, keeping the field of view.
+    /// The basis of a model whose top points along `up` and whose face looks along `front`
+    /// (`front` is made perpendicular to `up`); `None` if either is zero, not finite, or
+    /// they are parallel.
+    pub fn facing(up: Vec3, front: Vec3) -> Option<Mat3> {
+        let y = up.try_normalize()?;
+        let z = (front - y * front.dot(y)).try_normalize()?;
+        Some(Mat3::from_cols(y.cross(z), y, z))
+    }
+
+    /// Re-targets the camera on `bounds` from the front, keeping the field of view and the
+    /// basis.
     pub fn frame(&mut self, bounds: &Bounds, aspect: f32) {
         let radius = bounds.radius().max(1e-3);
         // The tighter half-angle is the vertical one when the viewport is wider than tall.
@@ -114,10 +135,10 @@ impl OrbitCamera {
     pub fn eye(&self) -> Vec3 {
         let (sy, cy) = self.yaw.sin_cos();
         let (sp, cp) = self.pitch.sin_cos();
-        self.target + self.distance * Vec3::new(sy * cp, sp, cy * cp)
+        self.target + self.distance * (self.basis * Vec3::new(sy * cp, sp, cy * cp))
     }
 
-    /// Turns the camera: `d_yaw` around +Y, `d_pitch` up (radians).
+    /// Turns the camera: `d_yaw` around the up axis, `d_pitch` up (radians).
     pub fn orbit(&mut self, d_yaw: f32, d_pitch: f32) {
         self.yaw = (self.yaw + d_yaw).rem_euclid(std::f32::consts::TAU);
         self.pitch = (self.pitch + d_pitch).clamp(-Self::MAX_PITCH, Self::MAX_PITCH);
@@ -139,7 +160,7 @@ impl OrbitCamera {
         }
         let world_per_px = 2.0 * self.distance * (self.fov_y * 0.5).tan() / viewport_height;
         let forward = (self.target - self.eye()).normalize_or_zero();
-        let right = forward.cross(Vec3::Y).normalize_or_zero();
+        let right = forward.cross(self.basis.y_axis).normalize_or_zero();
         let up = right.cross(forward);
         // Dragging right moves the scene right, i.e. the target left.
         self.target += (-dx_px * right + dy_px * up) * world_per_px;
@@ -147,7 +168,7 @@ impl OrbitCamera {
 
     /// World → view matrix.
     pub fn view(&self) -> Mat4 {
-        glam::camera::rh::view::look_at_mat4(self.eye(), self.target, Vec3::Y)
+        glam::camera::rh::view::look_at_mat4(self.eye(), self.target, self.basis.y_axis)
     }
 
     /// View → clip matrix for `aspect` = width / height. Near and far scale with the distance so
@@ -262,5 +283,30 @@ mod tests {
         assert!(Bounds::from_positions(&[[0.0, 0.0, 0.0], [0.0, f32::NAN, 0.0]]).is_none());
         let b = Bounds::from_positions(&[[1.0, 2.0, 3.0], [-1.0, 0.0, 5.0]]).expect("finite");
         assert_eq!(b.center(), Vec3::new(0.0, 1.0, 4.0));
+    }
+
+    #[test]
+    fn a_z_up_head_looking_along_minus_y_is_framed_from_its_front_upright() {
+        let b = bounds();
+        let mut cam = OrbitCamera::framing(&b, 1.0);
+        cam.basis = OrbitCamera::facing(Vec3::Z, Vec3::NEG_Y).expect("a basis");
+        // The eye sits in front of the face (−Y of the target), level with it.
+        let offset = cam.eye() - cam.target;
+        assert!(offset.y < 0.0 && (offset.x.abs() + offset.z.abs()) < EPS * cam.distance);
+        // The model's up (+Z) is the screen's up: a point above the centre projects higher.
+        let m = Mat4::from_cols_array_2d(&cam.uniform(1.0).view_proj);
+        let ndc = |p: Vec3| {
+            let c = m * p.extend(1.0);
+            c.truncate() / c.w
+        };
+        let (centre, above) = (ndc(cam.target), ndc(cam.target + Vec3::Z * 0.05));
+        assert!(above.y > centre.y + 0.01 && (above.x - centre.x).abs() < EPS);
+        // Orbiting turns about the model's up: the eye stays at the target's height in Z.
+        cam.orbit(1.0, 0.0);
+        assert!((cam.eye().z - cam.target.z).abs() < EPS);
+        // Identity for the default face's convention; degenerate input gives none.
+        assert_eq!(OrbitCamera::facing(Vec3::Y, Vec3::Z), Some(Mat3::IDENTITY));
+        assert_eq!(OrbitCamera::facing(Vec3::Y, Vec3::Y * 2.0), None);
+        assert_eq!(OrbitCamera::facing(Vec3::ZERO, Vec3::Z), None);
     }
 }

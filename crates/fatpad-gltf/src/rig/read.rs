@@ -396,6 +396,7 @@ fn read_rig_mesh(
         triangles: mesh.render.triangles,
         render_to_welded,
         base_vertex,
+        facing: Facing::from_extras(mesh.extras.as_ref()),
         name: mesh.name,
     };
     let triangles = face.welded_triangles();

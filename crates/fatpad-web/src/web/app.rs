@@ -13,7 +13,7 @@ use web_sys::HtmlElement;
 use super::dom::{create_markers, js_object, marker_positions, place_markers, Grip};
 use super::library;
 use super::page::{show_error, watch_errors, Autosave};
-use super::stage::{home_camera, now_ms, Frame, Stage, Timing};
+use super::stage::{face_basis, home_camera, now_ms, Frame, Stage, Timing};
 use crate::face::OpenFace;
 use crate::gpu::{self, Gpu};
 use crate::input::Gestures;
@@ -169,6 +169,7 @@ impl App {
                 .map_err(|e| e.to_string())?;
         }
         self.stage.bounds = Bounds::from_positions(&points);
+        self.stage.basis = face_basis(&face.source);
         self.frame_home();
         self.autosave = Autosave::for_model(key);
         let notice = self.autosave.restore(&mut face);
@@ -283,6 +284,7 @@ impl App {
         points.extend(ghost.chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
         if let Some(both) = Bounds::from_positions(&points) {
             self.stage.camera = OrbitCamera::framing(&both, self.stage.aspect());
+            self.stage.camera.basis = self.stage.basis;
         }
     }
 
@@ -330,7 +332,7 @@ impl App {
     /// The front view of the open face (on opening it and on a double tap).
     pub fn frame_home(&mut self) {
         if let Some(bounds) = &self.stage.bounds {
-            self.stage.camera = home_camera(bounds, self.stage.aspect());
+            self.stage.camera = home_camera(bounds, self.stage.aspect(), self.stage.basis);
         }
     }
 

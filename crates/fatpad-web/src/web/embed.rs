@@ -19,7 +19,7 @@ use super::dom::{
     attach_pointer, create_markers, js_object, place_markers, FrameLoop, Grip, Listeners, PointerInput,
     SizeObserver,
 };
-use super::stage::{home_camera, Frame, Stage};
+use super::stage::{face_basis, home_camera, Frame, Stage};
 use crate::face::OpenFace;
 use crate::gpu::{open_gpu, BackendChoice};
 use crate::input::Gestures;
@@ -197,10 +197,11 @@ impl PointerInput for Shared {
     }
 }
 
-/// The camera of a `camera-orbit`: `yaw` around +Y and `pitch` up from the front (radians),
+/// The camera of a `camera-orbit`: `yaw` around the face's up and `pitch` up from the front (radians),
 /// `distance` a factor of the framing distance (1 frames the face).
-fn orbit_camera(bounds: Option<&Bounds>, aspect: f32, yaw: f32, pitch: f32, distance: f32) -> OrbitCamera {
-    let mut camera = bounds.map_or_else(OrbitCamera::default, |b| home_camera(b, aspect));
+fn orbit_camera(stage: &Stage, yaw: f32, pitch: f32, distance: f32) -> OrbitCamera {
+    let home = |b: &Bounds| home_camera(b, stage.aspect(), stage.basis);
+    let mut camera = stage.bounds.as_ref().map_or_else(OrbitCamera::default, home);
     if yaw.is_finite() && pitch.is_finite() {
         camera.orbit(yaw, pitch);
     }
@@ -251,7 +252,8 @@ impl FaceView {
             .set_mesh(&stage.gpu.device, &points, &face.triangles)
             .map_err(|e| fail(e.to_string()))?;
         stage.bounds = Bounds::from_positions(&points);
-        let home = orbit_camera(stage.bounds.as_ref(), stage.aspect(), 0.0, 0.0, 1.0);
+        stage.basis = face_basis(&face.source);
+        let home = orbit_camera(&stage, 0.0, 0.0, 1.0);
         stage.camera = home;
         let canvas = stage.gpu.canvas.clone();
         let markers = match (interactive, &overlay) {
@@ -361,7 +363,7 @@ impl FaceView {
     /// `distance` a factor of the distance that frames the face (1).
     pub fn set_camera_orbit(&self, yaw: f32, pitch: f32, distance: f32) -> Result<(), JsValue> {
         self.edit(|e| {
-            e.home = orbit_camera(e.stage.bounds.as_ref(), e.stage.aspect(), yaw, pitch, distance);
+            e.home = orbit_camera(&e.stage, yaw, pitch, distance);
             e.stage.camera = e.home;
             Ok(())
         })

@@ -97,6 +97,7 @@ impl App {
         let camera = self.stage.camera;
         if let Some(bounds) = &self.stage.bounds {
             self.stage.camera = OrbitCamera::framing(bounds, self.stage.aspect());
+            self.stage.camera.basis = self.stage.basis;
         }
         if !self.render() {
             draw();

@@ -4,7 +4,7 @@
 //! does not need it.
 
 use fatpad_render::{Bounds, MeshRenderer, OrbitCamera};
-use glam::Mat4;
+use glam::{Mat3, Mat4};
 use web_sys::PointerEvent;
 
 use crate::gpu::{self, backend_name, Drawing, Gpu};
@@ -52,11 +52,21 @@ pub(crate) enum Frame {
 }
 
 /// The front view of `bounds`, a little closer than its bounding sphere (a head's sphere
-/// includes its depth: closer, the face fills the view and its handles spread out).
-pub(crate) fn home_camera(bounds: &Bounds, aspect: f32) -> OrbitCamera {
+/// includes its depth: closer, the face fills the view and its handles spread out), upright
+/// in the model's `basis` ([`OrbitCamera::basis`]).
+pub(crate) fn home_camera(bounds: &Bounds, aspect: f32, basis: Mat3) -> OrbitCamera {
     let mut camera = OrbitCamera::framing(bounds, aspect);
+    camera.basis = basis;
     camera.zoom(0.8, 0.0, f32::MAX);
     camera
+}
+
+/// The camera basis of a face: its file's facing when `fatpad rig` stored one (a Z-up head is
+/// then seen from its front), else +Y up, looking along +Z.
+pub(crate) fn face_basis(face: &fatpad_gltf::rig::RiggedFace) -> Mat3 {
+    face.facing
+        .and_then(|f| OrbitCamera::facing(f.up.as_vec3(), f.front.as_vec3()))
+        .unwrap_or(Mat3::IDENTITY)
 }
 
 /// One canvas' GPU, renderer and camera.
@@ -69,6 +79,8 @@ pub(crate) struct Stage {
     pub camera: OrbitCamera,
     /// The shown face's bounds (zoom limits, framing).
     pub bounds: Option<Bounds>,
+    /// The shown face's up and front ([`face_basis`]): every framing keeps it.
+    pub basis: Mat3,
     /// Frames drawn, when the first one with a mesh was, and CPU time per frame.
     pub frames: u32,
     pub first_frame_ms: Option<f64>,
@@ -86,6 +98,7 @@ impl Stage {
             renderer,
             camera: OrbitCamera::default(),
             bounds: None,
+            basis: Mat3::IDENTITY,
             frames: 0,
             first_frame_ms: None,
             frame_ms: Timing::default(),
