@@ -57,14 +57,7 @@ fn main() {
     println!("read rig file: median {read_ms:.2} ms");
 
     let one = Pose { offsets: [(rig.handles[0].name.clone(), DVec3::new(0.0, 0.005, 0.002))].into() };
-    let all = Pose {
-        offsets: rig
-            .handles
-            .iter()
-            .enumerate()
-            .map(|(i, h)| (h.name.clone(), DVec3::new(0.001 * (i % 3) as f64, 0.004, 0.001)))
-            .collect(),
-    };
+    let all = rig.pose_of_all(|i| DVec3::new(0.001 * (i % 3) as f64, 0.004, 0.001));
     let fp_one = median_ms(200, || {
         std::hint::black_box(rig.deform(&one).expect("pose"));
     });

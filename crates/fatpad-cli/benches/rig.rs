@@ -14,7 +14,6 @@ use std::process::Command;
 use std::time::Instant;
 
 use fatpad_core::remesh::{remesh, subdivide};
-use fatpad_core::rig::Pose;
 use fatpad_core::{DVec3, TriMesh};
 
 fn median(mut t: Vec<f64>) -> f64 {
@@ -98,13 +97,7 @@ fn main() {
     let baseline = std::env::var("FATPAD_BENCH_BASELINE").ok();
     for (name, mesh) in &heads {
         let input = dir.join("head.glb");
-        let glb = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh {
-            positions: mesh.positions.clone(),
-            triangles: mesh.triangles.clone(),
-            normals: Some(mesh.vertex_normals()),
-            ..Default::default()
-        })
-        .expect("glb");
+        let glb = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh::with_normals(&mesh)).expect("glb");
         if let Some(k) = &keep {
             let short = name.split(' ').next().unwrap_or("head");
             std::fs::write(k.join(format!("head-{short}.glb")), &glb).expect("write kept head");
@@ -129,14 +122,7 @@ fn main() {
         let (_, rig) = fatpad_gltf::rig::read_rig_glb(&file).expect("rig reads");
         let pad_vertices: usize = rig.pads.iter().map(|p| p.vertices.len()).sum();
         let pairs: usize = rig.coordinates.iter().map(|c| c.vertices.len()).sum();
-        let all = Pose {
-            offsets: rig
-                .handles
-                .iter()
-                .enumerate()
-                .map(|(k, h)| (h.name.clone(), DVec3::new(0.0005 * (k % 5) as f64, 0.003, 0.001)))
-                .collect(),
-        };
+        let all = rig.pose_of_all(|k| DVec3::new(0.0005 * (k % 5) as f64, 0.003, 0.001));
         let deform_ms = timed_ms(21, || {
             std::hint::black_box(rig.deform(&all).expect("pose"));
         });

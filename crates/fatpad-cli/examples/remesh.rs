@@ -24,12 +24,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         m.positions.clone()
     };
     let m = TriMesh::new(moved, m.triangles);
-    let bytes = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh {
-        positions: m.positions.clone(),
-        triangles: m.triangles.clone(),
-        normals: Some(m.vertex_normals()),
-        ..Default::default()
-    })?;
+    let bytes = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh::with_normals(&m))?;
     std::fs::write(output, bytes)?;
     println!("{output}: {} vertices, {} triangles", m.positions.len(), m.triangles.len());
     Ok(())

@@ -28,12 +28,7 @@ pub struct ExpressionArgs {
 
 /// Parses `NAME=WEIGHT`.
 pub fn parse_unit_arg(arg: &str) -> Result<(String, f64), String> {
-    let (name, weight) = arg.rsplit_once('=').ok_or_else(|| format!("expected NAME=WEIGHT, got {arg:?}"))?;
-    let weight: f64 = weight.parse().map_err(|e| format!("weight {weight:?} in {arg:?}: {e}"))?;
-    if name.is_empty() || !weight.is_finite() {
-        return Err(format!("expected NAME=WEIGHT with a finite weight, got {arg:?}"));
-    }
-    Ok((name.to_string(), weight))
+    crate::face::parse_weighted(arg, "NAME").map(|(name, weight)| (name.to_string(), weight))
 }
 
 /// The face's render positions with `Σ weight × unit` added.

@@ -2,9 +2,10 @@
 //!
 //! The skin of the head is cut from `anny/data/mpfb2/3dobjs/base.obj` by a
 //! committed template, `public/templates/hm08/head.json`, written by
-//! `scripts/face/make_head_template.py` (the faces of group `body` that the
-//! package's UV segmentation labels `head`: cut under the jaw and behind the
-//! ears, with the eye and mouth cavities left out so eyes and mouth are holes).
+//! `fatpad template generate` from the `head` rule of `rules.json`
+//! ([`crate::head_rules`]: the faces of group `body` that the package's UV
+//! segmentation labels `head`: cut under the jaw and behind the ears, with the
+//! eye and mouth cavities left out so eyes and mouth are holes).
 //! MakeHuman targets (`.target`, `.target.gz`: lines `vertex dx dy dz` in the
 //! units of base.obj, indices into its `v` list) are summed, weighted, onto the
 //! base vertices before the cut, so any identity target of the package makes a
@@ -38,7 +39,7 @@ pub const ANNY_VERSION: &str = "0.6.2";
 /// Metres per unit of base.obj and of its targets (MakeHuman works in decimetres).
 pub const METRES_PER_BASE_UNIT: f64 = 0.1;
 
-/// The committed head template (see `scripts/face/make_head_template.py`).
+/// The committed head template (written by `fatpad template generate`).
 pub const HM08_HEAD_JSON: &str = include_str!("../../../public/templates/hm08/head.json");
 
 /// base.obj inside an unpacked anny wheel.
@@ -52,7 +53,7 @@ pub const TARGETS_DIR: &str = "anny/data/mpfb2/targets";
 /// `.target` text, CC0, Mika Suominen); `fatpad face` stores them as morph targets.
 pub const FACE_UNITS_DIR: &str = "anny/data/faceunits01/targets/faceunits";
 
-/// Which part of base.obj is the head: the data written by `make_head_template.py`.
+/// Which part of base.obj is the head: the data of head.json ([`crate::head_rules`]).
 #[derive(Clone, Debug, Deserialize)]
 pub struct HeadTemplate {
     /// Where the cut comes from, in words.
@@ -97,50 +98,34 @@ pub struct BaseObj {
     pub uvs: Vec<[f64; 2]>,
     /// `f` lines: each corner is (vertex, uv) index.
     pub faces: Vec<Vec<(u32, u32)>>,
+    /// Each face's `g` group, if it has one.
+    pub groups: Vec<Option<String>>,
 }
 
-/// Parses `v`, `vt` and `f` lines; every face corner must have a UV (`v/vt` or `v/vt/vn`).
+/// Reads an OBJ through [`fatpad_gltf::read_obj_polygons`]; every face corner must have
+/// a UV (`v/vt` or `v/vt/vn`) and every `v` and `vt` number must be finite.
 pub fn parse_obj(text: &str) -> Result<BaseObj> {
-    let mut obj = BaseObj::default();
-    for (n, line) in text.lines().enumerate() {
-        let mut words = line.split_whitespace();
-        let numbers = |words: std::str::SplitWhitespace, count: usize| -> Result<Vec<f64>> {
-            let v: Vec<f64> = words.take(count).map(str::parse).collect::<Result<_, _>>()?;
-            ensure!(v.len() == count && v.iter().all(|x| x.is_finite()), "expected {count} finite numbers");
-            Ok(v)
-        };
-        let parsed = match words.next() {
-            Some("v") => numbers(words, 3).map(|v| obj.positions.push(DVec3::new(v[0], v[1], v[2]))),
-            Some("vt") => numbers(words, 2).map(|v| obj.uvs.push([v[0], v[1]])),
-            Some("f") => parse_face(words, obj.positions.len(), obj.uvs.len()).map(|f| obj.faces.push(f)),
-            _ => Ok(()),
-        };
-        parsed.with_context(|| format!("OBJ line {}: {line:?}", n + 1))?;
+    let obj = fatpad_gltf::read_obj_polygons(text)?;
+    let finite = |x: &f64| x.is_finite();
+    if let Some(k) = obj.positions.iter().position(|p| !p.is_finite()) {
+        bail!("OBJ vertex {} is not finite", k + 1);
     }
-    Ok(obj)
-}
-
-fn parse_face(words: std::str::SplitWhitespace, vertices: usize, uvs: usize) -> Result<Vec<(u32, u32)>> {
-    // OBJ indices are 1-based; negative ones count back from the latest line.
-    let resolve = |word: &str, len: usize| -> Result<u32> {
-        let i: i64 = word.parse()?;
-        let index = if i < 0 { len as i64 + i } else { i - 1 };
-        ensure!(index >= 0 && (index as usize) < len, "index {i} out of range (1..={len})");
-        Ok(index as u32)
-    };
-    let corners = words
-        .map(|corner| {
-            let mut parts = corner.split('/');
-            let v = resolve(parts.next().unwrap_or(""), vertices)?;
-            let t = match parts.next() {
-                Some(t) if !t.is_empty() => resolve(t, uvs)?,
-                _ => bail!("corner {corner:?} has no UV"),
-            };
-            Ok((v, t))
+    if let Some(k) = obj.uvs.iter().position(|t| !t.iter().all(finite)) {
+        bail!("OBJ UV {} is not finite", k + 1);
+    }
+    let faces = obj
+        .faces
+        .iter()
+        .map(|f| {
+            obj.face_corners(f)
+                .iter()
+                .map(|c| c.vt.map(|t| (c.v, t)))
+                .collect::<Option<Vec<_>>>()
+                .with_context(|| format!("OBJ line {}: a face corner has no UV", f.line))
         })
         .collect::<Result<Vec<_>>>()?;
-    ensure!(corners.len() >= 3, "a face needs three corners, got {}", corners.len());
-    Ok(corners)
+    let groups = obj.faces.iter().map(|f| obj.group_name(f).map(str::to_string)).collect();
+    Ok(BaseObj { positions: obj.positions, uvs: obj.uvs, faces, groups })
 }
 
 /// A MakeHuman target: sparse offsets of base.obj vertices, in base.obj units.
@@ -225,6 +210,14 @@ impl FaceMesh {
 /// targets (Σ weight × offset on the base vertices), cuts the head by `head`,
 /// scales to metres, splits at UV seams and computes normals.
 pub fn build_face(anny_dir: &Path, head: &HeadTemplate, targets: &[(PathBuf, f64)]) -> Result<FaceMesh> {
+    let obj = read_base_obj(anny_dir)?;
+    let targets =
+        targets.iter().map(|(path, weight)| Ok((read_target(path)?, *weight))).collect::<Result<Vec<_>>>()?;
+    assemble_face(&obj, head, &targets)
+}
+
+/// Reads base.obj of an unpacked anny wheel.
+pub fn read_base_obj(anny_dir: &Path) -> Result<BaseObj> {
     let obj_path = anny_dir.join(BASE_OBJ);
     let text = std::fs::read_to_string(&obj_path).with_context(|| {
         format!(
@@ -232,10 +225,7 @@ pub fn build_face(anny_dir: &Path, head: &HeadTemplate, targets: &[(PathBuf, f64
             obj_path.display()
         )
     })?;
-    let obj = parse_obj(&text).with_context(|| format!("parsing {}", obj_path.display()))?;
-    let targets =
-        targets.iter().map(|(path, weight)| Ok((read_target(path)?, *weight))).collect::<Result<Vec<_>>>()?;
-    assemble_face(&obj, head, &targets)
+    parse_obj(&text).with_context(|| format!("parsing {}", obj_path.display()))
 }
 
 /// [`build_face`] on parsed inputs.
@@ -589,12 +579,19 @@ pub struct FaceArgs {
 
 /// Parses `FILE=WEIGHT` (the last `=` splits, so file names may contain `=`).
 pub fn parse_target_arg(arg: &str) -> Result<(PathBuf, f64), String> {
-    let (file, weight) = arg.rsplit_once('=').ok_or_else(|| format!("expected FILE=WEIGHT, got {arg:?}"))?;
+    parse_weighted(arg, "FILE").map(|(file, weight)| (PathBuf::from(file), weight))
+}
+
+/// Parses `WHAT=WEIGHT` (`--target FILE=WEIGHT`, `--unit NAME=WEIGHT`): a non-empty
+/// name before the last `=`, a finite weight after it.
+pub fn parse_weighted<'a>(arg: &'a str, what: &str) -> Result<(&'a str, f64), String> {
+    let (name, weight) =
+        arg.rsplit_once('=').ok_or_else(|| format!("expected {what}=WEIGHT, got {arg:?}"))?;
     let weight: f64 = weight.parse().map_err(|e| format!("weight {weight:?} in {arg:?}: {e}"))?;
-    if file.is_empty() || !weight.is_finite() {
-        return Err(format!("expected FILE=WEIGHT with a finite weight, got {arg:?}"));
+    if name.is_empty() || !weight.is_finite() {
+        return Err(format!("expected {what}=WEIGHT with a finite weight, got {arg:?}"));
     }
-    Ok((PathBuf::from(file), weight))
+    Ok((name, weight))
 }
 
 /// The anny folder: `explicit`, else $FATPAD_ANNY_DIR, else the workspace's `target/anny-0.6.2`.

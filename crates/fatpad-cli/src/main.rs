@@ -29,6 +29,7 @@ mod bake;
 mod expression;
 mod face;
 mod fit;
+mod head_rules;
 mod library;
 mod output;
 mod report;

@@ -166,8 +166,8 @@ mod tests {
         }
         // vertices: against hm08.mirror when the anny package is unpacked (scripts/face/fetch-anny.sh)
         let dir = crate::face::default_anny_dir(None);
-        let path = dir.join("anny/data/mpfb2/mesh_metadata/hm08.mirror");
-        let Ok(text) = std::fs::read_to_string(&path) else {
+        let path = dir.join(crate::template_cmd::MIRROR_FILE);
+        if !path.is_file() {
             let msg = format!(
                 "SKIPPED: the template's vertex mirror check needs {} (scripts/face/fetch-anny.sh)",
                 path.display()
@@ -175,14 +175,9 @@ mod tests {
             assert!(std::env::var("CI").as_deref() != Ok("true"), "{msg}; CI=true forbids skipping");
             eprintln!("\n!!!!!!!! {msg} !!!!!!!!\n");
             return;
-        };
-        let mut mirror: Vec<u32> = (0..HM08_BASE_VERTICES).collect();
-        for line in text.lines() {
-            let mut it = line.split_whitespace();
-            if let (Some(a), Some(b)) = (it.next(), it.next()) {
-                mirror[a.parse::<usize>().expect("test data")] = b.parse().expect("test data");
-            }
         }
+        let mirror =
+            crate::template_cmd::read_mirror(&dir, HM08_BASE_VERTICES as usize).expect("hm08.mirror");
         t.check_mirror(&mirror).expect("mirror-symmetric");
     }
 

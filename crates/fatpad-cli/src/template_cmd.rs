@@ -1,7 +1,8 @@
 //! `fatpad template generate | check`: the HM08 fat pad template from its rules
-//! ([`crate::template_rules`], docs/template.md). `generate` writes `fatpads.json`;
-//! `check` regenerates it in memory and fails (exit 2, one line naming the first
-//! difference) unless the committed file is exactly what the rules make.
+//! ([`crate::template_rules`], [`crate::head_rules`], docs/template.md). `generate`
+//! writes `head.json` (the cut), `fatpads.json` (the pads) and `landmarks.json`; `check`
+//! regenerates them in memory and fails (exit 2, one line naming the first difference)
+//! unless each committed file is exactly what the rules make.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -9,10 +10,13 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Subcommand;
 
-use crate::face::{self, HeadTemplate, FACE_UNITS_DIR};
+use crate::face::{self, FACE_UNITS_DIR};
+use crate::head_rules::{
+    first_line_difference, generate_head, generate_landmarks, head_json_text, landmarks_json_text,
+};
 use crate::template_rules::{check_generated, first_difference, generate, to_json_text, Head, Rules};
 
-/// The folder of the HM08 template files (rules.json, head.json, fatpads.json).
+/// The folder of the HM08 template files (rules.json, head.json, fatpads.json, landmarks.json).
 pub const HM08_DIR: &str = "public/templates/hm08";
 
 /// hm08.mirror inside an unpacked anny wheel: `vertex twin side` per line.
@@ -20,9 +24,9 @@ pub const MIRROR_FILE: &str = "anny/data/mpfb2/mesh_metadata/hm08.mirror";
 
 #[derive(Subcommand)]
 pub enum TemplateCommand {
-    /// Writes fatpads.json from the anatomical rules (rules.json) with exact geodesics.
+    /// Writes head.json, fatpads.json and landmarks.json from the rules (rules.json), with exact geodesics.
     Generate {
-        /// The template folder: rules.json and head.json are read from it, fatpads.json is written to it.
+        /// The template folder: rules.json is read from it, head.json, fatpads.json and landmarks.json written to it.
         #[arg(short, long, value_name = "DIR", default_value = HM08_DIR)]
         output: PathBuf,
         /// The rules (default: DIR/rules.json).
@@ -32,9 +36,9 @@ pub enum TemplateCommand {
         #[arg(long, value_name = "DIR")]
         anny_dir: Option<PathBuf>,
     },
-    /// Regenerates fatpads.json in memory and compares it with the committed file.
+    /// Regenerates head.json, fatpads.json and landmarks.json in memory and compares them with the committed files.
     Check {
-        /// The template folder (rules.json, head.json, fatpads.json).
+        /// The template folder (rules.json, head.json, fatpads.json, landmarks.json).
         #[arg(long, value_name = "DIR", default_value = HM08_DIR)]
         dir: PathBuf,
         /// The unpacked anny wheel (default: $FATPAD_ANNY_DIR, else target/anny-0.6.2).
@@ -67,17 +71,27 @@ pub fn read_mirror(anny_dir: &Path, vertex_count: usize) -> Result<Vec<u32>> {
     Ok(mirror)
 }
 
-/// The generated template of a folder: (its text, the template, the check's summary).
-pub fn regenerate(
-    rules_path: &Path,
-    dir: &Path,
-    anny_dir: &Path,
-) -> Result<(String, crate::template::Template, String)> {
+/// The three generated files of a template folder, with the check's summary.
+pub struct Generated {
+    /// head.json's text.
+    pub head: String,
+    /// fatpads.json's text and the template it holds.
+    pub fatpads: (String, crate::template::Template),
+    /// landmarks.json's text.
+    pub landmarks: String,
+    /// What the checks of the generated template found, in words.
+    pub summary: String,
+}
+
+/// Generates head.json, fatpads.json and landmarks.json from `rules_path` and the anny wheel.
+pub fn regenerate(rules_path: &Path, anny_dir: &Path) -> Result<Generated> {
     let rules_text =
         std::fs::read_to_string(rules_path).with_context(|| format!("reading {}", rules_path.display()))?;
     let rules = Rules::from_json(&rules_text).with_context(|| format!("parsing {}", rules_path.display()))?;
-    let head_template = HeadTemplate::load(&dir.join("head.json"))?;
-    let rest = face::build_face(anny_dir, &head_template, &[])?;
+    let obj = face::read_base_obj(anny_dir)?;
+    let head_template = generate_head(&obj, anny_dir, &rules.head)
+        .with_context(|| format!("applying the head rule of {}", rules_path.display()))?;
+    let rest = face::assemble_face(&obj, &head_template, &[])?;
     let mirror = read_mirror(anny_dir, head_template.base_obj_vertices)?;
     let head =
         Head::new(&rest.welded, &rest.base_vertices, &rest.boundary_loops, &mirror, rules.chart_axis_cm)?;
@@ -96,7 +110,14 @@ pub fn regenerate(
         generate(&head, &rules, &magnitude).with_context(|| format!("applying {}", rules_path.display()))?;
     let summary = check_generated(&head, &rules, &made.template, &made.face)
         .with_context(|| format!("the template {} makes", rules_path.display()))?;
-    Ok((to_json_text(&made.template), made.template, summary))
+    let landmarks = generate_landmarks(&rest, &rules.landmarks)
+        .with_context(|| format!("applying the landmark rules of {}", rules_path.display()))?;
+    Ok(Generated {
+        head: head_json_text(&head_template, &rules.head),
+        fatpads: (to_json_text(&made.template), made.template),
+        landmarks: landmarks_json_text(&landmarks, &rules.landmarks),
+        summary,
+    })
 }
 
 pub fn run(cmd: &TemplateCommand) -> Result<()> {
@@ -105,29 +126,49 @@ pub fn run(cmd: &TemplateCommand) -> Result<()> {
         TemplateCommand::Generate { output, rules, anny_dir } => {
             let rules = rules.clone().unwrap_or_else(|| output.join("rules.json"));
             let anny = face::default_anny_dir(anny_dir.as_deref());
-            let (text, _, summary) = regenerate(&rules, output, &anny)?;
-            let path = output.join("fatpads.json");
-            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-            println!("wrote {}: {summary} ({:.1} s)", path.display(), start.elapsed().as_secs_f64());
+            let made = regenerate(&rules, &anny)?;
+            for (file, text) in [
+                ("head.json", &made.head),
+                ("fatpads.json", &made.fatpads.0),
+                ("landmarks.json", &made.landmarks),
+            ] {
+                let path = output.join(file);
+                std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+            }
+            println!(
+                "wrote head.json, fatpads.json, landmarks.json in {}: {} ({:.1} s)",
+                output.display(),
+                made.summary,
+                start.elapsed().as_secs_f64()
+            );
         }
         TemplateCommand::Check { dir, anny_dir } => {
             let anny = face::default_anny_dir(anny_dir.as_deref());
             let rules = dir.join("rules.json");
-            let (text, template, summary) = regenerate(&rules, dir, &anny)?;
-            let path = dir.join("fatpads.json");
-            let committed =
-                std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-            if let Some(diff) = first_difference(&committed, &template, &text) {
-                anyhow::bail!(
-                    "{} is not what {} generates: {diff} (run `fatpad template generate`)",
-                    path.display(),
-                    rules.display()
-                );
+            let made = regenerate(&rules, &anny)?;
+            let (text, template) = &made.fatpads;
+            let checks: [(&str, &dyn Fn(&str) -> Option<String>); 3] = [
+                ("head.json", &|c| first_line_difference(c, &made.head)),
+                ("fatpads.json", &|c| first_difference(c, template, text)),
+                ("landmarks.json", &|c| first_line_difference(c, &made.landmarks)),
+            ];
+            for (file, differ) in checks {
+                let path = dir.join(file);
+                let committed =
+                    std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+                if let Some(diff) = differ(&committed) {
+                    anyhow::bail!(
+                        "{} is not what {} generates: {diff} (run `fatpad template generate`)",
+                        path.display(),
+                        rules.display()
+                    );
+                }
             }
             println!(
-                "ok: {} is what {} generates: {summary} ({:.1} s)",
-                path.display(),
+                "ok: head.json, fatpads.json, landmarks.json in {} are what {} generates: {} ({:.1} s)",
+                dir.display(),
                 rules.display(),
+                made.summary,
                 start.elapsed().as_secs_f64()
             );
         }

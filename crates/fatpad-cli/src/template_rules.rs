@@ -20,6 +20,9 @@ use serde::Deserialize;
 
 use crate::template::{mirror_name, CageSide, HandleTemplate, PadTemplate, Side, Template};
 
+mod text;
+pub use text::{first_difference, to_json_text};
+
 /// `source` of a generated template.
 pub const GENERATED_SOURCE: &str =
     "fatpad template generate from public/templates/hm08/rules.json and anny 0.6.2 \
@@ -51,6 +54,10 @@ pub struct Rules {
     pub pad_size: [usize; 2],
     /// Left-half and midline pads, in priority order (the first polygon holding a vertex gets it).
     pub pads: Vec<PadRule>,
+    /// The head cut (head.json).
+    pub head: crate::head_rules::HeadRule,
+    /// The named landmarks (landmarks.json).
+    pub landmarks: crate::head_rules::LandmarkRules,
 }
 
 /// The closed nostril pit of HM08: its ceiling vertices (facing down) in a box of the chart.
@@ -710,140 +717,5 @@ pub fn check_generated(head: &Head, rules: &Rules, t: &Template, face: &Set) -> 
     ))
 }
 
-/// The template file's text: one line per pad field and per handle, so diffs stay readable.
-pub fn to_json_text(t: &Template) -> String {
-    let q = |s: &str| serde_json::to_string(s).unwrap_or_default();
-    let list = |v: &[u32]| format!("[{}]", v.iter().map(u32::to_string).collect::<Vec<_>>().join(", "));
-    let side = |s: Side| match s {
-        Side::L => "L",
-        Side::R => "R",
-        Side::M => "M",
-    };
-    let cage = |c: CageSide| match c {
-        CageSide::Upper => "upper",
-        CageSide::Lower => "lower",
-    };
-    let mut out = String::from("{\n");
-    out += &format!("  \"schema\": {},\n  \"topology\": {},\n", t.schema, q(&t.topology));
-    out += &format!("  \"source\": {},\n  \"indices\": {},\n  \"pads\": [\n", q(&t.source), q(&t.indices));
-    for (i, p) in t.pads.iter().enumerate() {
-        out += "    {\n";
-        out += &format!(
-            "      \"name\": {}, \"side\": \"{}\", \"cage\": \"{}\",\n",
-            q(&p.name),
-            side(p.side),
-            cage(p.cage)
-        );
-        out += &format!("      \"vertices\": {},\n", list(&p.vertices));
-        out += &format!("      \"movableBorder\": {},\n      \"handles\": [\n", list(&p.movable_border));
-        for (j, h) in p.handles.iter().enumerate() {
-            let comma = if j + 1 < p.handles.len() { "," } else { "" };
-            out += &format!(
-                "        {{\"name\": {}, \"vertex\": {}, \"twin\": {}}}{comma}\n",
-                q(&h.name),
-                h.vertex,
-                q(&h.twin)
-            );
-        }
-        out += "      ]\n";
-        out += if i + 1 < t.pads.len() { "    },\n" } else { "    }\n" };
-    }
-    out += "  ]\n}\n";
-    out
-}
-
-/// The first difference between a committed template and the generated one, in words
-/// (`None`: the same text).
-pub fn first_difference(committed: &str, generated: &Template, generated_text: &str) -> Option<String> {
-    if committed == generated_text {
-        return None;
-    }
-    if let Ok(c) = serde_json::from_str::<Template>(committed) {
-        for (i, g) in generated.pads.iter().enumerate() {
-            let Some(p) = c.pads.get(i) else {
-                return Some(format!(
-                    "pad {} is missing (the rules make {} pads)",
-                    g.name,
-                    generated.pads.len()
-                ));
-            };
-            if p.name != g.name {
-                return Some(format!("pad {} is {}, the rules make {} there", i + 1, p.name, g.name));
-            }
-            for (what, a, b) in [
-                ("vertices", &p.vertices, &g.vertices),
-                ("movable border", &p.movable_border, &g.movable_border),
-            ] {
-                if a != b {
-                    let (sa, sb): (Set, Set) = (a.iter().copied().collect(), b.iter().copied().collect());
-                    let extra = sa.difference(&sb).collect::<Vec<_>>();
-                    let missing = sb.difference(&sa).collect::<Vec<_>>();
-                    return Some(format!(
-                        "pad {} {what}: {} in the file, {} from the rules ({} only in the file, e.g. {:?}; {} only \
-                         from the rules, e.g. {:?})",
-                        g.name,
-                        a.len(),
-                        b.len(),
-                        extra.len(),
-                        extra.first(),
-                        missing.len(),
-                        missing.first()
-                    ));
-                }
-            }
-            if p.handles != g.handles || p.side != g.side || p.cage != g.cage {
-                return Some(format!("pad {}: side, cage or handles differ from the rules'", g.name));
-            }
-        }
-        if c.pads.len() > generated.pads.len() {
-            return Some(format!("pad {} is not made by the rules", c.pads[generated.pads.len()].name));
-        }
-    }
-    let line = committed.lines().zip(generated_text.lines()).position(|(a, b)| a != b);
-    Some(match line {
-        Some(l) => format!("line {} differs from the generated text", l + 1),
-        None => "the file's length differs from the generated text".into(),
-    })
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn even_odd_inside() {
-        let square = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]];
-        assert!(inside(&square, 1.0, 1.0));
-        assert!(!inside(&square, 3.0, 1.0));
-        assert!(!inside(&square, 1.0, -0.5));
-    }
-
-    #[test]
-    fn the_writer_reproduces_the_committed_file_and_names_a_difference() {
-        let committed = crate::template::HM08_FATPADS_JSON;
-        let t = Template::from_json(committed).expect("committed template");
-        assert_eq!(to_json_text(&t), committed, "one line per field and handle, byte for byte");
-        assert_eq!(first_difference(committed, &t, committed), None);
-        let mut moved = t.clone();
-        let v = moved.pads[3].vertices.pop().expect("a vertex");
-        let text = to_json_text(&moved);
-        let diff = first_difference(committed, &moved, &text).expect("a difference");
-        assert!(diff.contains(&format!("pad {} vertices", t.pads[3].name)), "{diff}");
-        assert!(diff.contains(&format!("1 only in the file, e.g. Some({v})")), "{diff}");
-    }
-
-    #[test]
-    fn rules_are_checked_when_read() {
-        let good = include_str!("../../../public/templates/hm08/rules.json");
-        let r = Rules::from_json(good).expect("committed rules");
-        assert_eq!(r.pads.len(), 17);
-        for (from, to, says) in [
-            ("\"side\": \"L\"", "\"side\": \"R\"", "write the left pad"),
-            ("\"schema\": 1", "\"schema\": 2", "schema 2"),
-            ("\"pad\": \"noseTip\"", "\"pad\": \"noseTop\"", "noseTop"),
-        ] {
-            let e = Rules::from_json(&good.replacen(from, to, 1)).expect_err(says);
-            assert!(e.to_string().contains(says), "{e}");
-        }
-    }
-}
+mod tests;

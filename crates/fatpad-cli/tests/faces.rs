@@ -67,27 +67,20 @@ fn pose_errors_are_one_line() {
     ok(&fatpad(&["bake", &face.display().to_string(), "-o", &rig.display().to_string()]));
     let bad = dir.join("bad.json");
     std::fs::write(&bad, r#"{"handles": {"noSuchHandle": [0, 0, 0]}}"#).expect("pose");
-    let o = fatpad(&[
-        "pose",
-        &rig.display().to_string(),
-        "--pose",
-        &bad.display().to_string(),
-        "-o",
-        "/tmp/x.obj",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("noSuchHandle"));
-    // A plain glTF without a rig.
-    let o = fatpad(&[
-        "pose",
-        &face.display().to_string(),
-        "--pose",
-        &bad.display().to_string(),
-        "-o",
-        "/tmp/x.obj",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("rig"), "{}", String::from_utf8_lossy(&o.stderr));
+    // The rig with an unknown handle, and a plain glTF without a rig.
+    for (input, says) in [(&rig, "noSuchHandle"), (&face, "rig")] {
+        let o = fatpad(&[
+            "pose",
+            &input.display().to_string(),
+            "--pose",
+            &bad.display().to_string(),
+            "-o",
+            "/tmp/x.obj",
+        ]);
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(says), "{err}");
+    }
 }
 
 #[test]

@@ -29,15 +29,7 @@ fn a_smile_is_fitted_in_both_modes_and_fat_pad_improves_on_the_rest_face() {
         // The far side of the face stays put: no right-brow handle moves for a left smile.
         assert!(!handles.keys().any(|k| k.starts_with("brow.R")), "{mode}: {v}");
         // The pose is what `fatpad pose` reads and gives the fitted face back.
-        let pose = dir.join(format!("{mode}.json"));
-        std::fs::write(&pose, v["pose"].to_string()).expect("pose");
-        let posed = dir.join(format!("{mode}-posed.glb"));
-        ok(&fatpad(&["pose", &rig, "--pose", &s(&pose), "--mode", mode, "-o", &s(&posed)]));
-        let h: serde_json::Value =
-            serde_json::from_str(ok(&fatpad(&["hausdorff", &s(&posed), &s(&fitted), "--json"])).trim())
-                .expect("JSON");
-        // Both written as f32 glTF: equal to f32 rounding of ~1 m coordinates.
-        assert!(h["max"].as_f64().expect("max") < 1e-6, "{h}");
+        pose_gives_back(&dir, &rig, mode, &v["pose"], &fitted);
     }
 }
 

@@ -265,22 +265,13 @@ fn a_template_with_left_and_right_swapped_is_refused() {
     // Swap the vertex sets (and handle vertices) of every L pad with its R mirror:
     // names, sides and twins stay consistent, only the geometry says it is wrong.
     let pads = t["pads"].as_array().expect("pads").clone();
-    let mirror = |n: &str| {
-        n.split('.')
-            .map(|p| match p {
-                "L" => "R",
-                "R" => "L",
-                o => o,
-            })
-            .collect::<Vec<_>>()
-            .join(".")
-    };
     for (i, pad) in pads.iter().enumerate() {
         let name = pad["name"].as_str().expect("name");
         if pad["side"] == "M" {
             continue;
         }
-        let twin = pads.iter().find(|p| p["name"] == mirror(name)).expect("mirror pad");
+        let twin =
+            pads.iter().find(|p| p["name"] == fatpad_rig::template::mirror_name(name)).expect("mirror pad");
         t["pads"][i]["vertices"] = twin["vertices"].clone();
         t["pads"][i]["movableBorder"] = twin["movableBorder"].clone();
         for (k, h) in pad["handles"].as_array().expect("handles").iter().enumerate() {

@@ -71,13 +71,7 @@ fn rig_real_head(name: &str, obj: &str, symmetry_limit_mm: f64) {
     let input = dir.join(format!("{name}.obj"));
     std::fs::write(&input, text).expect("write head");
     let output = dir.join("rig.glb");
-    let report: serde_json::Value = serde_json::from_str(
-        ok(&fatpad(&["rig", &input.display().to_string(), "-o", &output.display().to_string(), "--json"]))
-            .trim(),
-    )
-    .expect("JSON report");
-    assert_eq!(report["handles"].as_array().map(Vec::len), Some(55), "{name}: {report}");
-    assert_eq!(report["empty_pads"].as_array().map(Vec::len), Some(0), "{name}");
+    let report = rig_report(&input, &output, name);
     for p in report["pads"].as_array().expect("pads") {
         assert!(p["vertices"].as_u64().is_some_and(|n| n >= 12), "{name}: a tiny pad: {p}");
     }

@@ -30,13 +30,7 @@ fn hm08() -> (RiggedFace, Rig) {
 }
 
 fn write_glb(path: &Path, m: &TriMesh) {
-    let bytes = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh {
-        positions: m.positions.clone(),
-        triangles: m.triangles.clone(),
-        normals: Some(m.vertex_normals()),
-        ..Default::default()
-    })
-    .expect("glb");
+    let bytes = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh::with_normals(&m)).expect("glb");
     std::fs::write(path, bytes).expect("write");
 }
 
@@ -81,13 +75,7 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     write_glb(&input, &moved);
     let back = truth.inverse();
     let output = dir.join("rig.glb");
-    let report: serde_json::Value = serde_json::from_str(
-        ok(&fatpad(&["rig", &input.display().to_string(), "-o", &output.display().to_string(), "--json"]))
-            .trim(),
-    )
-    .expect("JSON report");
-    assert_eq!(report["handles"].as_array().map(Vec::len), Some(55), "{report}");
-    assert_eq!(report["empty_pads"].as_array().map(Vec::len), Some(0));
+    rig_report(&input, &output, "the moved head");
 
     let inspect = inspect_with_valid_cages(&output, name);
     let r = &inspect["rig"];

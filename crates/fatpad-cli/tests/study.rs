@@ -53,14 +53,7 @@ fn a_scripted_person_smiles_in_both_modes_and_the_pose_gives_the_face_back() {
             "{mode}: a left smile moves no right handle: {v}"
         );
         // The pose is what `fatpad pose` reads, and gives the study's face back.
-        let pose = dir.join(format!("{mode}.json"));
-        std::fs::write(&pose, v["pose"].to_string()).expect("pose");
-        let posed = dir.join(format!("{mode}-posed.glb"));
-        ok(&fatpad(&["pose", &rig, "--pose", &s(&pose), "--mode", mode, "-o", &s(&posed)]));
-        let h: serde_json::Value =
-            serde_json::from_str(ok(&fatpad(&["hausdorff", &s(&posed), &s(&face), "--json"])).trim())
-                .expect("JSON");
-        assert!(h["max"].as_f64().expect("max") < 1e-6, "{h}");
+        pose_gives_back(&dir, &rig, mode, &v["pose"], &face);
     }
     // Text: one line per drag, then the totals and the pose.
     let text = ok(&fatpad(&["study", &rig, "--target", &s(&target), "--drags", "3"]));

@@ -6,7 +6,7 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use fatpad_core::hausdorff::{closest_point_on_triangle, hausdorff, one_way_distances, TriangleBvh};
+use fatpad_core::hausdorff::{distance_exhaustive, hausdorff, one_way_distances, TriangleBvh};
 use fatpad_core::rng::SplitMix64;
 use fatpad_core::{shapes, DVec3, TriMesh};
 
@@ -41,17 +41,6 @@ fn rough_sphere(seed: u64, noise: f64) -> TriMesh {
         *p *= 1.0 + rng.range(-noise, noise);
     }
     mesh
-}
-
-fn brute_force(mesh: &TriMesh, p: DVec3) -> f64 {
-    mesh.triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|v| mesh.positions[v as usize]);
-            (p - closest_point_on_triangle(p, a, b, c)).length_squared()
-        })
-        .fold(f64::INFINITY, f64::min)
-        .sqrt()
 }
 
 fn ms(d: Duration) -> f64 {
@@ -90,7 +79,7 @@ fn bench_pair(name: &str, a: &TriMesh, b: &TriMesh) {
     let step = a.positions.len() / 200;
     let sample: Vec<usize> = (0..a.positions.len()).step_by(step).collect();
     let start = Instant::now();
-    let brute: Vec<f64> = sample.iter().map(|&v| brute_force(b, a.positions[v])).collect();
+    let brute: Vec<f64> = sample.iter().map(|&v| distance_exhaustive(b, a.positions[v])).collect();
     let brute_per_vertex = start.elapsed().as_secs_f64() / sample.len() as f64;
     let by_bvh = one_way_distances(a, &bvh_b);
     let worst = sample.iter().zip(&brute).map(|(&v, &d)| (by_bvh[v] - d).abs()).fold(0.0, f64::max);

@@ -400,14 +400,19 @@ mod tests {
         assert_eq!(map.weights[at_h], 1.0);
     }
 
+    /// The square pad [0,1]² on a 21 × 21 grid, all of it one pad: (n, mesh, pad, the centre handle).
+    fn square_pad() -> (usize, TriMesh, Vec<u32>, u32) {
+        let n = 21;
+        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
+        let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+        (n, mesh, pad, (10 * n + 10) as u32)
+    }
+
     #[test]
     fn square_pad_axis_rays_hit_the_border_exactly() {
         // Square pad [0,1]² on a grid of 0.05; handle at the centre; along the axes the
         // border crossing is at distance 0.5 exactly: w = (r − 0.5)²/0.25.
-        let n = 21;
-        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
-        let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
-        let h = (10 * n + 10) as u32;
+        let (n, mesh, pad, h) = square_pad();
         let map = attenuation(&mesh, &PadRegion { vertices: pad, ..Default::default() }, h, DVec3::Z)
             .expect("weights");
         for i in 11..20 {
@@ -426,10 +431,7 @@ mod tests {
     #[test]
     fn smooth_falloff_is_the_smooth_step_of_the_same_ratio() {
         // The square pad of the test above: along the axis r = d/0.5 exactly.
-        let n = 21;
-        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
-        let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
-        let h = (10 * n + 10) as u32;
+        let (n, mesh, pad, h) = square_pad();
         let region = PadRegion { vertices: pad, falloff: Falloff::Smooth, ..Default::default() };
         let map = attenuation(&mesh, &region, h, DVec3::Z).expect("weights");
         for i in 11..20 {

@@ -103,6 +103,19 @@ pub fn closest_point_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec
     best.unwrap_or_else(|| closest_point_on_edges(p, a, b, c))
 }
 
+/// The distance of `p` to `mesh` over every triangle, one by one: the oracle of
+/// [`TriangleBvh`] in its tests and benchmarks (linear in the triangle count).
+pub fn distance_exhaustive(mesh: &TriMesh, p: DVec3) -> f64 {
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| mesh.positions[v as usize]);
+            (p - closest_point_on_triangle(p, a, b, c)).length_squared()
+        })
+        .fold(f64::INFINITY, f64::min)
+        .sqrt()
+}
+
 /// The point of the three edges of `abc` closest to `p`: the whole answer for a
 /// triangle without a usable plane.
 fn closest_point_on_edges(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
@@ -456,16 +469,7 @@ mod tests {
         DVec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), rng.range(lo.z, hi.z))
     }
 
-    /// The closest point over every triangle, the oracle of the hierarchy.
-    fn brute_force(mesh: &TriMesh, p: DVec3) -> f64 {
-        mesh.triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|v| mesh.positions[v as usize]);
-                (p - closest_point_on_triangle(p, a, b, c)).length()
-            })
-            .fold(f64::INFINITY, f64::min)
-    }
+    use super::distance_exhaustive as brute_force;
 
     /// Minimum distance from `p` to the points `a + (i·ab + j·ac)/n`, `i + j ≤ n`: at
     /// least the true distance and at most the true distance + longest edge / n

@@ -426,6 +426,11 @@ impl HandleCoordinates {
 }
 
 impl Rig {
+    /// A pose that moves every handle, handle `k` (rig order) by `offset(k)`.
+    pub fn pose_of_all(&self, offset: impl Fn(usize) -> DVec3) -> Pose {
+        Pose { offsets: self.handles.iter().enumerate().map(|(k, h)| (h.name.clone(), offset(k))).collect() }
+    }
+
     /// Index of the handle with this name.
     pub fn handle_index(&self, name: &str) -> Option<usize> {
         self.handles.iter().position(|h| h.name == name)

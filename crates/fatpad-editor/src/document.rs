@@ -258,28 +258,22 @@ impl Document {
 
     /// Steps back one edit; returns whether there was one. A gesture in progress ends first.
     pub fn undo(&mut self) -> bool {
-        self.end_all_drags();
-        match self.history.undo(&self.pose) {
-            Some(before) => {
-                self.pose = before;
-                self.undos += 1;
-                true
-            }
-            None => false,
-        }
+        self.step_history(false)
     }
 
     /// Steps forward one undone edit; returns whether there was one.
     pub fn redo(&mut self) -> bool {
+        self.step_history(true)
+    }
+
+    /// Undo (`forward` false) or redo, counted in the session's figures.
+    fn step_history(&mut self, forward: bool) -> bool {
         self.end_all_drags();
-        match self.history.redo(&self.pose) {
-            Some(after) => {
-                self.pose = after;
-                self.redos += 1;
-                true
-            }
-            None => false,
-        }
+        let step = if forward { self.history.redo(&self.pose) } else { self.history.undo(&self.pose) };
+        let Some(pose) = step else { return false };
+        self.pose = pose;
+        *(if forward { &mut self.redos } else { &mut self.undos }) += 1;
+        true
     }
 
     /// Back to the rest pose, as one undoable edit. Returns whether anything changed.

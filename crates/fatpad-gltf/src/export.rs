@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use fatpad_core::DVec3;
+use fatpad_core::{DVec3, TriMesh};
 use serde_json::{json, Value};
 
 use crate::glb;
@@ -75,6 +75,18 @@ pub struct GlbMesh {
     /// primitive `targets` (`POSITION` with min/max), `mesh.weights` all zero and
     /// the names in `mesh.extras.targetNames` (the Blender / three.js convention).
     pub targets: Vec<(String, Vec<DVec3>)>,
+}
+
+impl GlbMesh {
+    /// A triangle mesh with its area-weighted vertex normals, nothing else.
+    pub fn with_normals(mesh: &TriMesh) -> Self {
+        Self {
+            positions: mesh.positions.clone(),
+            triangles: mesh.triangles.clone(),
+            normals: Some(mesh.vertex_normals()),
+            ..Default::default()
+        }
+    }
 }
 
 /// OBJ text: `v` lines with full f64 precision (Rust's shortest round-trip

@@ -284,28 +284,20 @@ impl<'a> GltfAsset<'a> {
                 .attribute(pi, prim, Semantic::Positions, "POSITION", Type::Vec3)?
                 .ok_or(E::MissingAttribute { primitive: pi, attribute: "POSITION" })?;
             let n = pos.len() / 3;
+            // An optional attribute has one element of `width` floats per vertex.
+            let same_count = |v: &Option<Vec<f64>>, attribute: &'static str, width: usize| match v {
+                Some(v) if v.len() / width != n => Err(E::AttributeCountMismatch {
+                    primitive: pi,
+                    attribute,
+                    count: v.len() / width,
+                    expected: n,
+                }),
+                _ => Ok(()),
+            };
             let nor = self.attribute(pi, prim, Semantic::Normals, "NORMAL", Type::Vec3)?;
-            if let Some(v) = &nor {
-                if v.len() / 3 != n {
-                    return Err(E::AttributeCountMismatch {
-                        primitive: pi,
-                        attribute: "NORMAL",
-                        count: v.len() / 3,
-                        expected: n,
-                    });
-                }
-            }
+            same_count(&nor, "NORMAL", 3)?;
             let uv = self.attribute(pi, prim, Semantic::TexCoords(0), "TEXCOORD_0", Type::Vec2)?;
-            if let Some(v) = &uv {
-                if v.len() / 2 != n {
-                    return Err(E::AttributeCountMismatch {
-                        primitive: pi,
-                        attribute: "TEXCOORD_0",
-                        count: v.len() / 2,
-                        expected: n,
-                    });
-                }
-            }
+            same_count(&uv, "TEXCOORD_0", 2)?;
             let offset = positions.len();
             let too_large = || E::TooLarge { what: format!("primitive {pi}: more than 2^32 vertices") };
             let n32 = u32::try_from(n).map_err(|_| too_large())?;

@@ -127,7 +127,7 @@ pub use import::{no_external, read_gltf, External, GltfAsset, MeshSelector};
 pub use library::{
     write_library_glb, LibraryError, LibraryGlb, NamedPose, PoseLibrary, RigMatch, LIBRARY_VERSION,
 };
-pub use obj::read_obj;
+pub use obj::{read_obj, read_obj_polygons, ObjCorner, ObjFace, ObjPolygons};
 #[cfg(not(target_arch = "wasm32"))]
 pub use policy::FileResolver;
 pub use policy::ResourceError;

@@ -2,6 +2,7 @@
 
 use std::borrow::Cow;
 use std::collections::HashMap;
+use std::ops::Range;
 
 use fatpad_core::DVec3;
 
@@ -76,15 +77,72 @@ fn resolve(line: usize, kind: &'static str, text: &str, count: usize) -> Result<
     }
 }
 
-/// Reads an OBJ file's polygonal geometry. `v` order is the file vertex order.
-pub fn read_obj(text: &str) -> Result<ImportedMesh, ImportError> {
+/// One face corner of an OBJ file: 0-based `v`, `vt` and `vn` indices, range-checked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ObjCorner {
+    /// Index into [`ObjPolygons::positions`].
+    pub v: u32,
+    /// Index into [`ObjPolygons::uvs`], if the corner names one.
+    pub vt: Option<u32>,
+    /// Index into [`ObjPolygons::normals`], if the corner names one.
+    pub vn: Option<u32>,
+}
+
+/// One `f` (or `fo`) statement: its line and its corners, a range of [`ObjPolygons::corners`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ObjFace {
+    /// 1-based line number of the statement.
+    pub line: usize,
+    /// Its corners (at least three), as a range of [`ObjPolygons::corners`].
+    pub corners: Range<usize>,
+    /// The `g` / `o` statement in force ([`ObjPolygons::groups`] index), if any.
+    pub group: Option<usize>,
+}
+
+/// An OBJ file at corner level, as written: `v`, `vt`, `vn` lists, every polygon
+/// with its per-corner indices, the `g` / `o` statements. [`read_obj`] triangulates
+/// it; tools that need the file's own corners (the default face's UV seams) read
+/// this directly.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ObjPolygons {
+    /// `v` lines, in file order and units.
+    pub positions: Vec<DVec3>,
+    /// `vt` lines (u, v) as written (v up).
+    pub uvs: Vec<[f64; 2]>,
+    /// `vn` lines as written (not normalised).
+    pub normals: Vec<DVec3>,
+    /// Every face's corners, face after face.
+    pub corners: Vec<ObjCorner>,
+    /// `f` / `fo` statements in file order.
+    pub faces: Vec<ObjFace>,
+    /// `g` / `o` statements in file order: the name (`default` when empty) and the
+    /// index of the first face after it.
+    pub groups: Vec<(String, usize)>,
+    /// The first non-empty `o` name.
+    pub name: Option<String>,
+}
+
+impl ObjPolygons {
+    /// The corners of face `f`.
+    pub fn face_corners(&self, face: &ObjFace) -> &[ObjCorner] {
+        self.corners.get(face.corners.clone()).unwrap_or(&[])
+    }
+
+    /// The name of face `f`'s group, if it has one.
+    pub fn group_name(&self, face: &ObjFace) -> Option<&str> {
+        face.group.and_then(|g| self.groups.get(g)).map(|(name, _)| name.as_str())
+    }
+}
+
+/// Reads an OBJ file's polygons at corner level (the syntax of [`read_obj`]; every
+/// index resolved and range-checked, nothing triangulated or welded).
+pub fn read_obj_polygons(text: &str) -> Result<ObjPolygons, ImportError> {
     let mut positions: Vec<DVec3> = Vec::new();
     let mut uvs: Vec<[f64; 2]> = Vec::new();
     let mut normals: Vec<DVec3> = Vec::new();
     let mut corners: Vec<Corner> = Vec::new();
     let mut polygons: Vec<Polygon> = Vec::new();
-    let mut group_starts: Vec<(String, usize)> = Vec::new();
-    let mut triangle_count = 0usize;
+    let mut groups: Vec<(String, usize)> = Vec::new();
     let mut name = None;
 
     let trim_cr = |s: &'_ str| -> String { s.strip_suffix('\r').unwrap_or(s).to_string() };
@@ -144,14 +202,13 @@ pub fn read_obj(text: &str) -> Result<ImportedMesh, ImportError> {
                     return Err(syntax(line, format!("a face needs at least 3 corners, found {len}")));
                 }
                 polygons.push(Polygon { line, start, len });
-                triangle_count += len - 2;
             }
             "g" | "o" => {
                 let group = tokens.collect::<Vec<_>>().join(" ");
                 if keyword == "o" && name.is_none() && !group.is_empty() {
                     name = Some(group.clone());
                 }
-                group_starts.push((if group.is_empty() { "default".into() } else { group }, triangle_count));
+                groups.push((if group.is_empty() { "default".into() } else { group }, polygons.len()));
             }
             k if FREE_FORM.contains(&k) => {
                 return Err(syntax(line, format!("free-form geometry (`{k}`) is not supported")));
@@ -162,29 +219,51 @@ pub fn read_obj(text: &str) -> Result<ImportedMesh, ImportError> {
     }
 
     // Range checks (positive indices may point forward, so they wait until the end).
+    let too_large = || ImportError::TooLarge { what: "more than 2^32 OBJ vertices".into() };
+    if [positions.len(), uvs.len(), normals.len()].iter().any(|&n| n > u32::MAX as usize) {
+        return Err(too_large());
+    }
     let check = |line: usize, kind: &'static str, index: i64, count: usize| {
         if index < 0 || index as u64 >= count as u64 {
             Err(ImportError::ObjIndexOutOfRange { line, kind, index: index + 1, count })
         } else {
-            Ok(())
+            Ok(index as u32)
         }
     };
-    let too_large = || ImportError::TooLarge { what: "more than 2^32 OBJ vertices".into() };
-    if positions.len() > u32::MAX as usize {
-        return Err(too_large());
+    let mut checked = Vec::with_capacity(corners.len());
+    let mut faces = Vec::with_capacity(polygons.len());
+    let (mut group, mut next_group) = (None, 0);
+    for (f, p) in polygons.iter().enumerate() {
+        while groups.get(next_group).is_some_and(|&(_, first)| first <= f) {
+            group = Some(next_group);
+            next_group += 1;
+        }
+        for c in corners.get(p.start..p.start + p.len).unwrap_or(&[]) {
+            checked.push(ObjCorner {
+                v: check(p.line, "v", c.v, positions.len())?,
+                vt: c.vt.map(|t| check(p.line, "vt", t, uvs.len())).transpose()?,
+                vn: c.vn.map(|t| check(p.line, "vn", t, normals.len())).transpose()?,
+            });
+        }
+        faces.push(ObjFace { line: p.line, corners: p.start..p.start + p.len, group });
     }
+    Ok(ObjPolygons { positions, uvs, normals, corners: checked, faces, groups, name })
+}
+
+/// Reads an OBJ file's polygonal geometry. `v` order is the file vertex order.
+pub fn read_obj(text: &str) -> Result<ImportedMesh, ImportError> {
+    let ObjPolygons { positions, uvs, normals, corners, faces, groups: statements, name } =
+        read_obj_polygons(text)?;
+    let too_large = || ImportError::TooLarge { what: "more than 2^32 OBJ vertices".into() };
     let mut missing_vt = None;
     let mut missing_vn = None;
-    for p in &polygons {
-        for c in corners.get(p.start..p.start + p.len).unwrap_or(&[]) {
-            check(p.line, "v", c.v, positions.len())?;
-            match c.vt {
-                Some(t) => check(p.line, "vt", t, uvs.len())?,
-                None => missing_vt = missing_vt.or(Some(p.line)),
+    for f in &faces {
+        for c in corners.get(f.corners.clone()).unwrap_or(&[]) {
+            if c.vt.is_none() {
+                missing_vt = missing_vt.or(Some(f.line));
             }
-            match c.vn {
-                Some(t) => check(p.line, "vn", t, normals.len())?,
-                None => missing_vn = missing_vn.or(Some(p.line)),
+            if c.vn.is_none() {
+                missing_vn = missing_vn.or(Some(f.line));
             }
         }
     }
@@ -206,42 +285,46 @@ pub fn read_obj(text: &str) -> Result<ImportedMesh, ImportError> {
 
     // Fan triangulation from the first corner; render vertices are distinct
     // (v, vt, vn) triples when UVs or normals are kept.
+    let triangle_count = faces.iter().map(|f| f.corners.len() - 2).sum();
     let mut triangles = Vec::with_capacity(triangle_count);
     let mut render_triangles = Vec::with_capacity(triangle_count);
-    let mut render_index: HashMap<(i64, i64, i64), u32> = HashMap::new();
+    let mut render_index: HashMap<(u32, Option<u32>, Option<u32>), u32> = HashMap::new();
     let mut file_vertex = Vec::new();
     let mut render_uvs = Vec::new();
     let mut render_normals = Vec::new();
     let per_corner = keep_vt || keep_vn;
-    let mut render_of = |c: &Corner| -> Result<u32, ImportError> {
+    let mut render_of = |c: &ObjCorner| -> Result<u32, ImportError> {
         if !per_corner {
-            return Ok(c.v as u32);
+            return Ok(c.v);
         }
-        let key =
-            (c.v, if keep_vt { c.vt.unwrap_or(0) } else { -1 }, if keep_vn { c.vn.unwrap_or(0) } else { -1 });
+        let key = (c.v, c.vt.filter(|_| keep_vt), c.vn.filter(|_| keep_vn));
         if let Some(&r) = render_index.get(&key) {
             return Ok(r);
         }
         let r = u32::try_from(file_vertex.len()).map_err(|_| too_large())?;
-        file_vertex.push(c.v as u32);
-        if keep_vt {
-            render_uvs.push(uvs.get(key.1 as usize).copied().unwrap_or_default());
+        file_vertex.push(c.v);
+        if let Some(t) = key.1 {
+            render_uvs.push(uvs.get(t as usize).copied().unwrap_or_default());
         }
-        if keep_vn {
-            render_normals.push(normals.get(key.2 as usize).copied().unwrap_or_default());
+        if let Some(t) = key.2 {
+            render_normals.push(normals.get(t as usize).copied().unwrap_or_default());
         }
         render_index.insert(key, r);
         Ok(r)
     };
-    for p in &polygons {
-        let cs = corners.get(p.start..p.start + p.len).unwrap_or(&[]);
+    // The first triangle of each face, for the groups' ranges.
+    let mut first_triangle = Vec::with_capacity(faces.len() + 1);
+    for f in &faces {
+        first_triangle.push(triangles.len());
+        let cs = corners.get(f.corners.clone()).unwrap_or(&[]);
         let Some(first) = cs.first() else { continue };
         for pair in cs[1..].windows(2) {
             let tri = [first, &pair[0], &pair[1]];
-            triangles.push(tri.map(|c| c.v as u32));
+            triangles.push(tri.map(|c| c.v));
             render_triangles.push([render_of(tri[0])?, render_of(tri[1])?, render_of(tri[2])?]);
         }
     }
+    first_triangle.push(triangles.len());
     let render = if per_corner {
         RenderVertices {
             file_vertex,
@@ -259,10 +342,12 @@ pub fn read_obj(text: &str) -> Result<ImportedMesh, ImportError> {
     };
 
     let mut groups = Vec::new();
-    for (k, (group, start)) in group_starts.iter().enumerate() {
-        let end = group_starts.get(k + 1).map_or(triangles.len(), |(_, s)| *s);
-        if end > *start {
-            groups.push(Group { name: group.clone(), triangles: *start..end });
+    let triangle_at = |face: usize| first_triangle.get(face).copied().unwrap_or(triangles.len());
+    for (k, (group, first_face)) in statements.iter().enumerate() {
+        let start = triangle_at(*first_face);
+        let end = statements.get(k + 1).map_or(triangles.len(), |(_, f)| triangle_at(*f));
+        if end > start {
+            groups.push(Group { name: group.clone(), triangles: start..end });
         }
     }
 

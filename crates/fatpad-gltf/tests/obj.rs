@@ -1,7 +1,9 @@
 //! OBJ import: statement forms, triangulation, groups, and errors with line numbers.
 
 use fatpad_core::DVec3;
-use fatpad_gltf::{read_obj, write_obj, ImportError, ImportWarning, MeshFormat};
+use fatpad_gltf::{
+    read_obj, read_obj_polygons, write_obj, ImportError, ImportWarning, MeshFormat, ObjCorner,
+};
 
 fn err(text: &str) -> ImportError {
     match read_obj(text) {
@@ -178,4 +180,40 @@ fn load_mesh_reads_obj_files() {
     std::fs::write(&other, "v 0 0 0\n").expect("write");
     assert!(matches!(fatpad_gltf::load_mesh(&other), Err(ImportError::UnknownFormat { .. })));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn polygons_keep_the_files_corners_groups_and_forward_references() {
+    // A quad and a triangle in two groups; the triangle's `vt` refers forward, its `vn` back.
+    let text = "o head\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\ng skin\nf 1/1 2/1 3/1 4/1\n\
+                g lips\nf 1/2/-1 3/2/1 4/2/1\nvt 1 1\n";
+    let obj = read_obj_polygons(text).expect("valid");
+    assert_eq!((obj.positions.len(), obj.uvs.len(), obj.normals.len()), (4, 2, 1));
+    assert_eq!(obj.name.as_deref(), Some("head"));
+    assert_eq!(obj.faces.len(), 2);
+    let [quad, tri] = [&obj.faces[0], &obj.faces[1]];
+    assert_eq!((quad.line, tri.line), (9, 11));
+    assert_eq!(obj.face_corners(quad).len(), 4);
+    assert_eq!(
+        obj.face_corners(tri),
+        &[
+            ObjCorner { v: 0, vt: Some(1), vn: Some(0) },
+            ObjCorner { v: 2, vt: Some(1), vn: Some(0) },
+            ObjCorner { v: 3, vt: Some(1), vn: Some(0) },
+        ]
+    );
+    assert_eq!((obj.group_name(quad), obj.group_name(tri)), (Some("skin"), Some("lips")));
+    // read_obj triangulates the same corners: the quad fans into two triangles.
+    let mesh = read_obj(text).expect("valid");
+    assert_eq!(mesh.file_triangles, vec![[0, 1, 2], [0, 2, 3], [0, 2, 3]]);
+    assert_eq!(
+        mesh.groups.iter().map(|g| (g.name.as_str(), g.triangles.clone())).collect::<Vec<_>>(),
+        vec![("skin", 0..2), ("lips", 2..3)],
+        "the `o` statement's group has no triangle"
+    );
+    // An index past the end is refused with its line, once the whole file is read.
+    assert!(matches!(
+        read_obj_polygons("v 0 0 0\nv 1 0 0\nf 1 2 3\n"),
+        Err(ImportError::ObjIndexOutOfRange { line: 3, kind: "v", index: 3, count: 2 })
+    ));
 }

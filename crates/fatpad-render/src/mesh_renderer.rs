@@ -150,6 +150,34 @@ struct GpuMesh {
     ghost: Option<GpuGhost>,
 }
 
+/// Every position finite.
+fn check_finite(positions: &[[f32; 3]]) -> Result<(), RenderError> {
+    match positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        Some(vertex) => Err(RenderError::NonFinitePosition { vertex }),
+        None => Ok(()),
+    }
+}
+
+/// What an upload of points and indices needs: finite points, every index naming one
+/// (else `out_of_range(index, vertex count)`), each buffer within the device's limit.
+fn check_upload(
+    device: &wgpu::Device,
+    positions: &[[f32; 3]],
+    indices: &[u32],
+    out_of_range: impl Fn(u32, usize) -> RenderError,
+) -> Result<(), RenderError> {
+    check_finite(positions)?;
+    if let Some(&index) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+        return Err(out_of_range(index, positions.len()));
+    }
+    let limit = device.limits().max_buffer_size;
+    let bytes = (std::mem::size_of_val(positions) as u64).max(std::mem::size_of_val(indices) as u64);
+    if bytes > limit {
+        return Err(RenderError::TooLarge { bytes, limit });
+    }
+    Ok(())
+}
+
 /// Points of a mesh (borrowed from flat floats) and their smooth normals.
 type PointsAndNormals<'a> = (&'a [[f32; 3]], Vec<[f32; 3]>);
 
@@ -330,17 +358,9 @@ impl MeshRenderer {
         if positions.is_empty() || triangles.is_empty() {
             return Err(RenderError::EmptyMesh);
         }
-        if let Some(vertex) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-            return Err(RenderError::NonFinitePosition { vertex });
-        }
-        if let Some(&index) = triangles.iter().flatten().find(|&&i| i as usize >= positions.len()) {
-            return Err(RenderError::IndexOutOfRange { index, vertex_count: positions.len() });
-        }
-        let limit = device.limits().max_buffer_size;
-        let bytes = (std::mem::size_of_val(positions) as u64).max(std::mem::size_of_val(triangles) as u64);
-        if bytes > limit {
-            return Err(RenderError::TooLarge { bytes, limit });
-        }
+        check_upload(device, positions, triangles.as_flattened(), |index, vertex_count| {
+            RenderError::IndexOutOfRange { index, vertex_count }
+        })?;
         let normal_solver = SmoothNormals::new(positions, triangles);
         let normals = normal_solver.compute(positions);
         let vertex_buffer = |label, data: &[[f32; 3]]| {
@@ -487,17 +507,9 @@ impl MeshRenderer {
         positions: &[[f32; 3]],
         edges: &[[u32; 2]],
     ) -> Result<(), RenderError> {
-        if let Some(vertex) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-            return Err(RenderError::NonFinitePosition { vertex });
-        }
-        if let Some(&index) = edges.iter().flatten().find(|&&i| i as usize >= positions.len()) {
-            return Err(RenderError::EdgeIndexOutOfRange { index, vertex_count: positions.len() });
-        }
-        let limit = device.limits().max_buffer_size;
-        let bytes = (std::mem::size_of_val(positions) as u64).max(std::mem::size_of_val(edges) as u64);
-        if bytes > limit {
-            return Err(RenderError::TooLarge { bytes, limit });
-        }
+        check_upload(device, positions, edges.as_flattened(), |index, vertex_count| {
+            RenderError::EdgeIndexOutOfRange { index, vertex_count }
+        })?;
         if positions.is_empty() {
             self.lines = None;
             return Ok(());
@@ -539,9 +551,7 @@ impl MeshRenderer {
         if positions.len() != expected {
             return Err(RenderError::LinePositionCountMismatch { expected, actual: positions.len() });
         }
-        if let Some(vertex) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-            return Err(RenderError::NonFinitePosition { vertex });
-        }
+        check_finite(positions)?;
         if let Some(lines) = &self.lines {
             queue.write_buffer(&lines.positions, 0, bytemuck::cast_slice(positions));
         }

@@ -233,20 +233,13 @@ impl Template {
                 .get(twin_name.as_str())
                 .or_invalid(|| format!("pad {}: no mirror pad {twin_name}", pad.name))?;
             ensure!(twin.cage == pad.cage, "pad {}: its mirror {} is in the other cage", pad.name, twin.name);
-            let own: BTreeSet<u32> = twin.vertices.iter().copied().collect();
-            ensure!(
-                mirrored(&pad.vertices)? == own,
-                "pad {}: vertices are not the mirror of {}",
-                pad.name,
-                twin.name
-            );
-            let own: BTreeSet<u32> = twin.movable_border.iter().copied().collect();
-            ensure!(
-                mirrored(&pad.movable_border)? == own,
-                "pad {}: movable border is not the mirror of {}",
-                pad.name,
-                twin.name
-            );
+            for (what, mine, its) in [
+                ("vertices are", &pad.vertices, &twin.vertices),
+                ("movable border is", &pad.movable_border, &twin.movable_border),
+            ] {
+                let own: BTreeSet<u32> = its.iter().copied().collect();
+                ensure!(mirrored(mine)? == own, "pad {}: {what} not the mirror of {}", pad.name, twin.name);
+            }
             for h in &pad.handles {
                 let tv =
                     *handles.get(h.twin.as_str()).or_invalid(|| format!("handle {}: no twin", h.name))?;

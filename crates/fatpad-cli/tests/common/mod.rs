@@ -81,3 +81,28 @@ pub fn inspect_with_valid_cages(rig: &Path, name: &str) -> serde_json::Value {
     }
     inspect
 }
+
+/// `fatpad pose RIG --pose POSE --mode MODE` of a pose a command printed (`pose` of its
+/// JSON) gives `expected` back: both written as f32 glTF, so equal to f32 rounding of
+/// ~1 m coordinates.
+pub fn pose_gives_back(dir: &Path, rig: &str, mode: &str, pose: &serde_json::Value, expected: &Path) {
+    let file = dir.join(format!("{mode}.json"));
+    std::fs::write(&file, pose.to_string()).expect("pose");
+    let posed = dir.join(format!("{mode}-posed.glb"));
+    ok(&fatpad(&["pose", rig, "--pose", &s(&file), "--mode", mode, "-o", &s(&posed)]));
+    let h: serde_json::Value =
+        serde_json::from_str(ok(&fatpad(&["hausdorff", &s(&posed), &s(expected), "--json"])).trim())
+            .expect("JSON");
+    assert!(h["max"].as_f64().expect("max") < 1e-6, "{mode}: {h}");
+}
+
+/// `fatpad rig INPUT -o OUTPUT --json`'s report, after checking what every rigged head
+/// must have: all 55 handles, no empty pad.
+pub fn rig_report(input: &Path, output: &Path, name: &str) -> serde_json::Value {
+    let report: serde_json::Value =
+        serde_json::from_str(ok(&fatpad(&["rig", &s(input), "-o", &s(output), "--json"])).trim())
+            .expect("JSON report");
+    assert_eq!(report["handles"].as_array().map(Vec::len), Some(55), "{name}: {report}");
+    assert_eq!(report["empty_pads"].as_array().map(Vec::len), Some(0), "{name}: {report}");
+    report
+}

@@ -183,16 +183,20 @@ pub(crate) fn fit(
         x.iter().zip(xf).map(|(p, m)| p.x * m[0] + p.y * m[1] + p.z * m[2] + m[3]).collect()
     };
     let mut u = apply(&xf);
-    let mut flip: Option<bool> = None;
     let limit = params.reject_distance_m / radius;
     let mut solves = 0;
-    let mut weight = vec![0.0; n];
-    let mut corr = vec![DVec3::ZERO; n];
-    // Each vertex's last closest target triangle: the next query starts there.
-    let mut hints: Vec<Option<u32>> = vec![None; n];
+    let mut matches = Matches {
+        target: &target,
+        free,
+        limits: (limit, cos_limit),
+        flip: None,
+        hints: vec![None; n],
+        weight: vec![0.0; n],
+        corr: vec![DVec3::ZERO; n],
+        deformed: TriMesh::new(u.clone(), template.triangles.clone()),
+    };
     let mut values = vec![0.0; pattern.row_idx.len()];
     let levels = params.stiffness.len();
-    let mut deformed = TriMesh::new(u.clone(), template.triangles.clone());
     for (level, &alpha) in params.stiffness.iter().enumerate() {
         let t = if levels > 1 { level as f64 / (levels - 1) as f64 } else { 1.0 };
         let beta = params.landmark_weight * (params.landmark_weight_final / params.landmark_weight).powf(t);
@@ -202,19 +206,7 @@ pub(crate) fn fit(
             // Progress once per ICP step (a level takes seconds on a 20k-vertex head in wasm).
             let within = iteration as f64 / params.iterations_per_level.max(1) as f64;
             progress(RegisterStage::NonRigid, (level as f64 + within) / levels as f64);
-            deformed.positions.clone_from(&u);
-            let normals = deformed.vertex_normals();
-            let matched = correspondences(
-                &target,
-                &u,
-                &normals,
-                free,
-                (limit, cos_limit),
-                &mut flip,
-                &mut hints,
-                &mut weight,
-                &mut corr,
-            );
+            let matched = matches.update(&u);
             if matched < 3 && landmarks.len() < 3 {
                 return Err(RegisterError::FitFailed(format!(
                     "only {matched} of {non_free} template vertices found the target surface"
@@ -225,8 +217,8 @@ pub(crate) fn fit(
             let mut rhs = Mat::<f64>::zeros(4 * n, 3);
             for i in 0..n {
                 let xt = [x[i].x, x[i].y, x[i].z, 1.0];
-                let mut data = weight[i];
-                let mut target_point = data * corr[i];
+                let mut data = matches.weight[i];
+                let mut target_point = data * matches.corr[i];
                 if let Some(l) = landmark_at[i] {
                     let b2 = beta * beta;
                     data += b2;
@@ -274,19 +266,8 @@ pub(crate) fn fit(
         progress(RegisterStage::NonRigid, (level + 1) as f64 / levels as f64);
     }
     // Final correspondences and residual.
-    deformed.positions.clone_from(&u);
-    let normals = deformed.vertex_normals();
-    let matched = correspondences(
-        &target,
-        &u,
-        &normals,
-        free,
-        (limit, cos_limit),
-        &mut flip,
-        &mut hints,
-        &mut weight,
-        &mut corr,
-    );
+    let matched = matches.update(&u);
+    let Matches { hints, weight, corr, .. } = matches;
     let mut sum2 = 0.0;
     let mut max = 0.0f64;
     for i in (0..n).filter(|&i| !free[i]) {
@@ -306,63 +287,73 @@ pub(crate) fn fit(
     Ok(Fit { positions, residual_rms, residual_max: radius * max, matched, non_free, solves })
 }
 
-/// Closest-point correspondences of the non-free deformed vertices `u`, with
-/// rejection (`(distance limit, cosine limit)`); fills `weight` (1 kept, 0 rejected)
-/// and `corr`; returns the count kept. The first call decides whether the target's
-/// triangles face the other way overall (`flip`). `hints`: each vertex's last closest
-/// triangle, where its query starts (updated).
-#[allow(clippy::too_many_arguments)]
-fn correspondences(
-    target: &Target,
-    u: &[DVec3],
-    normals: &[DVec3],
-    free: &[bool],
-    (limit, cos_limit): (f64, f64),
-    flip: &mut Option<bool>,
-    hints: &mut [Option<u32>],
-    weight: &mut [f64],
-    corr: &mut [DVec3],
-) -> usize {
-    let hits: Vec<Option<(DVec3, f64)>> = u
-        .iter()
-        .enumerate()
-        .map(|(i, &p)| {
-            if free[i] {
-                return None;
-            }
-            let s = target.bvh.closest_point_hinted(p, hints[i]);
-            hints[i] = Some(s.triangle);
-            if !(s.distance <= limit) || target.on_boundary(s.triangle, s.point) {
-                return None;
-            }
-            Some((s.point, normals[i].dot(target.normals[s.triangle as usize])))
-        })
-        .collect();
-    let sign = *flip.get_or_insert_with(|| {
-        let (pos, neg) =
-            hits.iter().flatten().fold(
-                (0usize, 0usize),
-                |(p, n), &(_, c)| {
+/// The closest-point correspondences of the deformed template and what carries over
+/// from one ICP step to the next.
+struct Matches<'a> {
+    target: &'a Target,
+    /// Vertices that take no correspondence (holes' borders).
+    free: &'a [bool],
+    /// Rejection: (distance limit, cosine limit).
+    limits: (f64, f64),
+    /// Whether the target's triangles face the other way overall (decided by the first call).
+    flip: Option<bool>,
+    /// Each vertex's last closest target triangle: the next query starts there.
+    hints: Vec<Option<u32>>,
+    /// 1 kept, 0 rejected.
+    weight: Vec<f64>,
+    /// The kept closest points.
+    corr: Vec<DVec3>,
+    /// The template at the current positions (for its normals).
+    deformed: TriMesh,
+}
+
+impl Matches<'_> {
+    /// Matches the non-free vertices at positions `u` (fills `weight` and `corr`, updates
+    /// `hints`); returns the count kept.
+    fn update(&mut self, u: &[DVec3]) -> usize {
+        self.deformed.positions.clear();
+        self.deformed.positions.extend_from_slice(u);
+        let normals = self.deformed.vertex_normals();
+        let Self { target, free, limits: (limit, cos_limit), flip, hints, weight, corr, .. } = self;
+        let (limit, cos_limit) = (*limit, *cos_limit);
+        let hits: Vec<Option<(DVec3, f64)>> = u
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| {
+                if free[i] {
+                    return None;
+                }
+                let s = target.bvh.closest_point_hinted(p, hints[i]);
+                hints[i] = Some(s.triangle);
+                if !(s.distance <= limit) || target.on_boundary(s.triangle, s.point) {
+                    return None;
+                }
+                Some((s.point, normals[i].dot(target.normals[s.triangle as usize])))
+            })
+            .collect();
+        let sign =
+            *flip.get_or_insert_with(|| {
+                let (pos, neg) = hits.iter().flatten().fold((0usize, 0usize), |(p, n), &(_, c)| {
                     if c > 0.0 {
                         (p + 1, n)
                     } else {
                         (p, n + 1)
                     }
-                },
-            );
-        neg > pos
-    });
-    let mut kept = 0;
-    for (i, h) in hits.iter().enumerate() {
-        weight[i] = 0.0;
-        if let Some((q, c)) = h {
-            let c = if sign { -c } else { *c };
-            if c >= cos_limit {
-                weight[i] = 1.0;
-                corr[i] = *q;
-                kept += 1;
+                });
+                neg > pos
+            });
+        let mut kept = 0;
+        for (i, h) in hits.iter().enumerate() {
+            weight[i] = 0.0;
+            if let Some((q, c)) = h {
+                let c = if sign { -c } else { *c };
+                if c >= cos_limit {
+                    weight[i] = 1.0;
+                    corr[i] = *q;
+                    kept += 1;
+                }
             }
         }
+        kept
     }
-    kept
 }

@@ -125,6 +125,16 @@ impl Reader<'_, '_> {
     }
 }
 
+/// The primitives of a mesh the importer reads (triangles, strips, fans), in order.
+fn triangle_primitives(mesh: &gltf::json::Mesh) -> Vec<&gltf::json::mesh::Primitive> {
+    mesh.primitives
+        .iter()
+        .filter(|p| {
+            matches!(p.mode, Checked::Valid(Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan))
+        })
+        .collect()
+}
+
 /// The values of vertex attribute `name` (an application attribute, `_NAME`) of
 /// mesh `mesh`'s triangle primitives, concatenated in the importer's order, as exact
 /// non-negative integers; `None` if no primitive has it.
@@ -136,13 +146,7 @@ fn index_attribute(
 ) -> Result<Option<Vec<u32>>, RigFileError> {
     let Some(m) = asset.root().meshes.get(mesh) else { return Ok(None) };
     let semantic = Checked::Valid(Semantic::Extras(name.trim_start_matches('_').to_string()));
-    let kept: Vec<_> = m
-        .primitives
-        .iter()
-        .filter(|p| {
-            matches!(p.mode, Checked::Valid(Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan))
-        })
-        .collect();
+    let kept = triangle_primitives(m);
     if kept.iter().all(|p| !p.attributes.contains_key(&semantic)) {
         return Ok(None);
     }
@@ -443,13 +447,7 @@ pub fn read_targets(
     count: usize,
 ) -> Result<Vec<(String, Vec<DVec3>)>, RigFileError> {
     let Some(mesh) = asset.root().meshes.get(mesh) else { return Ok(Vec::new()) };
-    let kept: Vec<_> = mesh
-        .primitives
-        .iter()
-        .filter(|p| {
-            matches!(p.mode, Checked::Valid(Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan))
-        })
-        .collect();
+    let kept = triangle_primitives(mesh);
     let per_primitive: Vec<usize> = kept.iter().map(|p| p.targets.as_ref().map_or(0, Vec::len)).collect();
     let Some(&targets) = per_primitive.first() else { return Ok(Vec::new()) };
     if let Some(i) = per_primitive.iter().position(|&t| t != targets) {
