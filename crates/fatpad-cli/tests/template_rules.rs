@@ -33,7 +33,7 @@ fn folder_with_rules(name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("fatpad-template-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("temp dir");
-    for f in ["head.json", "fatpads.json"] {
+    for f in ["head.json", "fatpads.json", "landmarks.json"] {
         std::fs::copy(hm08().join(f), dir.join(f)).expect("copy");
     }
     let rules = std::fs::read_to_string(hm08().join("rules.json")).expect("rules.json");
@@ -147,5 +147,42 @@ fn one_list_of_combinations_drives_expression() {
     let o = fatpad(&["expression", &rig, "--combination", "au99", "-o", &a]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("au2, au12, sadness, disgust"), "{}", text(&o.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn head_json_and_landmarks_json_are_checked_and_generated_from_their_rules() {
+    let Some(anny) = anny() else { return };
+    // The chin rule looks 1 cm lower: another vertex, so landmarks.json is stale.
+    let dir = folder_with_rules("chin", |r| {
+        let old = "\"within\": {\"y\": [null, -0.025]}";
+        assert!(r.contains(old), "the chin rule of rules.json changed; update this test");
+        r.replacen(old, "\"within\": {\"y\": [null, -0.035]}", 1)
+    });
+    let d = dir.display().to_string();
+    let o = fatpad(&["template", "check", "--dir", &d, "--anny-dir", &anny]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stdout));
+    let err = text(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("landmarks.json is not what") && err.contains("chin"), "{err}");
+    let o = fatpad(&["template", "generate", "-o", &d, "--anny-dir", &anny]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let read = |p: PathBuf| std::fs::read_to_string(p).expect("file");
+    let (made, committed) = (read(dir.join("landmarks.json")), read(hm08().join("landmarks.json")));
+    let changed: Vec<(&str, &str)> = made.lines().zip(committed.lines()).filter(|(a, b)| a != b).collect();
+    assert_eq!(changed.len(), 1, "only the chin moves: {changed:?}");
+    assert!(changed[0].0.contains("\"chin\""), "{changed:?}");
+    for f in ["head.json", "fatpads.json"] {
+        assert_eq!(read(dir.join(f)), read(hm08().join(f)), "{f} does not depend on the landmarks");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+
+    // A head rule that keeps nothing is a one-line error naming it.
+    let dir = folder_with_rules("head", |r| r.replacen("\"keep\": \"head\"", "\"keep\": \"tongue\"", 1));
+    let o = fatpad(&["template", "check", "--dir", &dir.display().to_string(), "--anny-dir", &anny]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("head rule") && err.contains("\"tongue\""), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
