@@ -97,7 +97,7 @@ fn main() {
     let baseline = std::env::var("FATPAD_BENCH_BASELINE").ok();
     for (name, mesh) in &heads {
         let input = dir.join("head.glb");
-        let glb = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh::with_normals(&mesh)).expect("glb");
+        let glb = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh::with_normals(mesh)).expect("glb");
         if let Some(k) = &keep {
             let short = name.split(' ').next().unwrap_or("head");
             std::fs::write(k.join(format!("head-{short}.glb")), &glb).expect("write kept head");

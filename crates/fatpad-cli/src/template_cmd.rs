@@ -147,16 +147,19 @@ pub fn run(cmd: &TemplateCommand) -> Result<()> {
             let rules = dir.join("rules.json");
             let made = regenerate(&rules, &anny)?;
             let (text, template) = &made.fatpads;
-            let checks: [(&str, &dyn Fn(&str) -> Option<String>); 3] = [
-                ("head.json", &|c| first_line_difference(c, &made.head)),
-                ("fatpads.json", &|c| first_difference(c, template, text)),
-                ("landmarks.json", &|c| first_line_difference(c, &made.landmarks)),
-            ];
-            for (file, differ) in checks {
+            for (file, generated) in
+                [("head.json", &made.head), ("fatpads.json", text), ("landmarks.json", &made.landmarks)]
+            {
                 let path = dir.join(file);
                 let committed =
                     std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-                if let Some(diff) = differ(&committed) {
+                // The pads' file is told apart pad by pad; the others line by line.
+                let differs = if file == "fatpads.json" {
+                    first_difference(&committed, template, text)
+                } else {
+                    first_line_difference(&committed, generated)
+                };
+                if let Some(diff) = differs {
                     anyhow::bail!(
                         "{} is not what {} generates: {diff} (run `fatpad template generate`)",
                         path.display(),

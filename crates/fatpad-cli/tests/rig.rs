@@ -30,7 +30,7 @@ fn hm08() -> (RiggedFace, Rig) {
 }
 
 fn write_glb(path: &Path, m: &TriMesh) {
-    let bytes = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh::with_normals(&m)).expect("glb");
+    let bytes = fatpad_gltf::write_glb(&fatpad_gltf::GlbMesh::with_normals(m)).expect("glb");
     std::fs::write(path, bytes).expect("write");
 }
 

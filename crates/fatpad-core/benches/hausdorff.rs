@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use fatpad_core::hausdorff::{distance_exhaustive, hausdorff, one_way_distances, TriangleBvh};
 use fatpad_core::rng::SplitMix64;
-use fatpad_core::{shapes, DVec3, TriMesh};
+use fatpad_core::{shapes, TriMesh};
 
 /// Median wall time of `runs` calls of `f`.
 fn median<T>(runs: usize, mut f: impl FnMut() -> T) -> Duration {
