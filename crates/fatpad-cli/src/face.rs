@@ -3,7 +3,7 @@
 //! The skin of the head is cut from `anny/data/mpfb2/3dobjs/base.obj` by a
 //! committed template, `public/templates/hm08/head.json`, written by
 //! `fatpad template generate` from the `head` rule of `rules.json`
-//! ([`crate::head_rules`]: the faces of group `body` that the package's UV
+//! (`head_rules.rs`: the faces of group `body` that the package's UV
 //! segmentation labels `head`: cut under the jaw and behind the ears, with the
 //! eye and mouth cavities left out so eyes and mouth are holes).
 //! MakeHuman targets (`.target`, `.target.gz`: lines `vertex dx dy dz` in the
@@ -53,7 +53,7 @@ pub const TARGETS_DIR: &str = "anny/data/mpfb2/targets";
 /// `.target` text, CC0, Mika Suominen); `fatpad face` stores them as morph targets.
 pub const FACE_UNITS_DIR: &str = "anny/data/faceunits01/targets/faceunits";
 
-/// Which part of base.obj is the head: the data of head.json ([`crate::head_rules`]).
+/// Which part of base.obj is the head: the data of head.json (written by `head_rules.rs`).
 #[derive(Clone, Debug, Deserialize)]
 pub struct HeadTemplate {
     /// Where the cut comes from, in words.
