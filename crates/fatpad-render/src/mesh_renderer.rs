@@ -2,7 +2,7 @@
 //! the editor's overlays in the same pass: a ghost (a solid model) of a reference expression and the
 //! cage wireframe.
 //!
-//! **Why this file is long** (~810 lines): the pass's pipelines (skin, colour modes, ghost,
+//! **Why this file is long** (~830 lines): the pass's pipelines (skin, colour modes, ghost,
 //! wireframe) share one camera bind-group layout, one depth and MSAA target set and one render
 //! pass, so they are built and recreated together.
 
