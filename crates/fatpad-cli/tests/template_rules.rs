@@ -54,24 +54,36 @@ fn the_committed_template_is_what_its_rules_generate() {
     assert!(out.contains("mirror-symmetric, no static seam"), "{out}");
 }
 
+/// A template folder whose rules have `old` replaced by `new`: `check` fails there with one
+/// line that says each of `says`, then `generate` succeeds. Returns the folder.
+fn stale_then_generated(name: &str, anny: &str, old: &str, new: &str, says: &[&str]) -> PathBuf {
+    let dir = folder_with_rules(name, |r| {
+        assert!(r.contains(old), "{name}: rules.json changed; update this test");
+        r.replacen(old, new, 1)
+    });
+    let d = dir.display().to_string();
+    let o = fatpad(&["template", "check", "--dir", &d, "--anny-dir", anny]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stdout));
+    let err = text(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(says.iter().all(|s| err.contains(s)), "{name}: {err}");
+    let o = fatpad(&["template", "generate", "-o", &d, "--anny-dir", anny]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    dir
+}
+
 #[test]
 fn a_moved_rule_is_a_stale_template_and_generate_makes_it_current() {
     let Some(anny) = anny() else { return };
     // lateralOrbital's polygon reaches 1.5 cm farther towards the ear.
-    let dir = folder_with_rules("moved", |r| {
-        let old = "[[4.2, 0.9], [5.2, 1.35], [6.3, 1.2], [6.9, -0.2]";
-        assert!(r.contains(old), "the lateralOrbital polygon of rules.json changed; update this test");
-        r.replacen(old, "[[4.2, 0.9], [5.2, 1.35], [6.3, 1.2], [8.4, -0.2]", 1)
-    });
+    let dir = stale_then_generated(
+        "moved",
+        &anny,
+        "[[4.2, 0.9], [5.2, 1.35], [6.3, 1.2], [6.9, -0.2]",
+        "[[4.2, 0.9], [5.2, 1.35], [6.3, 1.2], [8.4, -0.2]",
+        &["fatpads.json is not what", "lateralOrbital.L vertices"],
+    );
     let d = dir.display().to_string();
-    let o = fatpad(&["template", "check", "--dir", &d, "--anny-dir", &anny]);
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stdout));
-    let err = text(&o.stderr);
-    assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.contains("is not what") && err.contains("lateralOrbital.L vertices"), "{err}");
-
-    let o = fatpad(&["template", "generate", "-o", &d, "--anny-dir", &anny]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let o = fatpad(&["template", "check", "--dir", &d, "--anny-dir", &anny]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let made: serde_json::Value =
@@ -154,19 +166,13 @@ fn one_list_of_combinations_drives_expression() {
 fn head_json_and_landmarks_json_are_checked_and_generated_from_their_rules() {
     let Some(anny) = anny() else { return };
     // The chin rule looks 1 cm lower: another vertex, so landmarks.json is stale.
-    let dir = folder_with_rules("chin", |r| {
-        let old = "\"within\": {\"y\": [null, -0.025]}";
-        assert!(r.contains(old), "the chin rule of rules.json changed; update this test");
-        r.replacen(old, "\"within\": {\"y\": [null, -0.035]}", 1)
-    });
-    let d = dir.display().to_string();
-    let o = fatpad(&["template", "check", "--dir", &d, "--anny-dir", &anny]);
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stdout));
-    let err = text(&o.stderr);
-    assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.contains("landmarks.json is not what") && err.contains("chin"), "{err}");
-    let o = fatpad(&["template", "generate", "-o", &d, "--anny-dir", &anny]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
+    let dir = stale_then_generated(
+        "chin",
+        &anny,
+        "\"within\": {\"y\": [null, -0.025]}",
+        "\"within\": {\"y\": [null, -0.035]}",
+        &["landmarks.json is not what", "chin"],
+    );
     let read = |p: PathBuf| std::fs::read_to_string(p).expect("file");
     let (made, committed) = (read(dir.join("landmarks.json")), read(hm08().join("landmarks.json")));
     let changed: Vec<(&str, &str)> = made.lines().zip(committed.lines()).filter(|(a, b)| a != b).collect();
