@@ -33,7 +33,7 @@ fn folder_with_rules(name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("fatpad-template-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("temp dir");
-    for f in ["head.json", "fatpads.json"] {
+    for f in ["head.json", "fatpads.json", "landmarks.json"] {
         std::fs::copy(hm08().join(f), dir.join(f)).expect("copy");
     }
     let rules = std::fs::read_to_string(hm08().join("rules.json")).expect("rules.json");
@@ -54,24 +54,36 @@ fn the_committed_template_is_what_its_rules_generate() {
     assert!(out.contains("mirror-symmetric, no static seam"), "{out}");
 }
 
+/// A template folder whose rules have `old` replaced by `new`: `check` fails there with one
+/// line that says each of `says`, then `generate` succeeds. Returns the folder.
+fn stale_then_generated(name: &str, anny: &str, old: &str, new: &str, says: &[&str]) -> PathBuf {
+    let dir = folder_with_rules(name, |r| {
+        assert!(r.contains(old), "{name}: rules.json changed; update this test");
+        r.replacen(old, new, 1)
+    });
+    let d = dir.display().to_string();
+    let o = fatpad(&["template", "check", "--dir", &d, "--anny-dir", anny]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stdout));
+    let err = text(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(says.iter().all(|s| err.contains(s)), "{name}: {err}");
+    let o = fatpad(&["template", "generate", "-o", &d, "--anny-dir", anny]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    dir
+}
+
 #[test]
 fn a_moved_rule_is_a_stale_template_and_generate_makes_it_current() {
     let Some(anny) = anny() else { return };
     // lateralOrbital's polygon reaches 1.5 cm farther towards the ear.
-    let dir = folder_with_rules("moved", |r| {
-        let old = "[[4.2, 0.9], [5.2, 1.35], [6.3, 1.2], [6.9, -0.2]";
-        assert!(r.contains(old), "the lateralOrbital polygon of rules.json changed; update this test");
-        r.replacen(old, "[[4.2, 0.9], [5.2, 1.35], [6.3, 1.2], [8.4, -0.2]", 1)
-    });
+    let dir = stale_then_generated(
+        "moved",
+        &anny,
+        "[[4.2, 0.9], [5.2, 1.35], [6.3, 1.2], [6.9, -0.2]",
+        "[[4.2, 0.9], [5.2, 1.35], [6.3, 1.2], [8.4, -0.2]",
+        &["fatpads.json is not what", "lateralOrbital.L vertices"],
+    );
     let d = dir.display().to_string();
-    let o = fatpad(&["template", "check", "--dir", &d, "--anny-dir", &anny]);
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stdout));
-    let err = text(&o.stderr);
-    assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.contains("is not what") && err.contains("lateralOrbital.L vertices"), "{err}");
-
-    let o = fatpad(&["template", "generate", "-o", &d, "--anny-dir", &anny]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let o = fatpad(&["template", "check", "--dir", &d, "--anny-dir", &anny]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let made: serde_json::Value =
@@ -147,5 +159,36 @@ fn one_list_of_combinations_drives_expression() {
     let o = fatpad(&["expression", &rig, "--combination", "au99", "-o", &a]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("au2, au12, sadness, disgust"), "{}", text(&o.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn head_json_and_landmarks_json_are_checked_and_generated_from_their_rules() {
+    let Some(anny) = anny() else { return };
+    // The chin rule looks 1 cm lower: another vertex, so landmarks.json is stale.
+    let dir = stale_then_generated(
+        "chin",
+        &anny,
+        "\"within\": {\"y\": [null, -0.025]}",
+        "\"within\": {\"y\": [null, -0.035]}",
+        &["landmarks.json is not what", "chin"],
+    );
+    let read = |p: PathBuf| std::fs::read_to_string(p).expect("file");
+    let (made, committed) = (read(dir.join("landmarks.json")), read(hm08().join("landmarks.json")));
+    let changed: Vec<(&str, &str)> = made.lines().zip(committed.lines()).filter(|(a, b)| a != b).collect();
+    assert_eq!(changed.len(), 1, "only the chin moves: {changed:?}");
+    assert!(changed[0].0.contains("\"chin\""), "{changed:?}");
+    for f in ["head.json", "fatpads.json"] {
+        assert_eq!(read(dir.join(f)), read(hm08().join(f)), "{f} does not depend on the landmarks");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+
+    // A head rule that keeps nothing is a one-line error naming it.
+    let dir = folder_with_rules("head", |r| r.replacen("\"keep\": \"head\"", "\"keep\": \"tongue\"", 1));
+    let o = fatpad(&["template", "check", "--dir", &dir.display().to_string(), "--anny-dir", &anny]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("head rule") && err.contains("\"tongue\""), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
