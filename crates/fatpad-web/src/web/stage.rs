@@ -64,9 +64,7 @@ pub(crate) fn home_camera(bounds: &Bounds, aspect: f32, basis: Mat3) -> OrbitCam
 /// The camera basis of a face: its file's facing when `fatpad rig` stored one (a Z-up head is
 /// then seen from its front), else +Y up, looking along +Z.
 pub(crate) fn face_basis(face: &fatpad_gltf::rig::RiggedFace) -> Mat3 {
-    face.facing
-        .and_then(|f| OrbitCamera::facing(f.up.as_vec3(), f.front.as_vec3()))
-        .unwrap_or(Mat3::IDENTITY)
+    face.facing.and_then(|f| OrbitCamera::facing(f.up.as_vec3(), f.front.as_vec3())).unwrap_or(Mat3::IDENTITY)
 }
 
 /// One canvas' GPU, renderer and camera.
