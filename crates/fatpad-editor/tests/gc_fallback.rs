@@ -17,18 +17,7 @@ fn plain_gc_that_overflows_falls_back_to_fat_pad_and_says_so() {
     let gc = GcBaseline::new(&rig, &params).expect("baseline");
     // A baseline whose first row of coordinates overflows (a damaged hand-over from
     // the worker): every deformation of vertex 0 is infinite.
-    let nv = gc.cage.cage.vertices().len();
-    let mut phi = gc.table.phi_flat().to_vec();
-    phi[..nv].fill(f64::MAX);
-    let broken = GcBaseline::from_parts(
-        gc.cage.cage.vertices().to_vec(),
-        gc.cage.cage.triangles().to_vec(),
-        gc.handle_vertex.clone(),
-        phi,
-        gc.table.psi_flat().to_vec(),
-        &rig,
-    )
-    .expect("finite parts");
+    let broken = gc.with_overflowing_vertex(&rig).expect("finite parts");
     let name = rig.handles[0].name.clone();
     let mut doc = Document::new(rig);
     doc.set_baseline(broken);

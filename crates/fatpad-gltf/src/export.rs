@@ -213,22 +213,11 @@ impl Buffers {
         }
         let mut accessor = json!({"componentType": FLOAT, "count": n, "type": "VEC3"});
         if !moved.is_empty() {
-            // u16 indices where every vertex fits (glTF allows them for sparse indices).
-            let (indices, index_type): (Vec<u8>, u32) = if index_size == 2 {
-                (moved.iter().flat_map(|&v| (v as u16).to_le_bytes()).collect(), UNSIGNED_SHORT)
-            } else {
-                (moved.iter().flat_map(|&v| (v as u32).to_le_bytes()).collect(), UNSIGNED_INT)
-            };
             let values: Vec<u8> = moved
                 .iter()
                 .flat_map(|&v| deltas[3 * v..3 * v + 3].iter().flat_map(|x| x.to_le_bytes()))
                 .collect();
-            let (vi, vv) = (self.view(&indices, None), self.view(&values, None));
-            accessor["sparse"] = json!({
-                "count": moved.len(),
-                "indices": {"bufferView": vi, "componentType": index_type},
-                "values": {"bufferView": vv},
-            });
+            accessor["sparse"] = self.sparse(&moved, index_size, &values);
         }
         if let (Some(a), Value::Object(extra)) = (accessor.as_object_mut(), fields) {
             a.extend(extra);
@@ -273,24 +262,31 @@ impl Buffers {
             self.views[view]["byteStride"] = json!(8);
             accessor["bufferView"] = json!(view);
         } else if !moved.is_empty() {
-            let (indices, index_type): (Vec<u8>, u32) = if index_size == 2 {
-                (moved.iter().flat_map(|&v| (v as u16).to_le_bytes()).collect(), UNSIGNED_SHORT)
-            } else {
-                (moved.iter().flat_map(|&v| (v as u32).to_le_bytes()).collect(), UNSIGNED_INT)
-            };
             let values: Vec<u8> = moved
                 .iter()
                 .flat_map(|&v| q[3 * v..3 * v + 3].iter().flat_map(|x| x.to_le_bytes()))
                 .collect();
-            let (vi, vv) = (self.view(&indices, None), self.view(&values, None));
-            accessor["sparse"] = json!({
-                "count": moved.len(),
-                "indices": {"bufferView": vi, "componentType": index_type},
-                "values": {"bufferView": vv},
-            });
+            accessor["sparse"] = self.sparse(&moved, index_size, &values);
         }
         self.accessors.push(accessor);
         Some(self.accessors.len() - 1)
+    }
+
+    /// A sparse accessor's `sparse` object: the `moved` vertex indices (u16 where
+    /// `index_size` is 2, which glTF allows for sparse indices, else u32) and their
+    /// `values`, each in a buffer view of its own.
+    fn sparse(&mut self, moved: &[usize], index_size: usize, values: &[u8]) -> Value {
+        let (indices, index_type): (Vec<u8>, u32) = if index_size == 2 {
+            (moved.iter().flat_map(|&v| (v as u16).to_le_bytes()).collect(), UNSIGNED_SHORT)
+        } else {
+            (moved.iter().flat_map(|&v| (v as u32).to_le_bytes()).collect(), UNSIGNED_INT)
+        };
+        let (vi, vv) = (self.view(&indices, None), self.view(values, None));
+        json!({
+            "count": moved.len(),
+            "indices": {"bufferView": vi, "componentType": index_type},
+            "values": {"bufferView": vv},
+        })
     }
 
     /// A vertex attribute accessor (`ARRAY_BUFFER`) of f32 values, `ty` `SCALAR`,

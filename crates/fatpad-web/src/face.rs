@@ -388,18 +388,7 @@ mod tests {
         let gc = GcBaseline::new(rig, &fatpad_core::rig::BakeParams::default()).expect("baseline");
         // A baseline whose first row of coordinates overflows (as a damaged hand-over from the
         // worker would): every deformation of vertex 0 is infinite.
-        let nv = gc.cage.cage.vertices().len();
-        let mut phi = gc.table.phi_flat().to_vec();
-        phi[..nv].fill(f64::MAX);
-        let broken = GcBaseline::from_parts(
-            gc.cage.cage.vertices().to_vec(),
-            gc.cage.cage.triangles().to_vec(),
-            gc.handle_vertex.clone(),
-            phi,
-            gc.table.psi_flat().to_vec(),
-            rig,
-        )
-        .expect("finite parts");
+        let broken = gc.with_overflowing_vertex(rig).expect("finite parts");
         face.doc.set_baseline(broken);
         face.doc.set_mode(Mode::Gc).expect("has gc");
         let error = face.refresh().expect_err("plain GC overflows");

@@ -76,6 +76,23 @@ impl GcBaseline {
         }
     }
 
+    /// A copy whose coordinates of vertex 0 overflow (every φ of its row is `f64::MAX`), so
+    /// every deformation of that vertex is infinite: what a damaged hand-over from the worker
+    /// looks like. The tests of the editor's and the page's fall-back to Fat Pad use it.
+    pub fn with_overflowing_vertex(&self, rig: &Rig) -> Result<GcBaseline, RigError> {
+        let nv = self.cage.cage.vertices().len();
+        let mut phi = self.table.phi_flat().to_vec();
+        phi[..nv].fill(f64::MAX);
+        GcBaseline::from_parts(
+            self.cage.cage.vertices().to_vec(),
+            self.cage.cage.triangles().to_vec(),
+            self.handle_vertex.clone(),
+            phi,
+            self.table.psi_flat().to_vec(),
+            rig,
+        )
+    }
+
     /// A baseline from the parts [`GcBaseline::to_parts`] gives, checked against `rig`;
     /// it deforms exactly (bit for bit) as the baseline the parts came from. Only the
     /// cage's normals and areas are recomputed ([`Cage::new`]), no coordinate.
