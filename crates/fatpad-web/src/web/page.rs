@@ -151,18 +151,10 @@ pub(crate) fn dispatch_changes(target: &web_sys::EventTarget, kinds: &[&'static 
             detail.push(&JsValue::from_str(kind));
         }
     }
-    // `new CustomEvent(name, { detail, bubbles: true })`, built through `Reflect` (web-sys'
-    // CustomEvent bindings are not compiled in for this one call).
-    let made = (|| {
-        let window = web_sys::window().ok_or_else(|| JsValue::from_str("no window"))?;
-        let class: js_sys::Function = js_sys::Reflect::get(&window, &"CustomEvent".into())?.dyn_into()?;
-        let init = js_sys::Object::new();
-        js_sys::Reflect::set(&init, &"detail".into(), &detail)?;
-        js_sys::Reflect::set(&init, &"bubbles".into(), &JsValue::TRUE)?;
-        let args = js_sys::Array::of2(&JsValue::from_str(CHANGE_EVENT), &init);
-        js_sys::Reflect::construct(&class, &args)?.dyn_into::<web_sys::Event>()
-    })();
-    match made {
+    let init = web_sys::CustomEventInit::new();
+    init.set_detail(&detail);
+    init.set_bubbles(true);
+    match web_sys::CustomEvent::new_with_event_init_dict(CHANGE_EVENT, &init) {
         // A listener's exception is reported by the browser, not here.
         Ok(event) => {
             let _ = target.dispatch_event(&event);
