@@ -13,6 +13,7 @@ import { copyShareLink, shareLink } from "./share.js";
 import { watchLongPress } from "./tablet.js";
 import { installLibrary } from "./library.js";
 import { installRigging } from "./rigging.js";
+import { animateReplay, REPLAY_DRAGS } from "./replay.js";
 
 const script = document.querySelector("script[data-fatpad-js]");
 const status = document.getElementById("status");
@@ -155,6 +156,10 @@ window.fatpad = {
   /** Fits the pose to the reference in the worker and applies it as one undo step; resolves
    * with the new [rms, max]. */
   autoPose: () => autoPose(),
+  /** Replays the scripted person of `fatpad study` on the reference (Replay button): resolves
+   * with `{ study, shown, distance }` once the drags are shown, the whole replay one undo
+   * step. `dragMs` sets the time of one drag, `drags` their number (10). */
+  replay: (options) => replay(options),
   /** "change" events from the wasm: `detail` lists what changed ("pose", "history", "mode",
    * "model", "gpu"). */
   events,
@@ -321,7 +326,8 @@ function showDistance() {
     text.textContent = `Distance to the reference: RMS ${rms} mm · max ${max} mm`;
   }
   text.dataset.rms = reference.distance ? String(reference.distance[0]) : "";
-  $("auto-pose").disabled = !reference.id || autoPosing;
+  $("auto-pose").disabled = !reference.id || autoPosing || replaying;
+  $("replay").disabled = !reference.id || autoPosing;
   $("view").querySelector('option[value="distance"]').disabled = !reference.id;
   if (!reference.id && $("view").value === "distance") {
     try {
@@ -432,6 +438,45 @@ async function autoPose() {
   } finally {
     autoPosing = false;
     bar.hidden = true;
+    showDistance();
+  }
+}
+
+let replaying = false;
+let replayStop = false;
+async function replay({ dragMs, drags = REPLAY_DRAGS } = {}) {
+  if (!reference.id) throw new Error("choose a reference first");
+  if (replaying) throw new Error("a replay is running");
+  const model = window.fatpad.stats().model;
+  replaying = true;
+  replayStop = false;
+  $("replay").setAttribute("aria-pressed", "true");
+  $("replay").textContent = "Stop";
+  showDistance();
+  const line = $("progress-line");
+  let begun = false;
+  try {
+    const mode = call((h) => h.mode());
+    const study = await withProgress("Replay…", async (progress) => (await worker()).study(mode, drags, progress));
+    if (window.fatpad.stats().model !== model) throw new Error("another model was opened");
+    call((h) => h.replay_begin());
+    begun = true;
+    line.hidden = false;
+    const shown = await animateReplay(study, {
+      show: (pose) => call((h) => h.replay_show(pose)),
+      say: (text) => {
+        line.textContent = text;
+      },
+      stopped: () => replayStop || window.fatpad.stats().model !== model,
+      dragMs,
+    });
+    return { study, shown, distance: await measureNow() };
+  } finally {
+    if (begun) quietly(() => call((h) => h.replay_end()))();
+    line.hidden = true;
+    replaying = false;
+    $("replay").setAttribute("aria-pressed", "false");
+    $("replay").textContent = "Replay";
     showDistance();
   }
 }
@@ -585,6 +630,10 @@ $("ghost").addEventListener("click", () => {
   $("ghost").setAttribute("aria-pressed", String(on));
 });
 $("auto-pose").addEventListener("click", () => autoPose().catch(() => {}));
+$("replay").addEventListener("click", () => {
+  if (replaying) replayStop = true;
+  else replay().catch(() => {});
+});
 
 const fileMenu = $("file-menu");
 function closeFileMenu() {

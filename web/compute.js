@@ -98,6 +98,14 @@ export class ComputeClient {
     return this.#request({ type: "fit", mode: String(mode) }, [], onProgress);
   }
 
+  /**
+   * The scripted person of `fatpad study` on the reference: resolves with `{ rest, drags:
+   * [{ handle, kept, rms, max, undos, pose }], pose, rms, max }` (metres, pose JSON strings).
+   */
+  study(mode, drags, onProgress) {
+    return this.#request({ type: "study", mode: String(mode), drags: Number(drags) }, [], onProgress);
+  }
+
   /** Whether the worker is up (false after a crash or `terminate`: call `init` again). */
   get running() {
     return this.#worker !== null;

@@ -9,6 +9,7 @@
 //   { id, type: "setReference", positions: Float64Array }   welded x, y, z of the reference
 //   { id, type: "measure", positions: Float64Array }        welded x, y, z of the posed face
 //   { id, type: "fit", mode: "fatpad" | "gc" }              fit a pose to the reference
+//   { id, type: "study", mode, drags }                      the scripted person's drags (Replay)
 //   { id, type: "crashForTests", during: "gc" | "fit" }     tests only: the next such job panics
 //                                                           in the wasm halfway (a real trap)
 //   { id, type: "libraryGlb", library: string }             the library .glb of a library file
@@ -111,6 +112,8 @@ function run(message) {
     }
     case "fit":
       return { value: ready().fit(String(message.mode), progressOf(message.id, "fit")) };
+    case "study":
+      return { value: ready().study(String(message.mode), Number(message.drags), progressOf(message.id, "study")) };
     case "crashForTests":
       crashDuring = String(message.during);
       return { value: undefined };

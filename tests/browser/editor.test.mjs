@@ -504,6 +504,58 @@ test("reference panel: choosing an expression shows its distance, auto-pose lowe
   }
 });
 
+test("Replay shows the scripted person's drags towards the reference, farthest handle first, as one undo step", async () => {
+  const { context, page, messages } = await open(GL_FLAGS);
+  try {
+    await page.goto(`${server.url}?backend=webgl2`);
+    await page.evaluate(() => window.fatpad.ready);
+    await page.click("#reference-toggle");
+    assert.equal(await page.isDisabled("#replay"), true, "no reference, no replay");
+    // A pose of the user's own first: the replay starts from rest, and its undo comes back here.
+    const mine = { handles: { "brow.L.outer": [0, 0.004, 0] } };
+    await page.evaluate((p) => window.fatpad.setPose(p), mine);
+    for (const id of ["au2", "au12", "sadness", "disgust"]) {
+      await page.selectOption("#reference", id);
+      await page.waitForFunction(() => document.getElementById("reference-rms").dataset.rms !== "");
+      assert.equal(await page.isDisabled("#replay"), false);
+      // Halfway through, the dragged handle's marker is lit and the line names it.
+      const running = page.evaluate(() => window.fatpad.replay({ dragMs: 120 }));
+      await page.waitForSelector("#handles .handle.replayed", { timeout: 60_000 });
+      assert.match(await page.textContent("#progress-line"), /^Drag \d+ of 10: \S+/);
+      if (id === "au12") await shot(page, "editor-replay-running");
+      const { study, shown, distance } = await running;
+      assert.equal(shown, study.drags.length);
+      const kept = study.drags.filter((d) => d.kept).length;
+      assert.ok(kept >= 2, `${kept} of ${study.drags.length} drags kept on ${id}`);
+      // The first grab is the handle farthest from its place; the curve never rises.
+      for (let k = 1; k < study.drags.length; k++) assert.ok(study.drags[k].rms <= study.drags[k - 1].rms + 1e-12);
+      // The face shows the study's final pose, and the page measures the study's own figure.
+      assert.deepEqual(await page.evaluate(() => window.fatpad.getPose()), JSON.parse(study.pose));
+      assert.ok(Math.abs(distance[0] - study.rms) < 1e-9, `page ${distance[0]} m, study ${study.rms} m`);
+      assert.ok(study.rms < study.rest, `${id}: ${study.rest} → ${study.rms} m`);
+      console.log(`# replay ${id} (Fat Pad, 10 drags, ${kept} kept): RMS ${(study.rest * 1000).toFixed(3)} → ${(study.rms * 1000).toFixed(3)} mm`);
+      assert.equal(await page.locator("#handles .handle.replayed").count(), 0);
+      await shot(page, `editor-replay-${id}`);
+      // One undo step: back to the user's own pose.
+      await page.click("#undo");
+      await page.waitForFunction((p) => JSON.stringify(window.fatpad.getPose()) === JSON.stringify(p), mine);
+    }
+    // Stop in the middle: the pose shown stays, still one undo step.
+    const running = page.evaluate(() => window.fatpad.replay({ dragMs: 2000 }));
+    await page.waitForSelector("#handles .handle.replayed", { timeout: 60_000 });
+    await page.click("#replay");
+    const { shown } = await running;
+    assert.ok(shown < 10, `stopped after ${shown} drags`);
+    assert.notDeepEqual(await page.evaluate(() => window.fatpad.getPose()), mine);
+    await page.click("#undo");
+    await page.waitForFunction((p) => JSON.stringify(window.fatpad.getPose()) === JSON.stringify(p), mine);
+    assert.equal(await page.isHidden("#error"), true, await page.textContent("#error"));
+    assert.deepEqual(messages, []);
+  } finally {
+    await context.close();
+  }
+});
+
 test("a panic in the wasm shows a message and the autosaved pose survives it", async () => {
   const { context, page, messages } = await open(GL_FLAGS);
   try {

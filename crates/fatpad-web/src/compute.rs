@@ -9,6 +9,7 @@
 use fatpad_core::deformer::{Deformer, Mode};
 use fatpad_core::fit::{fit_pose_with_progress, FitParams};
 use fatpad_core::rig::{BakeParams, GcBaseline, Rig};
+use fatpad_core::study::{run_study, StudyParams};
 use fatpad_core::DVec3;
 use fatpad_gltf::rig::read_rig_glb;
 use wasm_bindgen::prelude::*;
@@ -164,6 +165,57 @@ impl Compute {
         })
         .map_err(|e| JsError::new(&format!("fit: {e}")))?;
         Ok(fatpad_editor::pose_to_json(&fit.pose))
+    }
+
+    /// The scripted person of `fatpad study` on the reference (`fatpad_core::study`): `drags`
+    /// grabs of the handle farthest from its place, each dragged there with the editor's
+    /// direct manipulation of `mode` and undone if the face got no closer. Returns `{ rest,
+    /// drags: [{ handle, kept, rms, max, undos, pose }], pose, rms, max }`: distances in
+    /// metres, poses as pose files (`fatpad_editor::pose_to_json`). What the page's Replay
+    /// button animates.
+    pub fn study(
+        &mut self,
+        mode: &str,
+        drags: usize,
+        progress: &js_sys::Function,
+    ) -> Result<js_sys::Object, JsError> {
+        if self.reference.is_none() {
+            return Err(JsError::new("no reference is set"));
+        }
+        let Some(mode) = Mode::from_name(mode) else {
+            return Err(JsError::new(&format!("study mode must be \"fatpad\" or \"gc\", not {mode:?}")));
+        };
+        if mode == Mode::Gc {
+            self.baseline(&mut |f| report(progress, f * GC_BUILD_SHARE))?;
+        }
+        let target = self.reference.as_ref().ok_or_else(|| JsError::new("no reference is set"))?.reference();
+        let deformer = Deformer::new(mode, self.gc.as_ref());
+        if deformer.mode() != mode {
+            return Err(JsError::new("the plain GC baseline is missing"));
+        }
+        let params = StudyParams { drags, ..StudyParams::default() };
+        let study = run_study(&self.rig, target, deformer, &params)
+            .map_err(|e| JsError::new(&format!("replay: {e}")))?;
+        let list = js_sys::Array::new();
+        for d in &study.drags {
+            let drag = js_sys::Object::new();
+            let name = self.rig.handles.get(d.handle).map_or("", |h| h.name.as_str());
+            set(&drag, "handle", &JsValue::from_str(name))?;
+            set(&drag, "kept", &JsValue::from_bool(d.kept))?;
+            set(&drag, "rms", &JsValue::from_f64(d.rms))?;
+            set(&drag, "max", &JsValue::from_f64(d.max))?;
+            set(&drag, "undos", &JsValue::from_f64(d.undos as f64))?;
+            set(&drag, "pose", &JsValue::from_str(&fatpad_editor::pose_to_json(&d.pose)))?;
+            list.push(&drag);
+        }
+        report(progress, 1.0);
+        let out = js_sys::Object::new();
+        set(&out, "rest", &JsValue::from_f64(study.rest.rms))?;
+        set(&out, "drags", &list)?;
+        set(&out, "pose", &JsValue::from_str(&fatpad_editor::pose_to_json(&study.pose)))?;
+        set(&out, "rms", &JsValue::from_f64(study.hausdorff.rms))?;
+        set(&out, "max", &JsValue::from_f64(study.hausdorff.max))?;
+        Ok(out)
     }
 }
 

@@ -33,6 +33,9 @@ pub struct OpenFace {
     pub source: RiggedFace,
     /// The saved expressions of this face (the library panel), restored from its autosave.
     pub library: fatpad_editor::Library,
+    /// While the reference panel's Replay animates the scripted person's drags: the pose before
+    /// it, where the one undo step of the whole replay goes back to.
+    pub replay_before: Option<fatpad_core::rig::Pose>,
     /// The whole rig file, which exports keep (material, names, expression units).
     document: SourceDocument,
 }
@@ -85,6 +88,7 @@ impl OpenFace {
             handle_normals,
             source: face,
             library: fatpad_editor::Library::default(),
+            replay_before: None,
             document,
         })
     }

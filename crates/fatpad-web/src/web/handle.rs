@@ -123,6 +123,44 @@ impl WebHandle {
         finish(result.map_err(|e| format!("Could not use the pose: {e}")))
     }
 
+    /// Starts a replay (the reference panel's Replay button): the poses shown by
+    /// [`Self::replay_show`] until [`Self::replay_end`] make one undo step, back to the pose now.
+    pub fn replay_begin(&self) -> Result<(), JsValue> {
+        self.with_face(|app| {
+            let face = app.face.as_mut()?;
+            face.doc.end_all_drags();
+            face.replay_before = Some(face.doc.pose().clone());
+            Some(())
+        })
+    }
+
+    /// Shows a pose of the replay (a pose file) without an undo step of its own.
+    pub fn replay_show(&self, text: &str) -> Result<(), JsValue> {
+        let result = self.with_face(|app| {
+            let face = app.face.as_mut()?;
+            if face.replay_before.is_none() {
+                return Some(Err("no replay is running".to_owned()));
+            }
+            let shown = fatpad_editor::pose_from_json(text, face.doc.rig())
+                .map_err(|e| e.to_string())
+                .and_then(|pose| face.doc.restore_pose(pose).map_err(|e| e.to_string()));
+            app.pose_changed();
+            Some(shown.map_err(|e| format!("Could not replay the pose: {e}")))
+        })?;
+        finish(result)
+    }
+
+    /// Ends the replay: the pose shown last stays, one undo step goes back to the pose before
+    /// it. Returns whether the pose changed.
+    pub fn replay_end(&self) -> Result<bool, JsValue> {
+        self.with_face(|app| {
+            let face = app.face.as_mut()?;
+            let changed = face.replay_before.take().is_some_and(|before| face.doc.commit_gesture(before));
+            app.changes.push("history");
+            Some(changed)
+        })
+    }
+
     /// Steps back one edit; returns whether there was one.
     pub fn undo(&self) -> Result<bool, JsValue> {
         self.with_face(|app| app.edit(|doc| doc.undo()))
