@@ -1,8 +1,9 @@
 //! `MeshRenderer` on wgpu's no-op backend: wgpu-core validates everything the renderer creates
 //! and records (shaders against vertex layouts, override constants, blend and depth states, MSAA,
 //! draw calls against bound buffers) exactly as on a GPU, but nothing is rasterised, so these tests
-//! check the GPU-facing API and its error handling, not pixels. Without an adapter (a wgpu built
-//! without the no-op backend) they print a note and pass.
+//! check the GPU-facing API and its error handling, not pixels. The no-op backend is a
+//! dev-dependency feature (`Cargo.toml`), so an adapter is always there: without one the tests
+//! fail rather than pass having checked nothing (issue 12: a test that skips must not pass).
 
 use std::future::Future;
 use std::sync::{Arc, Mutex};
@@ -30,16 +31,14 @@ struct Gpu {
     errors: Arc<Mutex<Vec<String>>>,
 }
 
-/// A validating device of the WebGL2 limits, or `None` (with a note) when there is no adapter.
-fn device() -> Option<Gpu> {
+/// A validating device of the WebGL2 limits, on the no-op adapter.
+fn device() -> Gpu {
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
     desc.backends = wgpu::Backends::NOOP;
     desc.backend_options.noop = wgpu::NoopBackendOptions::enabled();
     let instance = wgpu::Instance::new(desc);
-    let Ok(adapter) = block_on(instance.request_adapter(&Default::default())) else {
-        eprintln!("note: no wgpu adapter (no-op backend unavailable); skipping the pipeline test");
-        return None;
-    };
+    let adapter = block_on(instance.request_adapter(&Default::default()))
+        .expect("wgpu's no-op adapter (the `noop` feature of the dev-dependency)");
     let (device, queue) = block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some("test"),
         required_limits: fatpad_render::required_limits(&adapter.limits()),
@@ -52,7 +51,7 @@ fn device() -> Option<Gpu> {
     device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
         sink.lock().expect("error log").push(e.to_string());
     }));
-    Some(Gpu { device, queue, errors })
+    Gpu { device, queue, errors }
 }
 
 /// Points, triangles and edges of a test shape.
@@ -106,9 +105,7 @@ fn draw_frame(
 
 #[test]
 fn every_overlay_validates_at_both_sample_counts_and_formats() {
-    let Some(Gpu { device, queue, errors }) = device() else {
-        return;
-    };
+    let Gpu { device, queue, errors } = device();
     let (p, t, e) = cube();
     let flat: Vec<f32> = p.iter().flatten().map(|c| c * 1.2).collect();
     for format in [wgpu::TextureFormat::Rgba8Unorm, wgpu::TextureFormat::Bgra8UnormSrgb] {
@@ -148,9 +145,7 @@ fn every_overlay_validates_at_both_sample_counts_and_formats() {
 
 #[test]
 fn overlay_inputs_are_validated_and_ghost_follows_the_mesh() {
-    let Some(Gpu { device, queue, errors }) = device() else {
-        return;
-    };
+    let Gpu { device, queue, errors } = device();
     let (p, t, e) = cube();
     let mut r = MeshRenderer::new(&device, wgpu::TextureFormat::Rgba8Unorm, 1);
     let flat: Vec<f32> = p.iter().flatten().copied().collect();
