@@ -8,7 +8,7 @@ use std::sync::OnceLock;
 
 use fatpad_core::cage::CageRegion;
 use fatpad_core::geodesic::GeodesicSolver;
-use fatpad_core::rig::{bake as bake_rig, BakeParams, HandleSpec, PadSpec, Pose, Rig};
+use fatpad_core::rig::{bake as bake_rig, BakeParams, HandleSpec, PadSpec, Pose, Rig, SkinPoint};
 use fatpad_core::DVec3;
 use fatpad_gltf::{no_external, read_gltf, read_obj, GltfAsset, MeshSelector};
 
@@ -67,7 +67,7 @@ fn exercise(rig: &Rig) {
         let mut pose = Pose::default();
         pose.offsets.insert(h.name.clone(), DVec3::new(0.001, 0.002, -0.001));
         let _ = rig.deform(&pose);
-        let target = rig.rest[h.vertex as usize] + DVec3::new(0.0, 0.003, 0.0);
+        let target = h.point.at(&rig.rest) + DVec3::new(0.0, 0.003, 0.0);
         let _ = rig.solve_handle(&Pose::default(), 0, target);
     }
 }
@@ -126,7 +126,7 @@ pub fn bake(data: &[u8]) {
         let handles = (0..handles)
             .map(|j| HandleSpec {
                 name: format!("h{k}.{j}"),
-                vertex: vertices[usize::from(next()) % vertices.len()],
+                point: SkinPoint::vertex(vertices[usize::from(next()) % vertices.len()]),
                 twin: (next() % 2 == 0).then(|| format!("h{k}.{j}")),
             })
             .collect();

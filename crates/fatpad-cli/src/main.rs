@@ -624,7 +624,7 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
             .map(|h| {
                 fatpad_core::cage::CageHandle::new(
                     h.name.clone(),
-                    skin.positions[h.vertex as usize],
+                    h.point.at(&skin.positions),
                     DVec3::Z,
                     fatpad_core::cage::OffsetRule::Normal,
                 )
@@ -674,7 +674,8 @@ fn rig_report(path: &Path, m: &ImportedMesh) -> Result<Option<RigReport>> {
                 "name": h.name,
                 "twin": h.twin.and_then(|t| rig.handles.get(t as usize)).map(|t| t.name.clone()),
                 "pad": rig.pads.get(h.pad as usize).map(|p| p.name.clone()),
-                "position": rig.rest[h.vertex as usize].to_array(),
+                // The skin point (a vertex, or a point of a triangle), the file's frame.
+                "position": h.point.at(&rig.rest).to_array(),
                 "skin_factor": h.skin_factor,
             })
         })

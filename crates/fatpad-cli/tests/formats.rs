@@ -75,7 +75,11 @@ fn the_rig_keeps_the_face_material_names_attribution_and_units() {
     assert_eq!(mesh["primitives"][0]["material"], 0);
     assert_eq!(mesh["extras"]["targetNames"], face["meshes"][0]["extras"]["targetNames"]);
     assert_eq!(mesh["extras"]["targetNames"].as_array().map(Vec::len), Some(52));
-    assert_eq!(mesh["extras"]["fatpad"]["schema"], fatpad_gltf::RIG_SCHEMA);
+    assert_eq!(
+        mesh["extras"]["fatpad"]["schema"],
+        fatpad_gltf::RIG_SCHEMA_VERTEX_HANDLES,
+        "vertex handles: schema 3"
+    );
     assert_eq!(mesh["extras"]["fatpad"]["source"], face["meshes"][0]["extras"]["fatpad"]["source"]);
     let attributes = mesh["primitives"][0]["attributes"].as_object().expect("attributes");
     for a in ["POSITION", "NORMAL", "TEXCOORD_0", "_FATPAD_WELDED", "_FATPAD_BASE_VERTEX"] {
@@ -108,7 +112,7 @@ fn a_pose_leaves_baked_or_as_a_morph_target_and_fit_reads_its_weights() {
     assert_eq!(mesh["extras"]["targetNames"][52], "smile");
     assert_eq!(mesh["weights"][52], 1.0);
     assert_eq!(mesh["weights"][0], 0.0);
-    assert_eq!(mesh["extras"]["fatpad"]["schema"], fatpad_gltf::RIG_SCHEMA, "still a rig");
+    assert_eq!(mesh["extras"]["fatpad"]["schema"], fatpad_gltf::RIG_SCHEMA_VERTEX_HANDLES, "still a rig");
     let inspect: Value =
         serde_json::from_str(ok(&fatpad(&["inspect", &s(&target), "--json"])).trim()).expect("json");
     assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(55));

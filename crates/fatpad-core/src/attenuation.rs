@@ -41,6 +41,7 @@ use glam::DVec3;
 
 use crate::geodesic::{GeodesicError, GeodesicSolver};
 use crate::mesh::{MeshError, TriMesh};
+use crate::rig::SkinPoint;
 
 /// Why the weights of a pad cannot be computed.
 #[derive(Debug, thiserror::Error)]
@@ -50,6 +51,12 @@ pub enum AttenuationError {
     HandleNotInPad {
         /// The handle vertex.
         handle: u32,
+    },
+    /// A handle point's triangle is not a triangle of the pad's surface.
+    #[error("handle point on triangle {corners:?} is not on the pad's surface")]
+    PointNotInPad {
+        /// The triangle's face vertices.
+        corners: [u32; 3],
     },
     /// The pad has no triangle (fewer than three connected pad vertices).
     #[error("the pad has no triangle: its {vertices} vertices do not span any face of the mesh")]
@@ -217,15 +224,74 @@ pub fn attenuation_with(
     handle: u32,
     normal: DVec3,
 ) -> Result<AttenuationMap, AttenuationError> {
+    let n = unit_normal(normal)?;
+    let &h = surface.to_local.get(&handle).ok_or(AttenuationError::HandleNotInPad { handle })?;
+    let field = solver.solve(&[h], None)?;
+    let ph = surface.mesh.positions[h as usize];
+    weights_from(&field, surface, pad, Some(h), ph, n)
+}
+
+/// As [`attenuation_with`] for a handle at a point of the pad's surface: `point`, on a
+/// face triangle (face vertices and barycentric weights) of the pad's surface. The distances are exact geodesics from that point
+/// ([`GeodesicSolver::solve_from_point`]); no vertex is the handle, so none gets the
+/// weight 1 unless the point is on it. A point on a vertex (one weight 1, the others
+/// 0) is [`attenuation_with`] from that vertex, bit for bit.
+pub fn attenuation_at(
+    solver: &GeodesicSolver,
+    surface: &PadSurface,
+    pad: &PadRegion,
+    point: &SkinPoint,
+    normal: DVec3,
+) -> Result<AttenuationMap, AttenuationError> {
+    if let Some(v) = point.as_vertex() {
+        return attenuation_with(solver, surface, pad, v, normal);
+    }
+    let SkinPoint { corners, weights } = *point;
+    let n = unit_normal(normal)?;
+    let not_in_pad = || AttenuationError::PointNotInPad { corners };
+    let mut local = [0u32; 3];
+    for (l, c) in local.iter_mut().zip(&corners) {
+        *l = *surface.to_local.get(c).ok_or_else(not_in_pad)?;
+    }
+    // The pad triangle with these corners, and the weights in its corner order.
+    let (face, t) = surface
+        .mesh
+        .triangles
+        .iter()
+        .enumerate()
+        .find(|(_, t)| local.iter().all(|c| t.contains(c)) && t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .ok_or_else(not_in_pad)?;
+    let mut bary = [0.0; 3];
+    for (k, c) in t.iter().enumerate() {
+        let j = local.iter().position(|l| l == c).ok_or_else(not_in_pad)?;
+        bary[k] = weights[j];
+    }
+    let field = solver.solve_from_point(face as u32, bary, None)?;
+    let p = &surface.mesh.positions;
+    let ph: DVec3 = (0..3).map(|k| p[t[k] as usize] * bary[k]).sum();
+    weights_from(&field, surface, pad, None, ph, n)
+}
+
+fn unit_normal(normal: DVec3) -> Result<DVec3, AttenuationError> {
     let n = normal.normalize_or_zero();
     if n == DVec3::ZERO || !n.is_finite() {
         return Err(AttenuationError::BadNormal { x: normal.x, y: normal.y, z: normal.z });
     }
-    let &h = surface.to_local.get(&handle).ok_or(AttenuationError::HandleNotInPad { handle })?;
-    let field = solver.solve(&[h], None)?;
+    Ok(n)
+}
+
+/// The weights of a pad from the geodesic field of its handle at `ph` (local vertex
+/// `h` when the handle is a vertex, which gets the weight 1), unit handle normal `n`.
+fn weights_from(
+    field: &crate::geodesic::GeodesicField,
+    surface: &PadSurface,
+    pad: &PadRegion,
+    h: Option<u32>,
+    ph: DVec3,
+    n: DVec3,
+) -> Result<AttenuationMap, AttenuationError> {
     let dist = field.distances();
     let p = &surface.mesh.positions;
-    let ph = p[h as usize];
     let on_border = surface.border_vertices();
     let m_of = |local: u32| pad.movable.get(&surface.to_face[local as usize]).copied().unwrap_or(0.0);
 
@@ -235,7 +301,7 @@ pub fn attenuation_with(
         .iter()
         .map(|&fv| -> Result<f64, AttenuationError> {
             let Some(&v) = surface.to_local.get(&fv) else { return Ok(0.0) };
-            if v == h {
+            if Some(v) == h {
                 return Ok(1.0);
             }
             if on_border[v as usize] {
@@ -426,6 +492,76 @@ mod tests {
         let r = 5.0 * 0.05 * 2f64.sqrt();
         let d = 0.5f64.sqrt();
         assert!((map.weights[v] - (r - d).powi(2) / (d * d)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_handle_inside_a_face_gets_the_quadratic_falloff_along_its_own_rays() {
+        // The square pad, the handle at a point inside a triangle (no vertex): flat and
+        // convex, so d(v, h) = |v − h| and the ray from h through v leaves the square at
+        // d(i, h), where w = (1 − d(v,h)/d(i,h))².
+        let (_, mesh, pad, _) = square_pad();
+        let surface = PadSurface::new(&mesh, &pad).expect("surface");
+        let solver = GeodesicSolver::new(&surface.mesh).expect("solver");
+        let region = PadRegion { vertices: pad.clone(), ..Default::default() };
+        for (f, b) in [(300usize, [0.2, 0.5, 0.3]), (123, [0.6, 0.1, 0.3]), (511, [0.45, 0.0, 0.55])] {
+            let corners = mesh.triangles[f];
+            let map =
+                attenuation_at(&solver, &surface, &region, &SkinPoint { corners, weights: b }, DVec3::Z)
+                    .expect("weights");
+            let h: DVec3 = (0..3).map(|k| mesh.positions[corners[k] as usize] * b[k]).sum();
+            for (k, &v) in map.vertices.iter().enumerate() {
+                let q = mesh.positions[v as usize];
+                let on_border = [q.x, q.y].iter().any(|&c| c.abs() < 1e-12 || (c - 1.0).abs() < 1e-12);
+                if on_border {
+                    assert_eq!(map.weights[k], 0.0, "border vertex {v}");
+                    continue;
+                }
+                let dir = (q - h).normalize();
+                // The exit of the ray h + s·dir from [0, 1]².
+                let exit = [(dir.x, h.x), (dir.y, h.y)]
+                    .iter()
+                    .filter(|(d, _)| d.abs() > 1e-15)
+                    .map(|&(d, c)| if d > 0.0 { (1.0 - c) / d } else { -c / d })
+                    .fold(f64::INFINITY, f64::min);
+                let expect = (1.0 - (q - h).length() / exit).powi(2);
+                assert!(
+                    (map.weights[k] - expect).abs() < 1e-9,
+                    "face {f} vertex {v}: {} vs {expect}",
+                    map.weights[k]
+                );
+            }
+        }
+        // On a vertex: the vertex handle's weights, bit for bit; the corner order is free.
+        let t = mesh.triangles[200];
+        let at = attenuation_at(
+            &solver,
+            &surface,
+            &region,
+            &SkinPoint { corners: [t[1], t[2], t[0]], weights: [0.0, 1.0, 0.0] },
+            DVec3::Z,
+        )
+        .expect("weights");
+        assert_eq!(at, attenuation_with(&solver, &surface, &region, t[2], DVec3::Z).expect("weights"));
+        // A triangle that is not the pad's is refused.
+        let half: Vec<u32> = pad.iter().copied().filter(|&v| mesh.positions[v as usize].x <= 0.5).collect();
+        let small = PadSurface::new(&mesh, &half).expect("surface");
+        let small_solver = GeodesicSolver::new(&small.mesh).expect("solver");
+        let far = *mesh
+            .triangles
+            .iter()
+            .find(|t| t.iter().all(|&v| mesh.positions[v as usize].x > 0.6))
+            .expect("a face");
+        let region = PadRegion { vertices: half, ..Default::default() };
+        assert!(matches!(
+            attenuation_at(
+                &small_solver,
+                &small,
+                &region,
+                &SkinPoint { corners: far, weights: [0.3, 0.3, 0.4] },
+                DVec3::Z
+            ),
+            Err(AttenuationError::PointNotInPad { .. })
+        ));
     }
 
     #[test]

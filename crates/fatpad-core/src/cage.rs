@@ -65,6 +65,7 @@ use spade::{DelaunayTriangulation, Point2, Triangulation};
 
 use crate::green::winding_number;
 use crate::mesh::{signed_volume, MeshError, TriMesh};
+use crate::rig::SkinPoint;
 
 /// Which of the two cages a handle set builds. Two cages, so that the lips part:
 /// moving an upper-lip handle must not drag the lower lip with it.
@@ -417,7 +418,7 @@ fn build_with_helpers(
     ];
 
     let upper: Vec<bool> = outline.iter().map(|&i| front[i].y >= centroid.y).collect();
-    let axis = mirror_axis(&front[..handle_count]);
+    let axis = mirror_axis(&front[..handle_count]).map(|(x0, _)| x0);
     let right: Vec<bool> = (0..outline.len())
         .map(|k| {
             let mid = 0.5 * (front[outline[k]].x + front[outline[(k + 1) % outline.len()]].x);
@@ -605,15 +606,28 @@ fn area_weighted_normals(mesh: &TriMesh) -> Vec<DVec3> {
 /// them. What the bake needs (handle normals) without the cost of every vertex on a
 /// dense head.
 pub fn smoothed_normals_at(mesh: &TriMesh, radius: f64, at: &[u32]) -> Vec<DVec3> {
+    let points: Vec<SkinPoint> = at.iter().map(|&v| SkinPoint::vertex(v)).collect();
+    smoothed_normals_at_points(mesh, radius, &points)
+}
+
+/// [`smoothed_normals_at`] at skin points (a triangle and barycentric weights): at each,
+/// the sum of the
+/// area-weighted normals of the vertices within `radius` of it, normalised; with no
+/// usable radius, the corners' area-weighted normals mixed by the weights. A point on a
+/// vertex (weight 1 there, 0 elsewhere) gives exactly that vertex's [`smoothed_normals_at`].
+pub fn smoothed_normals_at_points(mesh: &TriMesh, radius: f64, at: &[SkinPoint]) -> Vec<DVec3> {
     let weighted = area_weighted_normals(mesh);
     let plain = !(radius > 0.0 && radius.is_finite());
     let cell = |p: DVec3| (p / radius).floor().as_i64vec3().to_array();
     let r2 = radius * radius;
     at.iter()
-        .map(|&v| {
-            let Some(&p) = mesh.positions.get(v as usize) else { return DVec3::ZERO };
+        .map(|point| {
+            if point.corners.iter().any(|&v| v as usize >= mesh.positions.len()) {
+                return DVec3::ZERO;
+            }
+            let p = point.at(&mesh.positions);
             if plain {
-                return weighted[v as usize].normalize_or_zero();
+                return point.at(&weighted).normalize_or_zero();
             }
             if !p.is_finite() {
                 return DVec3::ZERO;
@@ -736,11 +750,16 @@ fn add_helpers(front: &mut Vec<DVec3>, margin: f64, outer: &[bool]) -> Result<()
             front.push(DVec3::new(p.x + m.x * margin, p.y + m.y * margin, p.z));
         }
     }
-    let Some(x0) = mirror_axis(&front[..handles]) else { return Ok(()) };
+    let Some((x0, mirror_tol)) = mirror_axis(&front[..handles]) else { return Ok(()) };
     let scale = front.iter().map(|p| p.truncate().length()).fold(1.0f64, f64::max);
     let tol = 1e-9 * scale;
+    // On the midline within the tolerance the symmetry was found with: handles a
+    // fraction of a micrometre off it (a handle at the closest point of a head that holds
+    // the template's own vertices) are on it, not split from it by a helper a
+    // fraction of a micrometre away (a degenerate cage face once stored in f32).
+    let on_midline = tol.max(mirror_tol);
     let side = |p: DVec3| {
-        if (p.x - x0).abs() <= tol {
+        if (p.x - x0).abs() <= on_midline {
             0
         } else if p.x > x0 {
             1
@@ -793,8 +812,9 @@ fn add_helpers(front: &mut Vec<DVec3>, margin: f64, outer: &[bool]) -> Result<()
 }
 
 /// The plane x = x₀ about which the points are mirror-symmetric (to 10⁻⁶ of their
-/// extent), if any: every point has a mirror image among them.
-fn mirror_axis(points: &[DVec3]) -> Option<f64> {
+/// extent), if any: every point has a mirror image among them. Returns x₀ and that
+/// tolerance.
+fn mirror_axis(points: &[DVec3]) -> Option<(f64, f64)> {
     let (lo, hi) =
         points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
     let extent =
@@ -808,7 +828,7 @@ fn mirror_axis(points: &[DVec3]) -> Option<f64> {
         let m = DVec3::new(2.0 * x0 - p.x, p.y, p.z);
         points.iter().any(|q| q.distance(m) <= tol)
     });
-    symmetric.then_some(x0)
+    symmetric.then_some((x0, tol))
 }
 
 /// Delaunay triangulation of the front vertices' (x, y), counter-clockwise seen from +Z.

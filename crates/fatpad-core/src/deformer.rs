@@ -160,7 +160,7 @@ mod tests {
         let h = rig.handle_index("u.L.a").expect("handle");
         for deformer in [Deformer::FatPad, Deformer::new(Mode::Gc, Some(&gc))] {
             let start = deformer.skin_point(&rig, &Pose::default(), h).expect("rest");
-            let rest_point = rig.rest[rig.handles[h].vertex as usize];
+            let rest_point = rig.handles[h].point.at(&rig.rest);
             match deformer {
                 // Fat Pad cages: the rest pose is the rest mesh, bit for bit.
                 Deformer::FatPad => assert_eq!(start, rest_point),
@@ -172,7 +172,7 @@ mod tests {
             assert!(miss < 1e-6, "{:?}: misses by {miss}", deformer.mode());
             let pose = Pose { offsets: [(rig.handles[h].name.clone(), offset)].into() };
             let face = deformer.deform(&rig, &pose).expect("pose");
-            assert!((face[rig.handles[h].vertex as usize] - goal).length() < 1e-6);
+            assert!((rig.handles[h].point.at(&face) - goal).length() < 1e-6);
             let rest = deformer.posed_cages(&rig, &Pose::default()).expect("rest cages");
             let posed = deformer.posed_cages(&rig, &pose).expect("cages");
             let cages = deformer.cages(&rig);

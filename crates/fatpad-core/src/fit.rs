@@ -289,7 +289,7 @@ pub fn active_handles(rig: &Rig, target: &[DVec3], params: &FitParams) -> Vec<us
         .collect();
     (0..rig.handles.len())
         .filter(|&h| {
-            let p = rig.rest[rig.handles[h].vertex as usize];
+            let p = rig.handles[h].point.at(&rig.rest);
             moved.iter().any(|q| (*q - p).length() < params.active_radius)
         })
         .collect()

@@ -73,6 +73,14 @@ pub enum GeodesicError {
         /// Number of vertices of the mesh.
         vertex_count: usize,
     },
+    /// A source face does not exist.
+    #[error("face {face} does not exist: the mesh has {face_count} triangles")]
+    NoSuchFace {
+        /// The requested face.
+        face: u32,
+        /// Number of triangles of the mesh.
+        face_count: usize,
+    },
     /// `solve` was called with an empty list of sources.
     #[error("no source vertex given")]
     NoSources,
@@ -373,6 +381,85 @@ impl GeodesicSolver {
         for &s in sources {
             run.dist[s as usize] = 0.0;
             run.heap.push(Event { key: 0.0, id: s, gen: VERTEX_EVENT, win: Window::default() });
+        }
+        if !run.run(self.work_limit) {
+            return Err(GeodesicError::WorkLimit { limit: self.work_limit });
+        }
+        Ok(run.into_field())
+    }
+
+    /// Exact geodesic distances from one point of the surface: the point of triangle
+    /// `face` (an index into the mesh's triangles) with barycentric weights `bary` (on
+    /// that triangle's vertices, in its order; non-negative, summing to 1 up to
+    /// round-off, normalised here). A point on a vertex (two weights exactly 0) is
+    /// [`GeodesicSolver::solve`] from that vertex, bit for bit.
+    ///
+    /// The source is a point inside a face, as MMP allows (Mitchell, Mount,
+    /// Papadimitriou 1987; Surazhsky et al. 2005, §3.2): its initial windows cover the
+    /// three edges of the face, each seeing the source at its position in the face's
+    /// plane (σ = 0), and propagate into the neighbouring faces. A point on an edge
+    /// (one weight 0) also seeds the face on the other side of that edge, whose three
+    /// edges it sees the same way.
+    pub fn solve_from_point(
+        &self,
+        face: u32,
+        bary: [f64; 3],
+        max_distance: Option<f64>,
+    ) -> Result<GeodesicField, GeodesicError> {
+        let Some(f) = self.faces.get(face as usize) else {
+            return Err(GeodesicError::NoSuchFace { face, face_count: self.faces.len() });
+        };
+        for &value in &bary {
+            if !(value >= 0.0 && value.is_finite()) {
+                return Err(GeodesicError::BadParameter {
+                    name: "bary",
+                    value,
+                    expected: "finite non-negative barycentric weights",
+                });
+            }
+        }
+        let sum = bary[0] + bary[1] + bary[2];
+        if !((sum - 1.0).abs() <= 1e-6) {
+            return Err(GeodesicError::BadParameter {
+                name: "bary (sum)",
+                value: sum,
+                expected: "weights summing to 1",
+            });
+        }
+        let zeros = bary.iter().filter(|&&b| b == 0.0).count();
+        if zeros >= 2 {
+            let k = bary.iter().position(|&b| b != 0.0).unwrap_or(0);
+            return self.solve(&[f.v[k]], max_distance);
+        }
+        let bound = match max_distance {
+            None => f64::INFINITY,
+            Some(d) if d >= 0.0 => d,
+            Some(value) => {
+                return Err(GeodesicError::BadParameter {
+                    name: "max_distance",
+                    value,
+                    expected: "a non-negative number",
+                })
+            }
+        };
+        let bary = bary.map(|b| b / sum);
+        let mut run = Propagation::new(self, bound);
+        run.emit_point(face, bary);
+        if let Some(k) = (0..3).find(|&k| bary[(k + 2) % 3] == 0.0) {
+            // On the edge v[k]–v[k+1]: the face across it sees the point too.
+            let g = self.table.other_face(f.e[k], face);
+            if g != NONE {
+                let other = &self.faces[g as usize];
+                let mut bg = [0.0; 3];
+                for (j, &v) in other.v.iter().enumerate() {
+                    if v == f.v[k] {
+                        bg[j] = bary[k];
+                    } else if v == f.v[(k + 1) % 3] {
+                        bg[j] = bary[(k + 1) % 3];
+                    }
+                }
+                run.emit_point(g, bg);
+            }
         }
         if !run.run(self.work_limit) {
             return Err(GeodesicError::WorkLimit { limit: self.work_limit });
@@ -810,6 +897,32 @@ impl<'a> Propagation<'a> {
                 b1: len,
                 edge: em.edge,
                 into: em.into,
+            });
+        }
+    }
+
+    /// The point of face `f` with barycentric weights `b` (summing to 1) is a source
+    /// (σ = 0): a window over each edge of the face, the source at its place in the
+    /// face's frame, propagating into the face across that edge. For a vertex (weight
+    /// 1) these are exactly that vertex's emissions into `f`.
+    fn emit_point(&mut self, f: u32, b: [f64; 3]) {
+        let s = self.solver;
+        let face = s.faces[f as usize];
+        for k in 0..3 {
+            let e = face.e[k];
+            let edge = s.table.edges[e as usize];
+            let len = edge.len;
+            let [cx, cy] = face.opposite[k];
+            // v[k] at the origin, v[k+1] at (len, 0), v[k+2] at (cx, cy).
+            let x = b[(k + 1) % 3] * len + b[(k + 2) % 3] * cx;
+            let y = b[(k + 2) % 3] * cy;
+            let sx = if edge.v[0] == face.v[k] { x } else { len - x };
+            self.insert(Candidate {
+                src: Source { sx, sy: y, sigma: 0.0 },
+                b0: 0.0,
+                b1: len,
+                edge: e,
+                into: s.table.other_face(e, f),
             });
         }
     }

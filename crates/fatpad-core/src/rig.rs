@@ -20,9 +20,11 @@ use std::collections::{BTreeMap, HashMap};
 
 use glam::{DMat3, DVec3};
 
-use crate::attenuation::{attenuation_with, movable_ramp, AttenuationError, Falloff, PadRegion, PadSurface};
+use crate::attenuation::{
+    attenuation_at, attenuation_with, movable_ramp, AttenuationError, Falloff, PadRegion, PadSurface,
+};
 use crate::cage::{
-    build_cage, smoothed_normals, smoothed_normals_at, BuiltCage, CageError, CageHandle, CageParams,
+    build_cage, smoothed_normals, smoothed_normals_at_points, BuiltCage, CageError, CageHandle, CageParams,
     CageRegion, OffsetRule,
 };
 use crate::green::{scaled_normal, Cage, CoordinateTable, DeformedCage, GreenError};
@@ -82,13 +84,80 @@ pub struct PadSpec {
     pub handles: Vec<HandleSpec>,
 }
 
+/// A handle's point on the skin: the point `Σ_k weights[k]·V(corners[k])` of a face
+/// triangle, given by its three (welded) corner vertices and barycentric weights, so
+/// that it moves with the skin (V the rest or the posed positions). A vertex is the
+/// special case [`SkinPoint::vertex`]: weight 1 on it, 0 on the others; every
+/// computation then takes the vertex itself, bit for bit what a vertex handle gives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SkinPoint {
+    /// The triangle's (welded) vertices.
+    pub corners: [u32; 3],
+    /// Barycentric weights, non-negative, summing to 1.
+    pub weights: [f64; 3],
+}
+
+impl SkinPoint {
+    /// The point on vertex `v`.
+    pub fn vertex(v: u32) -> Self {
+        Self { corners: [v; 3], weights: [1.0, 0.0, 0.0] }
+    }
+
+    /// The vertex the point is on: one weight exactly 1, the two others exactly 0.
+    pub fn as_vertex(&self) -> Option<u32> {
+        let zeros = self.weights.iter().filter(|&&w| w == 0.0).count();
+        (0..3).find(|&k| self.weights[k] == 1.0 && zeros == 2).map(|k| self.corners[k])
+    }
+
+    /// The corner of the largest weight (the first of equal ones).
+    pub fn nearest_vertex(&self) -> u32 {
+        let mut k = 0;
+        for (j, &w) in self.weights.iter().enumerate().skip(1) {
+            if w > self.weights[k] {
+                k = j;
+            }
+        }
+        self.corners[k]
+    }
+
+    /// The point on `positions` (one per welded vertex; the corners must be in range).
+    pub fn at(&self, positions: &[DVec3]) -> DVec3 {
+        match self.as_vertex() {
+            Some(v) => positions[v as usize],
+            None => (0..3).map(|k| positions[self.corners[k] as usize] * self.weights[k]).sum(),
+        }
+    }
+
+    /// Why the point is unusable on a face of `n` vertices: a corner out of range, or
+    /// weights not finite, negative or not summing to 1 (within 10⁻⁶); `None` if usable.
+    pub fn problem(&self, n: usize) -> Option<String> {
+        if let Some(&c) = self.corners.iter().find(|&&c| c as usize >= n) {
+            return Some(format!("corner {c} is not one of the {n} vertices"));
+        }
+        if self.weights.iter().any(|&w| !(w >= 0.0 && w.is_finite())) {
+            return Some(format!("weights {:?} are not finite and non-negative", self.weights));
+        }
+        let sum: f64 = self.weights.iter().sum();
+        if (sum - 1.0).abs().is_nan() || (sum - 1.0).abs() > 1e-6 {
+            return Some(format!("weights {:?} sum to {sum}, not 1", self.weights));
+        }
+        if self.as_vertex().is_none() {
+            let [a, b, c] = self.corners;
+            if a == b || b == c || a == c {
+                return Some(format!("corners {:?} are not three vertices", self.corners));
+            }
+        }
+        None
+    }
+}
+
 /// A handle as the bake takes it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HandleSpec {
     /// Unique name.
     pub name: String,
-    /// Face (welded) vertex: the handle's point on the skin.
-    pub vertex: u32,
+    /// The handle's point on the skin (a face vertex, or a point of a pad triangle).
+    pub point: SkinPoint,
     /// Name of the mirror twin (itself for a midline handle).
     pub twin: Option<String>,
 }
@@ -137,8 +206,8 @@ pub struct Pad {
 pub struct Handle {
     /// Unique name.
     pub name: String,
-    /// Face vertex of its point on the skin.
-    pub vertex: u32,
+    /// Its point on the skin (a face vertex, or a point of a triangle of its pad).
+    pub point: SkinPoint,
     /// Index of its mirror twin in [`Rig::handles`] (itself on the midline).
     pub twin: Option<u32>,
     /// Index into [`Rig::pads`].
@@ -149,6 +218,8 @@ pub struct Handle {
     pub cage_vertex: u32,
     /// φ_h at its own skin vertex: how much of a cage move the skin point follows.
     /// Small or negative values make direct manipulation hard (docs/design.md, "The pose rule").
+    /// For a point inside a triangle, `Σ_k b_k·W_h(c_k)·φ_h(c_k)` over its corners (what
+    /// the interpolated skin point follows; at a vertex W_h = 1 and this is φ_h there).
     pub skin_factor: f64,
 }
 
@@ -242,13 +313,10 @@ pub fn bake(
 ) -> Result<Rig, RigError> {
     face.validate()?;
     let n = face.positions.len();
-    // Smoothed normals are needed at the handles only (cages and cutting planes).
-    let mut at: Vec<u32> =
-        spec.iter().flat_map(|p| p.handles.iter().map(|h| h.vertex)).filter(|&v| (v as usize) < n).collect();
-    at.sort_unstable();
-    at.dedup();
-    let normals: HashMap<u32, DVec3> =
-        at.iter().copied().zip(smoothed_normals_at(face, params.normal_radius, &at)).collect();
+    // Smoothed normals are needed at the handles only (cages and cutting planes), in
+    // handle order (checked below before use).
+    let points: Vec<SkinPoint> = spec.iter().flat_map(|p| p.handles.iter().map(|h| h.point)).collect();
+    let normals = smoothed_normals_at_points(face, params.normal_radius, &points);
 
     // Handles, in template order, with their pads.
     let mut handles: Vec<Handle> = Vec::new();
@@ -259,15 +327,18 @@ pub fn bake(
             return Err(MeshError::NoSuchVertex { vertex: v, vertex_count: n }.into());
         }
         for h in &p.handles {
-            if h.vertex as usize >= n {
-                return Err(MeshError::NoSuchVertex { vertex: h.vertex, vertex_count: n }.into());
+            if let Some(&v) = h.point.corners.iter().find(|&&v| v as usize >= n) {
+                return Err(MeshError::NoSuchVertex { vertex: v, vertex_count: n }.into());
+            }
+            if let Some(why) = h.point.problem(n) {
+                return Err(RigError::Spec(format!("handle `{}`: {why}", h.name)));
             }
             if by_name.insert(h.name.clone(), handles.len() as u32).is_some() {
                 return Err(RigError::Spec(format!("handle name `{}` is used twice", h.name)));
             }
             handles.push(Handle {
                 name: h.name.clone(),
-                vertex: h.vertex,
+                point: h.point,
                 twin: None,
                 pad: pi as u32,
                 cage: cage_index(p.cage),
@@ -299,9 +370,13 @@ pub fn bake(
         let cage_handles: Vec<CageHandle> = members
             .iter()
             .map(|&h| {
-                let v = handles[h].vertex as usize;
                 let rule = offset_rule(&spec[handles[h].pad as usize].name);
-                CageHandle::new(handles[h].name.clone(), face.positions[v], normals[&(v as u32)], rule)
+                CageHandle::new(
+                    handles[h].name.clone(),
+                    handles[h].point.at(&face.positions),
+                    normals[h],
+                    rule,
+                )
             })
             .collect();
         let name = if ci == 0 { "upper" } else { "lower" };
@@ -338,8 +413,11 @@ pub fn bake(
             ));
         }
         let (surface, region, solver) = &surfaces[&h.pad];
-        let map = attenuation_with(solver, surface, region, h.vertex, normals[&h.vertex])
-            .map_err(|source| RigError::Attenuation { pad: p.name.clone(), source })?;
+        let map = match h.point.as_vertex() {
+            Some(v) => attenuation_with(solver, surface, region, v, normals[hi]),
+            None => attenuation_at(solver, surface, region, &h.point, normals[hi]),
+        }
+        .map_err(|source| RigError::Attenuation { pad: p.name.clone(), source })?;
         let kept: Vec<(u32, f64)> =
             map.vertices.iter().copied().zip(map.weights).filter(|&(_, w)| w > 0.0).collect();
         weights.push(kept.into_iter().unzip());
@@ -379,8 +457,7 @@ pub fn bake(
                 c.phi.push(table.phi(r)[k]);
                 c.psi.extend(faces.iter().map(|&f| table.psi(r)[f as usize]));
             }
-            handles[h].skin_factor =
-                c.vertices.iter().position(|&v| v == handles[h].vertex).map_or(0.0, |i| c.phi[i]);
+            handles[h].skin_factor = c.skin_factor(&handles[h].point);
             coordinates[h] = c;
         }
     }
@@ -421,6 +498,20 @@ fn faces_around(triangles: &[[u32; 3]], vertex_count: usize) -> Vec<Vec<u32>> {
 }
 
 impl HandleCoordinates {
+    /// How much of its cage vertex's move the skin point `point` follows: φ at a
+    /// vertex (0 off these coordinates), `Σ_k b_k·W(c_k)·φ(c_k)` at a point of a triangle.
+    pub fn skin_factor(&self, point: &SkinPoint) -> f64 {
+        let at = |v: u32| self.vertices.iter().position(|&u| u == v);
+        match point.as_vertex() {
+            Some(v) => at(v).map_or(0.0, |i| self.phi[i]),
+            None => (0..3)
+                .filter_map(|k| {
+                    at(point.corners[k]).map(|i| point.weights[k] * self.weights[i] * self.phi[i])
+                })
+                .sum(),
+        }
+    }
+
     /// `W_h(v)·Δ_h(v)` at the `i`-th vertex of these coordinates, `Δ_h(v) = φ_h(v)·δ +
     /// Σ_{j∋h} ψ_j(v)·(s'_j n'_j − n_j)`, with `dn` the normal changes of [`Rig::normal_change`].
     fn term_at(&self, i: usize, delta: DVec3, dn: &[DVec3]) -> DVec3 {
@@ -503,6 +594,25 @@ impl Rig {
         c.term_at(i, delta, &self.normal_change(h, delta))
     }
 
+    /// Displacement of a skin point by handle `h` alone: its corners' displacements
+    /// mixed by its weights (at a vertex, [`Rig::handle_displacement_at`] itself).
+    fn handle_displacement_at_point(&self, h: usize, delta: DVec3, point: &SkinPoint) -> DVec3 {
+        if let Some(v) = point.as_vertex() {
+            return self.handle_displacement_at(h, delta, v);
+        }
+        let c = &self.coordinates[h];
+        let rows: Vec<(usize, f64)> = (0..3)
+            .filter_map(|k| {
+                c.vertices.iter().position(|&v| v == point.corners[k]).map(|i| (i, point.weights[k]))
+            })
+            .collect();
+        if rows.is_empty() {
+            return DVec3::ZERO;
+        }
+        let dn = self.normal_change(h, delta);
+        rows.iter().map(|&(i, b)| c.term_at(i, delta, &dn) * b).sum()
+    }
+
     /// The offset of every handle under `pose`, in rig order (zero where the pose has none).
     pub(crate) fn resolve(&self, pose: &Pose) -> Result<Vec<DVec3>, RigError> {
         let mut deltas = vec![DVec3::ZERO; self.handles.len()];
@@ -531,11 +641,11 @@ impl Rig {
     /// Where handle `h`'s skin point is under `pose`.
     pub fn skin_point(&self, pose: &Pose, h: usize) -> Result<DVec3, RigError> {
         let deltas = self.resolve(pose)?;
-        let v = self.handles[h].vertex;
-        let mut p = self.rest[v as usize];
+        let point = self.handles[h].point;
+        let mut p = point.at(&self.rest);
         for (g, &d) in deltas.iter().enumerate() {
             if d != DVec3::ZERO {
-                p += self.handle_displacement_at(g, d, v);
+                p += self.handle_displacement_at_point(g, d, &point);
             }
         }
         Ok(p)
@@ -552,9 +662,9 @@ impl Rig {
         let name = &self.handles[h].name;
         let mut others = pose.clone();
         let start = others.offsets.remove(name).unwrap_or(DVec3::ZERO);
-        let v = self.handles[h].vertex;
+        let point = self.handles[h].point;
         let base = self.skin_point(&others, h)?;
-        let f = |d: DVec3| base + self.handle_displacement_at(h, d, v) - target;
+        let f = |d: DVec3| base + self.handle_displacement_at_point(h, d, &point) - target;
         solve3(f, start, self.handles[h].skin_factor, SOLVE_ITERATIONS)
     }
 }
@@ -658,7 +768,7 @@ pub fn dome_fixture(n: usize) -> (TriMesh, Vec<PadSpec>) {
     };
     let handle = |name: &str, i, j, twin: &str| HandleSpec {
         name: name.into(),
-        vertex: at(i, j),
+        point: SkinPoint::vertex(at(i, j)),
         twin: Some(twin.into()),
     };
     let pads = vec![

@@ -194,8 +194,7 @@ pub fn run_study(
             if rejected.contains(&h) {
                 continue;
             }
-            let v = handle.vertex as usize;
-            let d = (positions[v] - target[v]).length();
+            let d = (handle.point.at(&positions) - handle.point.at(target)).length();
             if d > params.settled && grab.is_none_or(|(_, best)| d > best) {
                 grab = Some((h, d));
             }
@@ -204,7 +203,7 @@ pub fn run_study(
             stopped_early = true;
             break;
         };
-        let goal = target[rig.handles[h].vertex as usize];
+        let goal = rig.handles[h].point.at(target);
         let (offset, residual) = solve(&pose, h, goal)?;
         let mut tried = pose.clone();
         tried.offsets.insert(rig.handles[h].name.clone(), offset);
@@ -261,7 +260,7 @@ mod tests {
             if d.kept {
                 assert!(d.rms < rms && d.tried_rms == d.rms, "drag {k}");
                 let (offset, _) = deformer
-                    .solve_handle(rig, &previous, d.handle, target[rig.handles[d.handle].vertex as usize])
+                    .solve_handle(rig, &previous, d.handle, rig.handles[d.handle].point.at(target))
                     .expect("solve");
                 let mut expect = previous.clone();
                 expect.offsets.insert(rig.handles[d.handle].name.clone(), offset);
@@ -307,8 +306,7 @@ mod tests {
         let far = (0..rig.handles.len())
             .max_by(|&a, &b| {
                 let d = |h: usize| {
-                    (target[rig.handles[h].vertex as usize] - rig.rest[rig.handles[h].vertex as usize])
-                        .length()
+                    (rig.handles[h].point.at(&target) - rig.handles[h].point.at(&rig.rest)).length()
                 };
                 d(a).total_cmp(&d(b))
             })

@@ -24,8 +24,10 @@
 //!   borders become fixed and [`PadTransfer::fused`] says so. Movable borders not on
 //!   an opening (HM08's nostril rims) go to the user pad's border vertices within half
 //!   a rim edge of the template rim;
-//! - **handles**: the user pad's interior vertex nearest the deformed template handle
-//!   point (two handles of one cage never share a vertex);
+//! - **handles**: the closest point of the user pad's surface (its triangles) to the
+//!   deformed template handle point, a triangle and barycentric weights (a vertex when
+//!   it is on one); two handles of one cage never share a point (the second then takes
+//!   the nearest free interior vertex);
 //! - **units**: offsets interpolated barycentrically, rotated by the triangle's frame
 //!   change from template rest to deformed ([`TransferParams::rotate_units`]).
 //!
@@ -39,9 +41,10 @@ use glam::DVec3;
 
 use crate::attenuation::PadSurface;
 use crate::green::Cage;
+use crate::hausdorff::closest_point_on_triangle;
 use crate::hausdorff::TriangleBvh;
 use crate::mesh::{MeshError, Topology, TriMesh};
-use crate::rig::{HandleSpec, PadSpec, Rig, RigCage, RigError};
+use crate::rig::{HandleSpec, PadSpec, Rig, RigCage, RigError, SkinPoint};
 
 /// Why a transfer cannot be made.
 #[derive(Debug, thiserror::Error)]
@@ -170,9 +173,9 @@ pub struct PadTransfer {
 pub struct HandleTransfer {
     /// Handle name.
     pub name: String,
-    /// Its user vertex.
-    pub vertex: u32,
-    /// Distance from that vertex to the deformed template handle point.
+    /// Its skin point on the user's mesh (a point of a pad triangle, or a vertex).
+    pub point: SkinPoint,
+    /// Distance from that point to the deformed template handle point.
     pub distance: f64,
 }
 
@@ -247,6 +250,24 @@ fn movable_edge_length(mesh: &TriMesh, positions: &[DVec3], pads: &[PadSpec]) ->
     (count > 0).then(|| sum / count as f64)
 }
 
+/// Two handle points of one cage closer than this (metres) are the same place.
+const SAME_POINT: f64 = 1e-9;
+
+/// The handle point of `corners` with barycentric weights `bary`: weights under 10⁻⁹
+/// (round-off of a closest point on an edge or a vertex) are 0, and a point with one
+/// weight left is that vertex ([`SkinPoint::vertex`]), so a handle on a vertex of the
+/// user's mesh is a vertex handle.
+fn skin_point(corners: [u32; 3], bary: [f64; 3]) -> SkinPoint {
+    let w = bary.map(|b| if b < 1e-9 { 0.0 } else { b });
+    let sum = w[0] + w[1] + w[2];
+    let kept = w.iter().filter(|&&b| b > 0.0).count();
+    if kept <= 1 || sum.is_nan() || sum <= 0.0 {
+        let k = (0..3).max_by(|&i, &j| bary[i].total_cmp(&bary[j])).unwrap_or(0);
+        return SkinPoint::vertex(corners[k]);
+    }
+    SkinPoint { corners, weights: w.map(|b| b / sum) }
+}
+
 /// Barycentric coordinates of `p` (a point of the triangle) on `a, b, c`, clamped
 /// non-negative and normalised; the nearest corner for a degenerate triangle.
 pub fn barycentric(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> [f64; 3] {
@@ -314,7 +335,8 @@ pub fn transfer(
         }
     }
     for p in template.pads {
-        let bad = p.vertices.iter().chain(&p.movable_border).chain(p.handles.iter().map(|h| &h.vertex));
+        let bad =
+            p.vertices.iter().chain(&p.movable_border).chain(p.handles.iter().flat_map(|h| &h.point.corners));
         if let Some(&v) = bad.into_iter().find(|&&v| v as usize >= nt) {
             return Err(TransferError::TemplatePad { pad: p.name.clone(), vertex: v });
         }
@@ -503,28 +525,55 @@ pub fn transfer(
         pads[pi].movable_border = out;
     }
 
-    // Handles: nearest interior pad vertex, never shared within a cage.
-    let mut taken: HashSet<(u8, u32)> = HashSet::new();
+    // Handles: the closest point of the pad's surface, never shared within a cage.
+    let mut taken: Vec<(u8, DVec3)> = Vec::new();
     let mut handle_report = Vec::new();
     for (pi, p) in template.pads.iter().enumerate() {
         let surface =
             PadSurface::new(user, &pads[pi].vertices).map_err(|_| TransferError::EmptyPad(p.name.clone()))?;
         let border = surface.border_vertices();
-        let interior: Vec<u32> =
-            (0..surface.to_face.len()).filter(|&k| !border[k]).map(|k| surface.to_face[k]).collect();
         let cage = u8::from(p.cage == crate::cage::CageRegion::Lower);
         for h in &p.handles {
-            let target = deformed[h.vertex as usize];
-            let best = interior
+            let target = h.point.at(deformed);
+            let free = |q: DVec3| !taken.iter().any(|&(c, t)| c == cage && (t - q).length() <= SAME_POINT);
+            let closest = surface
+                .mesh
+                .triangles
                 .iter()
-                .copied()
-                .filter(|&v| !taken.contains(&(cage, v)))
-                .map(|v| (v, (user.positions[v as usize] - target).length()))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .ok_or_else(|| TransferError::NoHandleVertex(p.name.clone()))?;
-            taken.insert((cage, best.0));
-            handle_report.push(HandleTransfer { name: h.name.clone(), vertex: best.0, distance: best.1 });
-            pads[pi].handles.push(HandleSpec { name: h.name.clone(), vertex: best.0, twin: h.twin.clone() });
+                .map(|t| {
+                    let [a, b, c] = t.map(|k| surface.mesh.positions[k as usize]);
+                    let q = closest_point_on_triangle(target, a, b, c);
+                    (*t, q, (q - target).length())
+                })
+                .min_by(|a, b| a.2.total_cmp(&b.2))
+                .filter(|&(_, q, _)| free(q));
+            let point = match closest {
+                Some((t, q, _)) => {
+                    let [a, b, c] = t.map(|k| surface.mesh.positions[k as usize]);
+                    skin_point(t.map(|k| surface.to_face[k as usize]), barycentric(q, a, b, c))
+                }
+                None => {
+                    // The place is taken: the nearest free interior vertex.
+                    let v = (0..surface.to_face.len())
+                        .filter(|&k| !border[k])
+                        .map(|k| surface.to_face[k])
+                        .filter(|&v| free(user.positions[v as usize]))
+                        .min_by(|&a, &b| {
+                            let d = |v: u32| (user.positions[v as usize] - target).length();
+                            d(a).total_cmp(&d(b))
+                        })
+                        .ok_or_else(|| TransferError::NoHandleVertex(p.name.clone()))?;
+                    SkinPoint::vertex(v)
+                }
+            };
+            let at = point.at(&user.positions);
+            taken.push((cage, at));
+            handle_report.push(HandleTransfer {
+                name: h.name.clone(),
+                point,
+                distance: (at - target).length(),
+            });
+            pads[pi].handles.push(HandleSpec { name: h.name.clone(), point, twin: h.twin.clone() });
         }
     }
 
@@ -850,7 +899,7 @@ mod tests {
             m.sort_unstable();
             assert_eq!(a.movable_border, m, "pad {} movable", a.name);
             for (ha, hb) in a.handles.iter().zip(&b.handles) {
-                assert_eq!((ha.vertex, &ha.twin), (hb.vertex, &hb.twin));
+                assert_eq!((ha.point, &ha.twin), (hb.point, &hb.twin));
             }
         }
         for (v, o) in out.units[0].1.iter().enumerate() {
@@ -872,7 +921,8 @@ mod tests {
             assert!(j >= 0.85, "pad {}: Jaccard {j}", a.name);
             // Subdivision keeps the original vertices: handles land on the same points.
             for (ha, hb) in a.handles.iter().zip(&b.handles) {
-                let d = (fine.positions[ha.vertex as usize] - face.positions[hb.vertex as usize]).length();
+                let d = (ha.point.at(&fine.positions) - hb.point.at(&face.positions)).length();
+                assert!(ha.point.as_vertex().is_some(), "handle {} is on a vertex", ha.name);
                 assert!(d < 1e-12, "handle {}: {d}", ha.name);
             }
             // Movable borders double (edge midpoints join) and stay on the opening.

@@ -218,7 +218,7 @@ impl Document {
             // The twin's target mirrors this handle's move from rest: on a symmetric face that
             // is the mirror of the target itself, and an asymmetric face keeps its asymmetry.
             let mirror = |v: DVec3| DVec3::new(-v.x, v.y, v.z);
-            let rest = |g: usize| self.rig.rest[self.rig.handles[g].vertex as usize];
+            let rest = |g: usize| self.rig.handles[g].point.at(&self.rig.rest);
             let twin_target = rest(t) + mirror(target - rest(h));
             let (twin_offset, _) = deformer.solve_handle(&self.rig, &next, t, twin_target)?;
             next.offsets.insert(self.rig.handles[t].name.clone(), twin_offset);
@@ -390,8 +390,10 @@ mod tests {
         assert!(doc.end_drag(h), "one step");
         let (shown, failed) = doc.deform_shown();
         assert!(failed.is_none());
-        let v = doc.rig().handles[h].vertex as usize;
-        assert!((shown[v] - goal).length() < 1e-6, "the plain-GC face follows the finger");
+        assert!(
+            (doc.rig().handles[h].point.at(&shown) - goal).length() < 1e-6,
+            "the plain-GC face follows the finger"
+        );
         let cages = doc.posed_cages();
         assert_eq!(cages.len(), 1, "plain GC draws its one cage");
         doc.set_mode(Mode::FatPad).expect("always");

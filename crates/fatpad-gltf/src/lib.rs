@@ -135,8 +135,8 @@ pub use pose::{parse_pose, pose_from_json, pose_to_json, PoseFileError};
 pub use posed::{write_posed_glb, PosedAs};
 pub use rig::{
     read_rig, read_rig_glb, write_rig_document, write_rig_glb, write_rig_glb_quantised,
-    write_rig_gltf_embedded, RigFileError, RiggedFace, BASE_VERTEX_ATTRIBUTE, RIG_SCHEMA, RIG_UNITS,
-    WELDED_ATTRIBUTE,
+    write_rig_gltf_embedded, RigFileError, RiggedFace, BASE_VERTEX_ATTRIBUTE, RIG_SCHEMA,
+    RIG_SCHEMA_VERTEX_HANDLES, RIG_UNITS, WELDED_ATTRIBUTE,
 };
 pub use weights::apply_default_weights;
 #[cfg(not(target_arch = "wasm32"))]

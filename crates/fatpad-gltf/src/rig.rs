@@ -21,7 +21,7 @@
 use std::collections::HashSet;
 
 use fatpad_core::green::{Cage, GreenError};
-use fatpad_core::rig::{Handle, HandleCoordinates, Pad, Rig, RigCage};
+use fatpad_core::rig::{Handle, HandleCoordinates, Pad, Rig, RigCage, SkinPoint};
 use fatpad_core::{DVec3, TriMesh};
 use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::mesh::{Mode, Semantic};
@@ -40,8 +40,14 @@ use crate::{
 /// this one, schema 2 (every rig array f32 or u32) and schema 1 (per-vertex maps as
 /// accessor indices in the extras). Schema 3 stores the attenuation weights and the
 /// Green coordinates φ, ψ quantised (normalized u16, [`Quantised`]) and vertex lists
-/// as u16 where every index fits.
-pub const RIG_SCHEMA: u32 = 3;
+/// as u16 where every index fits. Schema 4 is schema 3 with handles whose skin point
+/// may be a point of a triangle (`handles[i].point`); a rig whose handles all sit on
+/// vertices is written as schema 3 ([`RIG_SCHEMA_VERTEX_HANDLES`]), byte for byte as before.
+pub const RIG_SCHEMA: u32 = 4;
+
+/// The schema written for a rig whose handles all sit on vertices (schema 3, which
+/// readers before schema 4 read).
+pub const RIG_SCHEMA_VERTEX_HANDLES: u32 = 3;
 
 /// The vertex attribute of the render → welded map (one f32 per render vertex, an
 /// exact integer), schema 2.
@@ -291,7 +297,12 @@ fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
         if !names.insert(handle.name.as_str()) {
             return Err(field(at("name"), format!("`{}` is used by an earlier handle", handle.name)));
         }
-        in_range(|| at("vertex"), handle.vertex, n, "welded vertices")?;
+        for (k, &c) in handle.point.corners.iter().enumerate() {
+            in_range(|| at(&format!("point.vertices[{k}]")), c, n, "welded vertices")?;
+        }
+        if let Some(why) = handle.point.problem(n) {
+            return Err(field(at("point"), why));
+        }
         if let Some(twin) = handle.twin {
             in_range(|| at("twin"), twin, rig.handles.len(), "handles")?;
             let back = rig.handles[twin as usize].twin;
@@ -593,7 +604,8 @@ fn f32_field(b: &mut Buffers, path: &str, values: &[f64], components: usize) -> 
 /// `mesh.extras` of a rig file; the accessors go into `b`.
 fn rig_extras(rig: &Rig, b: &mut Buffers) -> Result<Value, RigFileError> {
     let mut fatpad = Map::new();
-    fatpad.insert("schema".into(), json!(RIG_SCHEMA));
+    let on_vertices = rig.handles.iter().all(|h| h.point.as_vertex().is_some());
+    fatpad.insert("schema".into(), json!(if on_vertices { RIG_SCHEMA_VERTEX_HANDLES } else { RIG_SCHEMA }));
     fatpad.insert("units".into(), json!(RIG_UNITS));
     fatpad.insert("weldedVertexCount".into(), json!(rig.rest.len()));
     let stored: Vec<StoredCoordinates> = rig
@@ -636,7 +648,8 @@ fn rig_extras(rig: &Rig, b: &mut Buffers) -> Result<Value, RigFileError> {
         .map(|h| {
             let mut o = json!({
                 "name": h.name,
-                "vertex": h.vertex,
+                // The skin point's vertex, or its corner of the largest weight (schema 4).
+                "vertex": h.point.nearest_vertex(),
                 "pad": h.pad,
                 "cage": h.cage,
                 "cageVertex": h.cage_vertex,
@@ -645,6 +658,12 @@ fn rig_extras(rig: &Rig, b: &mut Buffers) -> Result<Value, RigFileError> {
             });
             if let Some(twin) = h.twin {
                 o["twin"] = json!(twin);
+            }
+            if h.point.as_vertex().is_none() {
+                // Welded vertices, like every vertex the rig stores: they survive an
+                // editor's renumbering through `_FATPAD_WELDED`. The weights are f64
+                // JSON numbers (they read back exactly).
+                o["point"] = json!({"vertices": h.point.corners, "weights": h.point.weights});
             }
             o
         })

@@ -11,13 +11,14 @@ use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::OnceLock;
 
-use fatpad_core::rig::{bake, BakeParams, PadSpec, Pose, Rig};
+use fatpad_core::rig::{bake, BakeParams, PadSpec, Pose, Rig, SkinPoint};
 use fatpad_core::rng::SplitMix64;
 use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::rig::stored_rig;
 use fatpad_gltf::{
     assemble_glb, no_external, read_gltf, read_rig_glb, write_glb, write_rig_glb, write_rig_glb_quantised,
     write_rig_gltf_embedded, GlbMesh, GltfAsset, MeshSelector, RigFileError, RiggedFace, RIG_SCHEMA,
+    RIG_SCHEMA_VERTEX_HANDLES,
 };
 use serde_json::{json, Value};
 
@@ -226,7 +227,8 @@ fn a_rig_round_trips_through_glb() {
 fn large_arrays_are_accessors_not_json_lists() {
     let doc = json_of(&fixture().glb);
     let fatpad = &doc["meshes"][0]["extras"]["fatpad"];
-    assert_eq!(fatpad["schema"], json!(RIG_SCHEMA));
+    // Every handle on a vertex: schema 3, as before point handles.
+    assert_eq!(fatpad["schema"], json!(RIG_SCHEMA_VERTEX_HANDLES));
     assert_eq!(fatpad["units"], json!("metres"));
     // Schema 2: the vertex maps are vertex attributes (editors keep them), not extras.
     assert!(fatpad.get("renderToWelded").is_none() && fatpad.get("baseVertexAccessor").is_none());
@@ -378,7 +380,7 @@ fn plain_gltf_and_faces_have_no_rig() {
     assert!(matches!(read_rig_glb(&face), Err(RigFileError::NoRig)));
     let newer =
         edited(&fixture().glb, |d| d["meshes"][0]["extras"]["fatpad"]["schema"] = json!(RIG_SCHEMA + 1));
-    assert!(matches!(read_rig_glb(&newer), Err(RigFileError::Schema { found: 4, expected: 3 })));
+    assert!(matches!(read_rig_glb(&newer), Err(RigFileError::Schema { found: 5, expected: 4 })));
     // Not glTF at all.
     assert!(matches!(read_rig_glb(b"hello"), Err(RigFileError::Import(_))));
 }
@@ -740,4 +742,85 @@ fn rig_fields_pointing_at_huge_zero_filled_accessors_hit_the_decode_budget() {
         }
         other => panic!("expected the budget to refuse it, got {:?}", other.map(|_| ())),
     }
+}
+
+/// The dome with two handles moved off their vertices into a triangle at them.
+fn point_handle_rig() -> (TriMesh, Rig) {
+    let (mesh, mut pads) = dome();
+    for (name, w) in [("u.L.a", [0.5, 0.3, 0.2]), ("l.R.b", [0.2, 0.7, 0.1])] {
+        let h = pads.iter_mut().flat_map(|p| p.handles.iter_mut()).find(|h| h.name == name).expect("handle");
+        let v = h.point.as_vertex().expect("a vertex");
+        let t = *mesh.triangles.iter().find(|t| t[0] == v).expect("a triangle");
+        h.point = SkinPoint { corners: t, weights: w };
+    }
+    let rig = bake(&mesh, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("bakes");
+    (mesh, rig)
+}
+
+#[test]
+fn point_handles_round_trip_as_welded_vertices_and_weights_and_survive_renumbering() {
+    let (mesh, rig) = point_handle_rig();
+    let face = render_face(&mesh);
+    let glb = write_rig_glb(&face, &rig).expect("rig glb");
+    let doc = json_of(&glb);
+    let fatpad = &doc["meshes"][0]["extras"]["fatpad"];
+    assert_eq!(fatpad["schema"], json!(RIG_SCHEMA), "point handles are schema 4");
+    let h = rig.handle_index("u.L.a").expect("handle");
+    let stored = &fatpad["handles"][h];
+    assert_eq!(stored["point"]["vertices"], json!(rig.handles[h].point.corners));
+    assert_eq!(stored["vertex"], json!(rig.handles[h].point.nearest_vertex()));
+    let (face2, rig2) = read_rig_glb(&glb).expect("reads back");
+    for (a, b) in rig2.handles.iter().zip(&rig.handles) {
+        assert_eq!(a.point, b.point, "{}: the point exactly", a.name);
+    }
+    assert_eq!(write_rig_glb(&face2, &rig2).expect("rewrite"), glb, "what was read writes the same file");
+    // The skin point of a read rig follows a drag like the baked one.
+    let target = rig.skin_point(&Pose::default(), h).expect("rest") + DVec3::new(0.0, 0.003, 0.001);
+    let (offset, miss) = rig2.solve_handle(&Pose::default(), h, target).expect("solve");
+    assert!(miss < 1e-9, "{miss}");
+    let pose = Pose { offsets: [(rig.handles[h].name.clone(), offset)].into() };
+    assert!((rig2.handles[h].point.at(&rig2.deform(&pose).expect("pose")) - target).length() < 1e-6);
+
+    // Render vertices renumbered (what an editor does): reversed, triangles and the
+    // welded map with them. The welded vertices, and so the points, are the same.
+    let n = face.positions.len();
+    let back = |r: u32| (n as u32 - 1) - r;
+    let mut shuffled = face.clone();
+    shuffled.positions.reverse();
+    if let Some(v) = shuffled.normals.as_mut() {
+        v.reverse();
+    }
+    if let Some(v) = shuffled.uvs.as_mut() {
+        v.reverse();
+    }
+    shuffled.render_to_welded.reverse();
+    if let Some(v) = shuffled.base_vertex.as_mut() {
+        v.reverse();
+    }
+    shuffled.triangles = face.triangles.iter().map(|t| t.map(back)).collect();
+    let glb3 = write_rig_glb(&shuffled, &rig).expect("renumbered rig glb");
+    let (_, rig3) = read_rig_glb(&glb3).expect("reads back");
+    for (a, b) in rig3.handles.iter().zip(&rig.handles) {
+        assert_eq!(a.point, b.point, "{}", a.name);
+    }
+
+    // Hostile points: typed errors naming the field.
+    for (what, edit) in [
+        ("a corner out of range", json!({"vertices": [0, 1, 999_999], "weights": [0.5, 0.3, 0.2]})),
+        (
+            "weights not summing to 1",
+            json!({"vertices": stored["point"]["vertices"], "weights": [0.5, 0.5, 0.5]}),
+        ),
+        ("a negative weight", json!({"vertices": stored["point"]["vertices"], "weights": [1.2, -0.1, -0.1]})),
+        ("two vertices", json!({"vertices": [0, 1], "weights": [0.5, 0.5]})),
+        ("a string", json!("here")),
+    ] {
+        let bad = edited(&glb, |d| d["meshes"][0]["extras"]["fatpad"]["handles"][h]["point"] = edit);
+        let (path, _) = field_error(read_rig_glb(&bad));
+        assert!(path.starts_with(&format!("handles[{h}]")), "{what}: {path}");
+    }
+    // A point in a schema 3 file is refused (a schema 3 reader would take `vertex` alone).
+    let old = edited(&glb, |d| d["meshes"][0]["extras"]["fatpad"]["schema"] = json!(3));
+    let (path, _) = field_error(read_rig_glb(&old));
+    assert!(path.starts_with("handles["), "{path}");
 }

@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 
 use fatpad_core::cage::CageRegion;
-use fatpad_core::rig::{HandleSpec, PadSpec};
+use fatpad_core::rig::{HandleSpec, PadSpec, SkinPoint};
 use fatpad_core::DVec3;
 use fatpad_gltf::{External, ImportedMesh, MeshSelector, SourceDocument};
 
@@ -75,7 +75,11 @@ pub fn pad_specs(face: &FaceInput, template: &Template) -> Result<Vec<PadSpec>, 
             handles: p
                 .handles
                 .iter()
-                .map(|h| HandleSpec { name: h.name.clone(), vertex: h.vertex, twin: Some(h.twin.clone()) })
+                .map(|h| HandleSpec {
+                    name: h.name.clone(),
+                    point: SkinPoint::vertex(h.vertex),
+                    twin: Some(h.twin.clone()),
+                })
                 .collect(),
         })
         .collect())

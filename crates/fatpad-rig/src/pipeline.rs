@@ -322,7 +322,9 @@ pub fn report_json(
         .handle_report
         .iter()
         .map(|h| {
-            json!({"name": h.name, "vertex": h.vertex, "position": r.rig.rest[h.vertex as usize].to_array(),
+            json!({"name": h.name, "vertex": h.point.nearest_vertex(),
+                   "point": {"vertices": h.point.corners, "weights": h.point.weights},
+                   "position": h.point.at(&r.rig.rest).to_array(),
                    "template_distance_mm": h.distance * 1e3})
         })
         .collect();

@@ -66,9 +66,19 @@ impl OpenFace {
             .handles
             .iter()
             .map(|h| {
-                welded_to_render[h.vertex as usize]
-                    .first()
-                    .map_or(Vec3::Z, |&r| Vec3::from_array(normals[r as usize]))
+                // The corners' normals mixed by the skin point's weights.
+                let at = |v: u32| {
+                    welded_to_render[v as usize]
+                        .first()
+                        .map_or(Vec3::Z, |&r| Vec3::from_array(normals[r as usize]))
+                };
+                match h.point.as_vertex() {
+                    Some(v) => at(v),
+                    None => (0..3)
+                        .map(|k| at(h.point.corners[k]) * h.point.weights[k] as f32)
+                        .sum::<Vec3>()
+                        .normalize_or(Vec3::Z),
+                }
             })
             .collect();
         let welded = rig.rest.clone();
@@ -240,10 +250,10 @@ impl OpenFace {
         self.doc.rig().handles.get(h).map_or(&[], |handle| &self.pad_render[handle.pad as usize])
     }
 
-    /// Where handle `h`'s skin point is drawn now (its welded vertex, posed).
+    /// Where handle `h`'s skin point is drawn now (its vertex, or the point of its
+    /// triangle, on the posed face).
     pub fn handle_point(&self, h: usize) -> Vec3 {
-        let v = self.doc.rig().handles[h].vertex as usize;
-        self.welded[v].as_vec3()
+        self.doc.rig().handles[h].point.at(&self.welded).as_vec3()
     }
 
     /// Whether handle `h`'s skin faces a camera at `eye` (its marker is shown).

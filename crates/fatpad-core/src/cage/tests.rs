@@ -523,3 +523,28 @@ fn green_coordinates_accept_the_cages_and_each_handle_pulls_its_skin() {
         }
     }
 }
+
+#[test]
+fn handles_a_fraction_of_a_micrometre_off_mirror_symmetry_give_no_near_duplicate_vertex() {
+    // Handles at the closest points of a head that holds the template's own vertices sit
+    // up to ~0.1 µm off them: still symmetric to the mirror test's tolerance, but midline
+    // handles then fell on one side of the midline, and a helper was put on the midline a
+    // fraction of a micrometre from them (a degenerate face once the cage is stored in f32,
+    // or, with these ±10 nm moves, no cage at all: `Collinear`).
+    let surface = |x: f64, y: f64| DVec3::new(x, y, 0.1 - 3.0 * x * x - y * y);
+    let mut rng = crate::rng::SplitMix64::new(12);
+    let hs: Vec<CageHandle> = UPPER
+        .iter()
+        .map(|&(name, x, y, _)| {
+            let (x, y) = (x + rng.range(-1e-8, 1e-8), y + rng.range(-1e-8, 1e-8));
+            CageHandle::new(name, surface(x, y), DVec3::new(6.0 * x, 2.0 * y, 1.0), OffsetRule::Normal)
+        })
+        .collect();
+    let cage = build_cage(&hs, CageRegion::Upper, &CageParams::default(), None).expect("cage");
+    assert_sound(&cage, &hs, None);
+    for (i, p) in cage.vertices.iter().enumerate() {
+        for q in &cage.vertices[i + 1..] {
+            assert!(p.distance(*q) > 1e-4, "two cage vertices {} m apart", p.distance(*q));
+        }
+    }
+}

@@ -377,3 +377,174 @@ fn unreferenced_vertex_is_unreachable() {
     assert_eq!(solve(&mesh, &[9])[9], 0.0);
     let _ = TAU;
 }
+
+/// The point of triangle `f` of `mesh` with barycentric weights `b`.
+fn point_of(mesh: &TriMesh, f: usize, b: [f64; 3]) -> DVec3 {
+    let t = mesh.triangles[f];
+    (0..3).map(|k| mesh.positions[t[k] as usize] * b[k]).sum()
+}
+
+/// Random barycentric weights, each at least `floor`.
+fn random_bary(rng: &mut SplitMix64, floor: f64) -> [f64; 3] {
+    let w = [rng.range(floor, 1.0), rng.range(floor, 1.0), rng.range(floor, 1.0)];
+    let s = w[0] + w[1] + w[2];
+    w.map(|x| x / s)
+}
+
+#[test]
+fn a_point_source_inside_a_face_is_euclidean_on_flat_grids() {
+    // A flat convex sheet: the geodesic from any point is the straight line.
+    let mut rng = SplitMix64::new(91);
+    for (seed, jitter) in [(0u64, 0.0), (3, 0.3), (4, 0.3)] {
+        let mesh = shapes::grid(15, 11, 1.0, jitter, seed);
+        let solver = GeodesicSolver::new(&mesh).expect("valid");
+        for _ in 0..6 {
+            let f = (rng.next_f64() * mesh.triangles.len() as f64) as usize;
+            let b = random_bary(&mut rng, 0.02);
+            let p = point_of(&mesh, f, b);
+            let field = solver.solve_from_point(f as u32, b, None).expect("solved");
+            for (v, q) in mesh.positions.iter().enumerate() {
+                let expect = (*q - p).length();
+                let got = field.at_vertex(v as u32);
+                assert!(
+                    (got - expect).abs() <= FLAT_TOL,
+                    "grid {seed}, face {f}, vertex {v}: {got} vs {expect}"
+                );
+            }
+            // Inside edges too (what the attenuation reads at the pad border).
+            let t = mesh.triangles[(f + 7) % mesh.triangles.len()];
+            let q = mesh.positions[t[0] as usize] * 0.7 + mesh.positions[t[1] as usize] * 0.3;
+            let got = field.on_edge(t[0], t[1], 0.3).expect("an edge");
+            assert!((got - (q - p).length()).abs() <= FLAT_TOL, "on edge: {got} vs {}", (q - p).length());
+        }
+    }
+}
+
+#[test]
+fn a_point_source_on_an_edge_sees_both_faces() {
+    let mesh = shapes::grid(13, 13, 1.0, 0.2, 5);
+    let solver = GeodesicSolver::new(&mesh).expect("valid");
+    for f in [40usize, 77, 131] {
+        for k in 0..3 {
+            let mut b = [0.0; 3];
+            b[k] = 0.35;
+            b[(k + 1) % 3] = 0.65;
+            let p = point_of(&mesh, f, b);
+            let field = solver.solve_from_point(f as u32, b, None).expect("solved");
+            for (v, q) in mesh.positions.iter().enumerate() {
+                let expect = (*q - p).length();
+                let got = field.at_vertex(v as u32);
+                assert!((got - expect).abs() <= FLAT_TOL, "face {f} edge {k} vertex {v}: {got} vs {expect}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_point_source_on_a_cylinder_matches_its_unrolled_strip() {
+    // Developable: unrolled, the point is the barycentric mix of its corners' strip
+    // coordinates, and a vertex's distance is the straight line the shorter way round.
+    let (around, rings, radius, height) = (24usize, 9usize, 1.0, 2.0);
+    let mesh = shapes::cylinder(around, rings, radius, height);
+    let solver = GeodesicSolver::new(&mesh).expect("valid");
+    let chord = 2.0 * radius * (PI / around as f64).sin();
+    let width = around as f64 * chord;
+    let strip = |v: u32| {
+        let (k, r) = (v as usize % around, v as usize / around);
+        (k as f64 * chord, r as f64 * height / (rings - 1) as f64)
+    };
+    let mut rng = SplitMix64::new(17);
+    let mut tested = 0;
+    for f in (0..mesh.triangles.len()).step_by(37) {
+        let t = mesh.triangles[f];
+        let ks = t.map(|v| v as usize % around);
+        if ks.iter().any(|&k| k == 0 || k == around - 1) {
+            continue; // a face across the seam: its strip coordinates wrap
+        }
+        let b = random_bary(&mut rng, 0.05);
+        let (px, pz) = (0..3).fold((0.0, 0.0), |(x, z), i| {
+            let (sx, sz) = strip(t[i]);
+            (x + b[i] * sx, z + b[i] * sz)
+        });
+        let field = solver.solve_from_point(f as u32, b, None).expect("solved");
+        for v in 0..mesh.positions.len() as u32 {
+            let (x, z) = strip(v);
+            let dx = (x - px).rem_euclid(width);
+            let dx = dx.min(width - dx);
+            let expect = (dx * dx + (z - pz) * (z - pz)).sqrt();
+            let got = field.at_vertex(v);
+            assert!((got - expect).abs() <= FLAT_TOL, "face {f}, vertex {v}: {got} vs {expect}");
+        }
+        tested += 1;
+    }
+    assert!(tested >= 5, "{tested} faces tested");
+}
+
+#[test]
+fn a_point_source_on_a_vertex_is_the_vertex_source_and_a_near_one_converges_to_it() {
+    let mesh = bumpy(17, 0.15, 3);
+    let solver = GeodesicSolver::new(&mesh).expect("valid");
+    let f = 101usize;
+    let t = mesh.triangles[f];
+    for k in 0..3 {
+        let mut b = [0.0; 3];
+        b[k] = 1.0;
+        let at = solver.solve_from_point(f as u32, b, None).expect("solved");
+        let vertex = solver.solve(&[t[k]], None).expect("solved");
+        assert_eq!(at.distances(), vertex.distances(), "bit for bit");
+        // 1e-7 of the face away from the vertex: within about that of the vertex's field
+        // (the triangle inequality bounds the difference by the distance moved).
+        let eps = 1e-7;
+        let mut near = [eps / 2.0; 3];
+        near[k] = 1.0 - eps;
+        let p = point_of(&mesh, f, near);
+        let moved = (p - mesh.positions[t[k] as usize]).length();
+        let field = solver.solve_from_point(f as u32, near, None).expect("solved");
+        for (v, (&a, &b)) in field.distances().iter().zip(vertex.distances()).enumerate() {
+            assert!((a - b).abs() <= moved + 1e-12, "vertex {v}: {a} vs {b} (moved {moved})");
+        }
+    }
+}
+
+#[test]
+fn a_point_source_on_a_curved_surface_obeys_the_triangle_inequality() {
+    // Between the corners' fields: d(P, v) ≤ d(c, v) + |P − c| for every corner c, and
+    // d(P, v) ≥ d(c, v) − |P − c| (the straight segment inside the face is a path).
+    let mesh = bumpy(21, 0.2, 8);
+    let solver = GeodesicSolver::new(&mesh).expect("valid");
+    let mut rng = SplitMix64::new(4);
+    for f in [33usize, 250, 601] {
+        let t = mesh.triangles[f];
+        let b = random_bary(&mut rng, 0.1);
+        let p = point_of(&mesh, f, b);
+        let field = solver.solve_from_point(f as u32, b, None).expect("solved");
+        for &c in &t {
+            let dc = solver.solve(&[c], None).expect("solved");
+            let gap = (p - mesh.positions[c as usize]).length();
+            for (v, (&a, &d)) in field.distances().iter().zip(dc.distances()).enumerate() {
+                assert!(a <= d + gap + 1e-12 && a >= d - gap - 1e-12, "face {f} corner {c} vertex {v}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_bad_point_source_is_a_typed_error() {
+    let mesh = shapes::grid(5, 5, 1.0, 0.0, 0);
+    let solver = GeodesicSolver::new(&mesh).expect("valid");
+    let nf = mesh.triangles.len() as u32;
+    assert!(matches!(
+        solver.solve_from_point(nf, [0.3, 0.3, 0.4], None),
+        Err(GeodesicError::NoSuchFace { face, .. }) if face == nf
+    ));
+    for bad in [[f64::NAN, 0.5, 0.5], [-0.1, 0.6, 0.5], [0.2, 0.2, 0.2], [f64::INFINITY, 0.0, 0.0]] {
+        assert!(
+            matches!(solver.solve_from_point(0, bad, None), Err(GeodesicError::BadParameter { .. })),
+            "{bad:?}"
+        );
+    }
+    assert!(matches!(
+        solver.solve_from_point(0, [0.3, 0.3, 0.4], Some(-1.0)),
+        Err(GeodesicError::BadParameter { name: "max_distance", .. })
+    ));
+}

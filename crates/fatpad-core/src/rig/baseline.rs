@@ -54,7 +54,11 @@ impl GcBaseline {
             .iter()
             .map(|h| {
                 let rule = offset_rule(&rig.pads[h.pad as usize].name);
-                CageHandle::new(h.name.clone(), rig.rest[h.vertex as usize], normals[h.vertex as usize], rule)
+                let normal = match h.point.as_vertex() {
+                    Some(v) => normals[v as usize],
+                    None => h.point.at(&normals).normalize_or_zero(),
+                };
+                CageHandle::new(h.name.clone(), h.point.at(&rig.rest), normal, rule)
             })
             .collect();
         let built = build_cage(&handles, CageRegion::Upper, &params.cage, Some(&face))
@@ -176,8 +180,12 @@ impl GcBaseline {
 
     fn skin_point_with(&self, rig: &Rig, deltas: &[DVec3], h: usize) -> Result<DVec3, RigError> {
         let deformed = DeformedCage::new(&self.cage.cage, self.posed_cage(deltas))?;
-        let v = rig.handles[h].vertex as usize;
-        Ok(deformed.deform_slices(self.table.phi(v), self.table.psi(v)))
+        let point = rig.handles[h].point;
+        let at = |v: u32| deformed.deform_slices(self.table.phi(v as usize), self.table.psi(v as usize));
+        Ok(match point.as_vertex() {
+            Some(v) => at(v),
+            None => (0..3).map(|k| at(point.corners[k]) * point.weights[k]).sum(),
+        })
     }
 
     /// Direct manipulation under plain GC, like [`Rig::solve_handle`]: the offset of handle
@@ -196,7 +204,13 @@ impl GcBaseline {
         }
         let deltas = rig.resolve(pose)?;
         let start = deltas[h];
-        let gain = self.table.phi(handle.vertex as usize)[self.handle_vertex[h] as usize];
+        let k = self.handle_vertex[h] as usize;
+        let gain = match handle.point.as_vertex() {
+            Some(v) => self.table.phi(v as usize)[k],
+            None => (0..3)
+                .map(|j| handle.point.weights[j] * self.table.phi(handle.point.corners[j] as usize)[k])
+                .sum(),
+        };
         let f = |d: DVec3| {
             let mut moved = deltas.clone();
             moved[h] = d;

@@ -103,8 +103,7 @@ impl Rig {
                     c.phi.push(moved.iter().map(|&(m, s)| s * phi[m as usize]).sum());
                     c.psi.extend(faces.iter().map(|&f| table.psi(r)[f as usize]));
                 }
-                rig.handles[h].skin_factor =
-                    c.vertices.iter().position(|&v| v == self.handles[h].vertex).map_or(0.0, |i| c.phi[i]);
+                rig.handles[h].skin_factor = c.skin_factor(&self.handles[h].point);
                 rig.coordinates[h] = c;
             }
         }
@@ -149,7 +148,7 @@ mod tests {
         assert!(broad.handles[h].skin_factor > rig.handles[h].skin_factor + 0.1);
         // The rest pose is the rest mesh bit for bit, and a drag still reaches its goal.
         assert_eq!(broad.deform(&Pose::default()).expect("rest"), broad.rest);
-        let goal = broad.rest[broad.handles[h].vertex as usize] + DVec3::new(0.0, 0.005, 0.0);
+        let goal = broad.handles[h].point.at(&broad.rest) + DVec3::new(0.0, 0.005, 0.0);
         let (_, miss) = broad.solve_handle(&Pose::default(), h, goal).expect("solve");
         assert!(miss < 1e-6, "{miss}");
         // Radius 0 is the paper's rig, and bad radii are typed errors.

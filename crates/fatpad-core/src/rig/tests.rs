@@ -33,7 +33,7 @@ fn a_handle_moves_only_its_pad_and_vertices_elsewhere_are_untouched_bit_for_bit(
     }
     assert!(moved > 20, "the pad moved ({moved} vertices)");
     // The handle's skin point moved upward, by a fraction of the cage move.
-    let dy = out[rig.handles[h].vertex as usize].y - rig.rest[rig.handles[h].vertex as usize].y;
+    let dy = rig.handles[h].point.at(&out).y - rig.handles[h].point.at(&rig.rest).y;
     assert!(dy > 0.0 && dy < 0.01 + 1e-9, "dy = {dy}");
 }
 
@@ -93,7 +93,7 @@ fn direct_manipulation_puts_the_skin_point_on_the_target() {
     let mut posed = others.clone();
     posed.offsets.insert("l.R.a".into(), offset);
     let out = rig.deform(&posed).expect("pose");
-    assert!((out[rig.handles[h].vertex as usize] - target).length() < 1e-9);
+    assert!((rig.handles[h].point.at(&out) - target).length() < 1e-9);
     assert!(offset.length() > 0.0046, "the cage moves more than the skin (φ_h < 1): {offset}");
     // Out of reach (a single cage vertex cannot drag the skin 5 cm): the closest
     // reachable point, never worse than not moving.
@@ -161,9 +161,11 @@ fn a_plain_gc_drag_puts_the_skin_point_on_the_target() {
     assert!(residual < 1e-9, "residual {residual}");
     let mut posed = others.clone();
     posed.offsets.insert("u.L.a".into(), offset);
-    let v = rig.handles[h].vertex as usize;
     let deformed = gc.deform(&rig, &posed).expect("pose");
-    assert!((deformed[v] - target).length() < 1e-9, "the deformed face agrees with the solve");
+    assert!(
+        (rig.handles[h].point.at(&deformed) - target).length() < 1e-9,
+        "the deformed face agrees with the solve"
+    );
     assert!(gc.solve_handle(&rig, &others, h, DVec3::splat(f64::NAN)).is_err());
 }
 
@@ -231,4 +233,109 @@ fn bad_poses_are_typed_errors() {
     let (face, mut pads) = dome_fixture(41);
     pads[1].handles[0].name = "u.L.a".into();
     assert!(matches!(bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}), Err(RigError::Spec(_))));
+}
+
+/// The dome's pads with handle `name` moved from its vertex to the point of a
+/// triangle at that vertex with weights `(1 − 2e, e, e)`.
+fn dome_with_point_handle(name: &str, e: f64) -> (TriMesh, Vec<PadSpec>, SkinPoint) {
+    let (face, mut pads) = dome_fixture(41);
+    let spec = pads.iter_mut().flat_map(|p| p.handles.iter_mut()).find(|h| h.name == name).expect("handle");
+    let v = spec.point.as_vertex().expect("a vertex handle");
+    let t = *face.triangles.iter().find(|t| t[0] == v).expect("a triangle at the vertex");
+    spec.point = SkinPoint { corners: t, weights: [1.0 - 2.0 * e, e, e] };
+    let point = spec.point;
+    (face, pads, point)
+}
+
+#[test]
+fn a_handle_inside_a_triangle_is_dragged_to_its_target_and_its_skin_point_is_the_interpolated_one() {
+    let (face, pads, point) = dome_with_point_handle("u.L.a", 0.3);
+    let rig = bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("bakes");
+    let h = rig.handle_index("u.L.a").expect("handle");
+    assert_eq!(rig.handles[h].point, point);
+    // At rest the skin point is the barycentric point of the rest triangle, and the
+    // rest pose is still the rest mesh exactly.
+    let rest_point = point.at(&rig.rest);
+    assert_eq!(rig.skin_point(&Pose::default(), h).expect("rest"), rest_point);
+    assert_eq!(rig.deform(&Pose::default()).expect("rest"), rig.rest);
+    // The cage vertex is placed from the skin point: it moves with the point, by about
+    // as much, from where the vertex handle's is.
+    let cage_vertex =
+        |r: &Rig| r.cages[r.handles[h].cage as usize].cage.vertices()[r.handles[h].cage_vertex as usize];
+    let gap = (rest_point - rig.rest[point.corners[0] as usize]).length();
+    let moved = (cage_vertex(&rig) - cage_vertex(&self::rig())).length();
+    assert!(
+        moved > 0.3 * gap && moved < 3.0 * gap,
+        "cage vertex moved {moved} for a point {gap} off the vertex"
+    );
+    // What the skin follows: Σ b·W·φ of the corners, positive, at most 1.
+    let sf = rig.handles[h].skin_factor;
+    assert!(sf > 0.0 && sf < 1.0, "skin factor {sf}");
+    // A drag: the solved offset puts the interpolated posed point on the target.
+    let others = pose(&[("u.R.a", DVec3::new(0.0, 0.002, 0.0))]);
+    let target = rig.skin_point(&others, h).expect("point") + DVec3::new(0.001, 0.004, 0.001);
+    let (offset, miss) = rig.solve_handle(&others, h, target).expect("solve");
+    assert!(miss < 1e-9, "misses by {miss}");
+    let mut posed = others.clone();
+    posed.offsets.insert("u.L.a".into(), offset);
+    let face_posed = rig.deform(&posed).expect("pose");
+    assert!((point.at(&face_posed) - target).length() < 1e-9, "the deformed face agrees with the solve");
+    assert!((rig.skin_point(&posed, h).expect("point") - target).length() < 1e-9);
+    // The plain-GC baseline drags the same point.
+    let gc = GcBaseline::new(&rig, &BakeParams::default()).expect("baseline");
+    let (offset, miss) = gc.solve_handle(&rig, &others, h, target).expect("solve");
+    assert!(miss < 1e-9, "plain GC misses by {miss}");
+    posed.offsets.insert("u.L.a".into(), offset);
+    assert!((point.at(&gc.deform(&rig, &posed).expect("pose")) - target).length() < 1e-9);
+}
+
+#[test]
+fn a_handle_point_on_its_vertex_bakes_the_vertex_rig_and_a_near_one_converges_to_it() {
+    let base = rig();
+    // The vertex as a point of a triangle (weight 1 on it): the same rig, bit for bit.
+    let (face, pads, _) = dome_with_point_handle("l.L.b", 0.0);
+    let same = bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("bakes");
+    assert_eq!(same.coordinates, base.coordinates);
+    assert_eq!(
+        same.handles.iter().map(|h| h.skin_factor).collect::<Vec<_>>(),
+        base.handles.iter().map(|h| h.skin_factor).collect::<Vec<_>>()
+    );
+    for (a, b) in same.cages.iter().zip(&base.cages) {
+        assert_eq!(a.cage.vertices(), b.cage.vertices());
+    }
+    // A point 10⁻⁵ of the triangle off it: its weights and its cage vertex differ by
+    // about that. (Not the poses: the dome's handles are co-circular in the front view, so
+    // the cages' Delaunay triangulation may flip under any tiny move of a handle.)
+    for name in ["u.L.a", "l.L.b"] {
+        let (face, pads, _) = dome_with_point_handle(name, 1e-5);
+        let near = bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("bakes");
+        let h = base.handle_index(name).expect("handle");
+        let (a, b) = (&near.coordinates[h], &base.coordinates[h]);
+        assert_eq!(a.vertices, b.vertices);
+        let dw = a.weights.iter().zip(&b.weights).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        assert!(dw < 1e-4, "{name}: weights differ by {dw}");
+        let cage_vertex =
+            |r: &Rig| r.cages[r.handles[h].cage as usize].cage.vertices()[r.handles[h].cage_vertex as usize];
+        let dk = (cage_vertex(&near) - cage_vertex(&base)).length();
+        assert!(dk < 1e-6, "{name}: cage vertex {dk} m apart");
+    }
+}
+
+#[test]
+fn a_bad_handle_point_is_a_typed_error() {
+    for bad in [[0.5, 0.6, 0.1], [f64::NAN, 0.5, 0.5], [-0.2, 0.6, 0.6]] {
+        let (face, mut pads, _) = dome_with_point_handle("u.L.b", 0.2);
+        let spec =
+            pads.iter_mut().flat_map(|p| p.handles.iter_mut()).find(|h| h.name == "u.L.b").expect("handle");
+        spec.point.weights = bad;
+        let e = bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect_err("refused");
+        assert!(matches!(e, RigError::Spec(_)), "{bad:?}: {e}");
+    }
+    // A triangle outside its pad.
+    let (face, mut pads, _) = dome_with_point_handle("u.L.b", 0.2);
+    let spec =
+        pads.iter_mut().flat_map(|p| p.handles.iter_mut()).find(|h| h.name == "u.L.b").expect("handle");
+    spec.point.corners = face.triangles[0];
+    let e = bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect_err("refused");
+    assert!(matches!(e, RigError::Attenuation { .. } | RigError::Cage { .. }), "{e}");
 }

@@ -332,9 +332,37 @@ fn read_rig_mesh(
         };
         let skin = get(v, "skinFactor", &at)?;
         let skin_factor = skin.as_f64().ok_or_else(|| field(join(&at, "skinFactor"), "not a number"))?;
+        let vertex = u("vertex")?;
+        let point = match v.get("point") {
+            None | Some(Value::Null) => SkinPoint::vertex(vertex),
+            Some(_) if schema < 4 => {
+                return Err(field(join(&at, "point"), format!("a point handle in a schema {schema} rig")))
+            }
+            Some(p) => {
+                let at = join(&at, "point");
+                let vertices = as_array(get(p, "vertices", &at)?, &join(&at, "vertices"))?;
+                let weights = as_array(get(p, "weights", &at)?, &join(&at, "weights"))?;
+                if vertices.len() != 3 || weights.len() != 3 {
+                    return Err(field(at, "three vertices and three weights expected"));
+                }
+                let mut point = SkinPoint { corners: [0; 3], weights: [0.0; 3] };
+                for (k, (v, w)) in vertices.iter().zip(weights).enumerate() {
+                    point.corners[k] = as_u32(v, &format!("{at}.vertices[{k}]"))?;
+                    point.weights[k] =
+                        w.as_f64().ok_or_else(|| field(format!("{at}.weights[{k}]"), "not a number"))?;
+                }
+                if point.nearest_vertex() != vertex {
+                    return Err(field(
+                        at,
+                        format!("its corner of the largest weight is not `vertex` {vertex}"),
+                    ));
+                }
+                point
+            }
+        };
         handles.push(Handle {
             name: as_str(get(v, "name", &at)?, &join(&at, "name"))?.to_string(),
-            vertex: u("vertex")?,
+            point,
             twin,
             pad: u("pad")?,
             cage: u("cage")?,
