@@ -127,24 +127,20 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     let ref_mesh = TriMesh::new(reference.rest.clone(), reference.triangles.clone());
     let own = TriMesh::new(rest.clone(), rig.triangles.clone());
 
-    // Handles.
+    // Handles: skin points (a point of a triangle of the head, or a vertex), as surface points.
     let mut d = Vec::new();
     for h in &reference.handles {
         let i = rig.handle_index(&h.name).expect("every handle");
-        d.push((rest[rig.handles[i].vertex as usize] - reference.rest[h.vertex as usize]).length() * 1e3);
-        if d[d.len() - 1] > 3.0 {
-            let target = reference.rest[h.vertex as usize];
-            let (nv, nd) = rest
-                .iter()
-                .enumerate()
-                .map(|(v, p)| (v, (*p - target).length() * 1e3))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .expect("a vertex");
-            let pad = &rig.pads[rig.handles[i].pad as usize];
-            let in_pad = pad.vertices.contains(&(nv as u32));
-            let taken: Vec<&str> =
-                rig.handles.iter().filter(|g| g.vertex as usize == nv).map(|g| g.name.as_str()).collect();
-            eprintln!("{name}: handle {} {:.2} mm; nearest vertex {nv} {nd:.2} mm in pad {in_pad} taken by {taken:?}", h.name, d[d.len() - 1]);
+        let target = h.point.at(&reference.rest);
+        d.push((rig.handles[i].point.at(&rest) - target).length() * 1e3);
+        if d[d.len() - 1] > 1.0 {
+            let nd = rest.iter().map(|p| (*p - target).length() * 1e3).fold(f64::INFINITY, f64::min);
+            eprintln!(
+                "{name}: handle {} {:.2} mm off (the head's nearest vertex {nd:.2} mm; point {:?})",
+                h.name,
+                d[d.len() - 1],
+                rig.handles[i].point
+            );
         }
     }
     let handle_max_mm = d.iter().copied().fold(0.0, f64::max);
@@ -234,7 +230,10 @@ fn default_surface() -> TriMesh {
 #[test]
 fn a_subdivided_default_face_rigs_like_the_hm08_rig() {
     let f = rig_and_compare("subdivided", &subdivide(&default_surface()), &z_up(100.0));
-    assert!(f.handle_max_mm < 1e-3, "subdivision keeps the handle vertices");
+    // Subdivision keeps the template's vertices: each handle's closest point is its
+    // vertex (to the registration's round-off, well under a micrometre).
+    assert!(f.handle_max_mm < 1e-3, "handles {} mm", f.handle_max_mm);
+    assert!(f.handle_median_mm <= 1.0);
     assert!(f.jaccard_min >= 0.85);
     assert!(f.unit_rms_max_mm <= 0.3);
     assert!(f.pose_rms_mm <= 0.5);
@@ -245,14 +244,15 @@ fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
     let m = default_surface();
     let n = m.positions.len();
     let f = rig_and_compare("remeshed", &remesh(&m, n).expect("remesh"), &z_up(1000.0));
-    // A handle lands on a vertex of the head (nothing is resampled): on this remesh,
-    // whose quadric decimation thins the dense eyelids and the temple, no vertex lies
-    // within 3 mm of the temple handles' true points (the nearest is 5.5 mm off, and
-    // it is the one chosen): docs/transfer.md, limits. Pad areas (indicator ≥ ½ on both
-    // meshes; pad membership at ½, `fatpad_rig::pipeline::transfer_params`): 0.865 at the
-    // worst pad, over the 0.85.
+    // The handle target: every skin point within 3 mm of its HM08 place, the
+    // median within 1 mm. A handle is a point of a head triangle (the closest point to
+    // the registered template handle), not a vertex: on this remesh, whose quadric
+    // decimation thins the temple, no vertex lies within 3 mm of the temple handles'
+    // places (the nearest 5.5 mm off), docs/transfer.md. Pad areas (indicator ≥ ½ on
+    // both meshes; pad membership at ½, `fatpad_rig::pipeline::transfer_params`): 0.865
+    // at the worst pad, over the 0.85.
     assert!(
-        f.handle_max_mm <= 5.6 && f.handle_median_mm <= 1.5,
+        f.handle_max_mm <= 3.0 && f.handle_median_mm <= 1.0,
         "handles {} / {} mm",
         f.handle_max_mm,
         f.handle_median_mm
@@ -267,7 +267,14 @@ fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
 #[test]
 fn a_decimated_default_face_rigs() {
     let f = rig_and_compare("decimated", &decimate(&default_surface(), 2000), &Similarity::IDENTITY);
-    assert!(f.handle_max_mm <= 7.0 && f.handle_median_mm <= 1.0);
+    // Six handle places have no vertex within 3 mm on this 2k head (the temples 6.5 mm):
+    // the handles are points of its triangles.
+    assert!(
+        f.handle_max_mm <= 3.0 && f.handle_median_mm <= 1.0,
+        "handles {} / {} mm",
+        f.handle_max_mm,
+        f.handle_median_mm
+    );
     assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
     assert!(f.unit_rms_max_mm <= 0.3);
     assert!(f.pose_rms_mm <= 0.5);

@@ -366,17 +366,7 @@ impl GeodesicSolver {
         if let Some(&vertex) = sources.iter().find(|&&s| s as usize >= n) {
             return Err(GeodesicError::NoSuchVertex { vertex, vertex_count: n });
         }
-        let bound = match max_distance {
-            None => f64::INFINITY,
-            Some(d) if d >= 0.0 => d,
-            Some(value) => {
-                return Err(GeodesicError::BadParameter {
-                    name: "max_distance",
-                    value,
-                    expected: "a non-negative number",
-                })
-            }
-        };
+        let bound = distance_bound(max_distance)?;
         let mut run = Propagation::new(self, bound);
         for &s in sources {
             run.dist[s as usize] = 0.0;
@@ -431,17 +421,7 @@ impl GeodesicSolver {
             let k = bary.iter().position(|&b| b != 0.0).unwrap_or(0);
             return self.solve(&[f.v[k]], max_distance);
         }
-        let bound = match max_distance {
-            None => f64::INFINITY,
-            Some(d) if d >= 0.0 => d,
-            Some(value) => {
-                return Err(GeodesicError::BadParameter {
-                    name: "max_distance",
-                    value,
-                    expected: "a non-negative number",
-                })
-            }
-        };
+        let bound = distance_bound(max_distance)?;
         let bary = bary.map(|b| b / sum);
         let mut run = Propagation::new(self, bound);
         run.emit_point(face, bary);
@@ -465,6 +445,19 @@ impl GeodesicSolver {
             return Err(GeodesicError::WorkLimit { limit: self.work_limit });
         }
         Ok(run.into_field())
+    }
+}
+
+/// The propagation bound of `max_distance` (`INFINITY` without one).
+fn distance_bound(max_distance: Option<f64>) -> Result<f64, GeodesicError> {
+    match max_distance {
+        None => Ok(f64::INFINITY),
+        Some(d) if d >= 0.0 => Ok(d),
+        Some(value) => Err(GeodesicError::BadParameter {
+            name: "max_distance",
+            value,
+            expected: "a non-negative number",
+        }),
     }
 }
 
