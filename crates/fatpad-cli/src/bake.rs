@@ -97,3 +97,29 @@ pub fn report_time(seconds: f64) {
         eprintln!("baked in {seconds:.2} s");
     }
 }
+
+/// The jaw of a face of the HM08 topology (docs/design.md, "The jaw"): its pivot and chin
+/// from the template's landmarks `earTopLeft`, `earTopRight` and `chin`
+/// (`public/templates/hm08/landmarks.json`, by base.obj vertex), found on the face through
+/// its base.obj vertex map (`base_vertex` and `render_to_welded` per render vertex).
+pub fn jaw_spec(
+    rig: &Rig,
+    base_vertex: &[u32],
+    render_to_welded: &[u32],
+) -> Result<fatpad_core::rig::JawSpec> {
+    let doc: serde_json::Value = serde_json::from_str(crate::rig_cmd::LANDMARKS_JSON)?;
+    let welded = |name: &str| -> Result<u32> {
+        let base = doc["landmarks"]
+            .as_array()
+            .and_then(|l| l.iter().find(|l| l["name"] == name))
+            .and_then(|l| l["baseVertex"].as_u64())
+            .with_context(|| format!("the template's landmarks have no `{name}`"))?;
+        let r = base_vertex
+            .iter()
+            .position(|&b| u64::from(b) == base)
+            .with_context(|| format!("landmark `{name}` (base vertex {base}) is not on this face"))?;
+        render_to_welded.get(r).copied().context("render vertex without a welded vertex")
+    };
+    let (l, r, c) = (welded("earTopLeft")?, welded("earTopRight")?, welded("chin")?);
+    fatpad_core::rig::JawSpec::from_landmarks(rig, l, r, c).context("a jaw landmark is not a face vertex")
+}

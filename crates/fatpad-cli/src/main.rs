@@ -134,6 +134,10 @@ enum Command {
         /// face uses 2k).
         #[arg(long, value_name = "METRES", default_value_t = fatpad_core::cage::CageParams::default().offset)]
         cage_offset: f64,
+        /// Also bake a jaw (docs/design.md, "The jaw"; a candidate, docs/rig-candidates.md):
+        /// its pivot and weights from the template's landmarks, stored in the rig file.
+        #[arg(long)]
+        jaw: bool,
     },
     /// Writes the face of a rig deformed by a pose.
     Pose {
@@ -246,13 +250,13 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Study(args) => study::run(&args, out),
         Command::Rig(args) => rig_cmd::run(&args, out),
         Command::Convert { input, output, weld } => convert(&input, &output, weld),
-        Command::Bake { face, template, output, falloff, cage_offset } => {
+        Command::Bake { face, template, output, falloff, cage_offset, jaw } => {
             if !(cage_offset.is_finite() && cage_offset > 0.0) {
                 bail!("--cage-offset must be a positive number of metres, got {cage_offset}");
             }
             let cage = fatpad_core::cage::CageParams { offset: cage_offset, ..Default::default() };
             let params = fatpad_core::rig::BakeParams { falloff: falloff.into(), cage, ..Default::default() };
-            bake_command(&face, template.as_deref(), &output, &params, out)
+            bake_command(&face, template.as_deref(), &output, &params, jaw, out)
         }
     }
 }
@@ -470,6 +474,7 @@ fn bake_command(
     template: Option<&Path>,
     output: &Path,
     params: &fatpad_core::rig::BakeParams,
+    jaw: bool,
     out: &mut impl Write,
 ) -> Result<()> {
     let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
@@ -482,7 +487,11 @@ fn bake_command(
     };
     let face = bake::load_face(face_path)?;
     let started = std::time::Instant::now();
-    let rig = bake::bake_face(&face, &template, params)?;
+    let mut rig = bake::bake_face(&face, &template, params)?;
+    if jaw {
+        let spec = bake::jaw_spec(&rig, &face.base_vertex, &face.mesh.welded.original_to_welded)?;
+        rig = rig.with_jaw(&spec)?;
+    }
     let seconds = started.elapsed().as_secs_f64();
     let rigged = fatpad_gltf::rig::RiggedFace::from_imported(&face.mesh, Some(face.base_vertex.clone()));
     let edit = fatpad_gltf::MeshEdit {

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use fatpad_core::deformer::{Deformer, Mode};
 use fatpad_core::rig::Pose;
 use fatpad_core::study::{run_study, StudyParams};
@@ -32,6 +32,18 @@ pub struct StudyArgs {
     /// (the rig as baked) gives another face for it.
     #[arg(long, value_name = "METRES", default_value_t = 0.0)]
     pub reach: f64,
+    /// Candidate rig (docs/design.md, "The jaw"): give a rig that has no jaw one, built
+    /// from the template's landmarks (`Rig::with_jaw`); the scripted person may grab it
+    /// like a handle (its skin point is the chin). A rig that has a jaw keeps its own.
+    #[arg(long)]
+    pub jaw: bool,
+    /// With --jaw: the band over which the jaw weight falls toward the upper-face pads
+    /// (metres along the mesh; `JawSpec::band`).
+    #[arg(long, value_name = "METRES", default_value_t = fatpad_core::rig::JawSpec::BAND)]
+    pub jaw_band: f64,
+    /// With --jaw: the band toward the vertices in no pad (throat, neck; `JawSpec::neck_band`).
+    #[arg(long, value_name = "METRES", default_value_t = fatpad_core::rig::JawSpec::NECK_BAND)]
+    pub jaw_neck_band: f64,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -52,7 +64,17 @@ pub fn run(args: &StudyArgs, out: &mut impl std::io::Write) -> Result<()> {
         bail!("--drags {} is more than {}", args.drags, StudyParams::MAX_DRAGS);
     }
     let (face, rig) = crate::load_rig(&args.rig)?;
-    let rig = rig.with_reach(&fatpad_core::rig::ReachParams { radius: args.reach })?;
+    let mut rig = rig.with_reach(&fatpad_core::rig::ReachParams { radius: args.reach })?;
+    if args.jaw && rig.jaw.is_none() {
+        let base =
+            face.base_vertex.as_deref().context("the rig file has no base.obj vertex map for the jaw")?;
+        let spec = fatpad_core::rig::JawSpec {
+            band: args.jaw_band,
+            neck_band: args.jaw_neck_band,
+            ..crate::bake::jaw_spec(&rig, base, &face.render_to_welded)?
+        };
+        rig = rig.with_jaw(&spec)?;
+    }
     let target = crate::fit::target_welded(&face, &rig, &args.target)?;
     let gc = crate::baseline(&rig, args.mode)?;
     let deformer = Deformer::new(args.mode, gc.as_ref());
@@ -77,7 +99,7 @@ pub fn run(args: &StudyArgs, out: &mut impl std::io::Write) -> Result<()> {
             .map(|(k, d)| {
                 serde_json::json!({
                     "drag": k + 1,
-                    "handle": rig.handles[d.handle].name,
+                    "handle": rig.grab_name(d.handle),
                     "distance": d.distance,
                     "residual": d.residual,
                     "tried_rms_hausdorff": d.tried_rms,
@@ -95,6 +117,7 @@ pub fn run(args: &StudyArgs, out: &mut impl std::io::Write) -> Result<()> {
             "mode": mode,
             "drags_asked": args.drags,
             "reach": args.reach,
+            "jaw": rig.jaw.is_some(),
             "rest_rms_hausdorff": study.rest.rms,
             "rest_max_hausdorff": study.rest.max,
             "curve": curve,
@@ -116,7 +139,7 @@ pub fn run(args: &StudyArgs, out: &mut impl std::io::Write) -> Result<()> {
                 out,
                 "drag {:<4} {:<28} {:<5} rms {} max {} undos {}",
                 k + 1,
-                rig.handles[d.handle].name,
+                rig.grab_name(d.handle),
                 if d.kept { "kept" } else { "undo" },
                 d.rms,
                 d.max,

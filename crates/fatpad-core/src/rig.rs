@@ -65,6 +65,9 @@ pub enum RigError {
     /// Parts given to [`GcBaseline::from_parts`] that do not fit the rig or each other.
     #[error("plain GC baseline: {0}")]
     Baseline(String),
+    /// The jaw cannot be built or its stored data does not fit the rig.
+    #[error(transparent)]
+    Jaw(#[from] JawError),
 }
 
 /// A fat pad as the bake takes it: face vertices, cage, movable border, handles.
@@ -200,6 +203,9 @@ pub struct Rig {
     pub cages: Vec<RigCage>,
     /// Per handle, in the order of `handles`.
     pub coordinates: Vec<HandleCoordinates>,
+    /// The jaw (docs/design.md, "The jaw"): a rotation of the lower face about the jaw
+    /// joint, posed by the [`JAW_HANDLE`] entry of a pose. `None`: a rig without one.
+    pub jaw: Option<Jaw>,
 }
 
 /// A pose: offsets of handle cage vertices by handle name, metres, model space.
@@ -393,6 +399,7 @@ pub fn bake(
         handles,
         cages,
         coordinates,
+        jaw: None,
     })
 }
 
@@ -507,6 +514,9 @@ impl Rig {
     pub(crate) fn resolve(&self, pose: &Pose) -> Result<Vec<DVec3>, RigError> {
         let mut deltas = vec![DVec3::ZERO; self.handles.len()];
         for (name, &d) in &pose.offsets {
+            if name == JAW_HANDLE && self.jaw.is_some() {
+                continue;
+            }
             let h = self.handle_index(name).ok_or_else(|| RigError::UnknownHandle(name.clone()))?;
             if !d.is_finite() {
                 return Err(RigError::NonFiniteOffset(name.clone()));
@@ -516,7 +526,8 @@ impl Rig {
         Ok(deltas)
     }
 
-    /// The posed face: `V0 + Σ_h W_h·Δ_h`, handles summed in rig order.
+    /// The posed face: `V0 + Σ_h W_h·Δ_h`, handles summed in rig order, then the jaw's
+    /// displacement `J` when the rig has a jaw and the pose turns it.
     pub fn deform(&self, pose: &Pose) -> Result<Vec<DVec3>, RigError> {
         let deltas = self.resolve(pose)?;
         let mut out = self.rest.clone();
@@ -525,20 +536,27 @@ impl Rig {
                 self.add_handle(h, d, &mut out);
             }
         }
+        self.add_jaw(pose, &mut out)?;
         Ok(out)
     }
 
-    /// Where handle `h`'s skin point is under `pose`.
+    /// Where grab `h`'s skin point is under `pose`: handle `h`'s, or the chin for the jaw
+    /// ([`Rig::grab_count`]).
     pub fn skin_point(&self, pose: &Pose, h: usize) -> Result<DVec3, RigError> {
+        let v = self.grab_vertex(h).ok_or_else(|| RigError::UnknownHandle(format!("#{h}")))?;
+        self.vertex_point(pose, v)
+    }
+
+    /// Where face vertex `v` is under `pose`.
+    fn vertex_point(&self, pose: &Pose, v: u32) -> Result<DVec3, RigError> {
         let deltas = self.resolve(pose)?;
-        let v = self.handles[h].vertex;
         let mut p = self.rest[v as usize];
         for (g, &d) in deltas.iter().enumerate() {
             if d != DVec3::ZERO {
                 p += self.handle_displacement_at(g, d, v);
             }
         }
-        Ok(p)
+        Ok(p + self.jaw_displacement_at(pose, v)?)
     }
 
     /// Direct manipulation: the offset of handle `h` that puts its skin point at
@@ -546,6 +564,15 @@ impl Rig {
     /// finite-difference Jacobian; docs/design.md: the skin moves a fraction of the cage
     /// move, so the solve is required). Returns the offset and the residual distance.
     pub fn solve_handle(&self, pose: &Pose, h: usize, target: DVec3) -> Result<(DVec3, f64), RigError> {
+        if self.is_jaw(h) {
+            let mut still = pose.clone();
+            still.offsets.remove(JAW_HANDLE);
+            let chin = self.skin_point(&still, h)?;
+            return self.solve_jaw(pose, chin, target);
+        }
+        if h >= self.handles.len() {
+            return Err(RigError::UnknownHandle(format!("#{h}")));
+        }
         if !target.is_finite() {
             return Err(RigError::NonFiniteOffset(self.handles[h].name.clone()));
         }
@@ -698,6 +725,8 @@ mod baseline;
 pub use baseline::{GcBaseline, GcParts};
 mod reach;
 pub use reach::{ReachError, ReachParams};
+mod jaw;
+pub use jaw::{Jaw, JawError, JawSpec, JAW_HANDLE};
 
 #[cfg(test)]
 mod tests;

@@ -5,9 +5,11 @@
 //! [`fit`](crate::fit) finds the best pose an optimiser can reach; this finds what a
 //! person gets by direct manipulation, one handle at a time:
 //!
-//! 1. look at the face and the reference: of the handles not just rejected, grab the
+//! 1. look at the face and the reference: of the handles not just rejected (the jaw
+//!    among them when the rig has one: its skin point is the chin), grab the
 //!    one whose skin point is farthest from its place on the reference (same topology:
-//!    the same vertex of the target; ties go to the first handle in rig order);
+//!    the same vertex of the target; ties go to the jaw, then to the first handle in rig
+//!    order);
 //! 2. drag it there with the editor's direct manipulation ([`Rig::solve_handle`], or
 //!    [`GcBaseline::solve_handle`] for plain GC — what the editor's drag calls, from
 //!    the handle's current offset, the other handles held still, symmetry off);
@@ -79,7 +81,8 @@ pub enum StudyError {
 /// One drag of the scripted person.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StudyDrag {
-    /// The handle grabbed (index into [`Rig::handles`]).
+    /// The handle grabbed (index into [`Rig::handles`], or [`Rig::handles`]`.len()` for the
+    /// jaw: [`Rig::grab_count`]).
     pub handle: usize,
     /// Its skin point's distance to its place on the reference before the drag, metres.
     pub distance: f64,
@@ -190,11 +193,15 @@ pub fn run_study(
     while drags.len() < params.drags {
         // The handle whose skin point is farthest from its place (first in rig order on ties).
         let mut grab: Option<(usize, f64)> = None;
-        for (h, handle) in rig.handles.iter().enumerate() {
+        // The jaw first: where it shares its skin point with a handle (the chin), the
+        // person takes the jaw, the bigger move.
+        let jaw_first = rig.jaw.is_some().then_some(rig.handles.len());
+        for h in jaw_first.into_iter().chain(0..rig.handles.len()) {
             if rejected.contains(&h) {
                 continue;
             }
-            let v = handle.vertex as usize;
+            let Some(v) = rig.grab_vertex(h) else { continue };
+            let v = v as usize;
             let d = (positions[v] - target[v]).length();
             if d > params.settled && grab.is_none_or(|(_, best)| d > best) {
                 grab = Some((h, d));
@@ -204,10 +211,11 @@ pub fn run_study(
             stopped_early = true;
             break;
         };
-        let goal = target[rig.handles[h].vertex as usize];
+        let Some(v) = rig.grab_vertex(h) else { break };
+        let goal = target[v as usize];
         let (offset, residual) = solve(&pose, h, goal)?;
         let mut tried = pose.clone();
-        tried.offsets.insert(rig.handles[h].name.clone(), offset);
+        tried.offsets.insert(rig.grab_name(h).to_owned(), offset);
         let tried_positions = deform(&tried)?;
         let tried_report = measure.report(&tried_positions)?;
         let kept = tried_report.rms < report.rms;
@@ -261,10 +269,15 @@ mod tests {
             if d.kept {
                 assert!(d.rms < rms && d.tried_rms == d.rms, "drag {k}");
                 let (offset, _) = deformer
-                    .solve_handle(rig, &previous, d.handle, target[rig.handles[d.handle].vertex as usize])
+                    .solve_handle(
+                        rig,
+                        &previous,
+                        d.handle,
+                        target[rig.grab_vertex(d.handle).expect("grab") as usize],
+                    )
                     .expect("solve");
                 let mut expect = previous.clone();
-                expect.offsets.insert(rig.handles[d.handle].name.clone(), offset);
+                expect.offsets.insert(rig.grab_name(d.handle).to_owned(), offset);
                 assert_eq!(d.pose, expect, "drag {k} is the editor's drag");
                 rejected.clear();
             } else {

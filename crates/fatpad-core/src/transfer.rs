@@ -41,7 +41,7 @@ use crate::attenuation::PadSurface;
 use crate::green::Cage;
 use crate::hausdorff::TriangleBvh;
 use crate::mesh::{MeshError, Topology, TriMesh};
-use crate::rig::{HandleSpec, PadSpec, Rig, RigCage, RigError};
+use crate::rig::{HandleSpec, Jaw, PadSpec, Rig, RigCage, RigError};
 
 /// Why a transfer cannot be made.
 #[derive(Debug, thiserror::Error)]
@@ -713,7 +713,13 @@ pub fn map_rig(rig: Rig, frame: &Similarity, rest: Vec<DVec3>) -> Result<Rig, Ri
             c
         })
         .collect();
-    Ok(Rig { rest, triangles: rig.triangles, pads: rig.pads, handles: rig.handles, cages, coordinates })
+    // The jaw turns about the mapped pivot and axes; its weights are per vertex.
+    let jaw = rig.jaw.map(|j| Jaw {
+        pivot: frame.apply(j.pivot),
+        axes: j.axes.map(|a| (frame.rotation * a).normalize()),
+        ..j
+    });
+    Ok(Rig { rest, triangles: rig.triangles, pads: rig.pads, handles: rig.handles, cages, coordinates, jaw })
 }
 
 /// Sub-triangles per edge of each triangle in [`pad_area_jaccard`]'s lattice (16 samples per triangle).

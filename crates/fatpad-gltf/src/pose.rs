@@ -45,7 +45,7 @@ pub fn pose_from_value(value: &Value, rig: Option<&Rig>) -> Result<Pose, PoseFil
         .ok_or_else(|| PoseFileError::Shape("no \"handles\" object".into()))?;
     let mut pose = Pose::default();
     for (name, offset) in handles {
-        if rig.is_some_and(|rig| rig.handle_index(name).is_none()) {
+        if rig.is_some_and(|rig| rig.grab_index(name).is_none()) {
             return Err(PoseFileError::UnknownHandle(name.clone()));
         }
         let parts = offset

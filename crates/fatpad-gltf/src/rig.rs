@@ -21,7 +21,7 @@
 use std::collections::HashSet;
 
 use fatpad_core::green::{Cage, GreenError};
-use fatpad_core::rig::{Handle, HandleCoordinates, Pad, Rig, RigCage};
+use fatpad_core::rig::{Handle, HandleCoordinates, Jaw, Pad, Rig, RigCage};
 use fatpad_core::{DVec3, TriMesh};
 use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::mesh::{Mode, Semantic};
@@ -372,6 +372,15 @@ fn check_rig(rig: &Rig) -> Result<(), RigFileError> {
             }
         }
     }
+    if let Some(jaw) = &rig.jaw {
+        jaw.check(n).map_err(|e| field("jaw", e.to_string()))?;
+        if names.contains(fatpad_core::rig::JAW_HANDLE) {
+            return Err(field(
+                "jaw",
+                format!("a handle is named `{}`, the jaw's name", fatpad_core::rig::JAW_HANDLE),
+            ));
+        }
+    }
     Ok(())
 }
 
@@ -675,6 +684,19 @@ fn rig_extras(rig: &Rig, b: &mut Buffers) -> Result<Value, RigFileError> {
         }));
     }
     fatpad.insert("coordinates".into(), json!(coordinates));
+    if let Some(jaw) = &rig.jaw {
+        // Pivot and axes as JSON numbers (f64, exact); the weights f32 like every stored value.
+        fatpad.insert(
+            "jaw".into(),
+            json!({
+                "pivot": jaw.pivot.to_array(),
+                "axes": jaw.axes.map(|a| a.to_array()),
+                "chin": jaw.chin,
+                "vertices": u32_field(b, "jaw.vertices", &jaw.vertices),
+                "weights": f32_field(b, "jaw.weights", &jaw.weights, 1)?,
+            }),
+        );
+    }
     Ok(json!({ "fatpad": fatpad }))
 }
 

@@ -741,3 +741,43 @@ fn rig_fields_pointing_at_huge_zero_filled_accessors_hit_the_decode_budget() {
         other => panic!("expected the budget to refuse it, got {:?}", other.map(|_| ())),
     }
 }
+
+#[test]
+fn a_jaw_round_trips_and_old_rigs_read_without_one() {
+    let Fixture { rig, face, glb } = fixture();
+    // A rig file without a jaw (every file before the jaw) reads with none.
+    assert!(read_rig_glb(glb).expect("reads").1.jaw.is_none());
+    assert!(json_of(glb).pointer("/meshes/0/extras/fatpad/jaw").is_none(), "no jaw written for none");
+    let chin = (8 * N + 20) as u32;
+    let spec = fatpad_core::rig::JawSpec {
+        pivot: DVec3::new(0.0, 0.01, -0.06),
+        chin,
+        band: fatpad_core::rig::JawSpec::BAND,
+        neck_band: 0.01,
+    };
+    let jawed = rig.with_jaw(&spec).expect("jaw");
+    let bytes = write_rig_glb(face, &jawed).expect("glb with a jaw");
+    let (_, back) = read_rig_glb(&bytes).expect("reads back");
+    let (a, b) = (jawed.jaw.as_ref().expect("jaw"), back.jaw.as_ref().expect("the jaw comes back"));
+    assert_eq!((a.pivot, a.axes, a.chin, &a.vertices), (b.pivot, b.axes, b.chin, &b.vertices));
+    assert_eq!(b.weights, a.weights.iter().map(|&w| f32_exact(w)).collect::<Vec<_>>(), "weights as f32");
+    // The read rig poses the jaw; at rest it is the rest mesh bit for bit.
+    let open =
+        Pose { offsets: [(fatpad_core::rig::JAW_HANDLE.to_owned(), DVec3::new(0.3, 0.0, 0.0))].into() };
+    let moved = back.deform(&open).expect("pose");
+    assert!((moved[chin as usize] - back.rest[chin as usize]).length() > 0.01, "the chin opens");
+    assert_eq!(back.deform(&Pose::default()).expect("rest"), back.rest);
+    // A damaged jaw is a field error, never a panic.
+    for (what, edit) in [
+        ("pivot", json!([0.0, "x", 0.0])),
+        ("axes", json!([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])),
+        ("chin", json!(1u64 << 40)),
+    ] {
+        let broken = edited(&bytes, |doc| doc["meshes"][0]["extras"]["fatpad"]["jaw"][what] = edit);
+        let (path, _) = field_error(read_rig_glb(&broken));
+        assert!(path.starts_with("jaw"), "{what}: {path}");
+    }
+    let broken = edited(&bytes, |doc| doc["meshes"][0]["extras"]["fatpad"]["jaw"]["chin"] = json!(N * N));
+    let (path, reason) = field_error(read_rig_glb(&broken));
+    assert!(path == "jaw" && reason.contains("chin"), "{path}: {reason}");
+}

@@ -152,17 +152,21 @@ impl GcBaseline {
         Ok(GcBaseline { cage: RigCage { name: "gc".into(), cage, fixed }, handle_vertex, table })
     }
 
-    /// The posed face under plain GC: the cage's handle vertices moved by the pose.
+    /// The posed face under plain GC: the cage's handle vertices moved by the pose, then
+    /// the rig's jaw (the same jaw as under Fat Pad cages: it is no part of the cage).
     pub fn deform(&self, rig: &Rig, pose: &Pose) -> Result<Vec<DVec3>, RigError> {
         let deltas = rig.resolve(pose)?;
         let deformed = DeformedCage::new(&self.cage.cage, self.posed_cage(&deltas))?;
-        Ok(deformed.deform_table(&self.table)?)
+        let mut out = deformed.deform_table(&self.table)?;
+        rig.add_jaw(pose, &mut out)?;
+        Ok(out)
     }
 
-    /// Where handle `h`'s skin point is under `pose` with plain GC.
+    /// Where grab `h`'s skin point (a handle's, or the jaw's chin) is under `pose` with plain GC.
     pub fn skin_point(&self, rig: &Rig, pose: &Pose, h: usize) -> Result<DVec3, RigError> {
         let deltas = rig.resolve(pose)?;
-        self.skin_point_with(rig, &deltas, h)
+        let v = rig.grab_vertex(h).ok_or_else(|| RigError::UnknownHandle(format!("#{h}")))?;
+        Ok(self.vertex_point_with(&deltas, v)? + rig.jaw_displacement_at(pose, v)?)
     }
 
     /// The cage's vertices with each handle's vertex moved by its offset (`deltas` in rig order).
@@ -174,9 +178,10 @@ impl GcBaseline {
         verts
     }
 
-    fn skin_point_with(&self, rig: &Rig, deltas: &[DVec3], h: usize) -> Result<DVec3, RigError> {
+    /// Face vertex `v` under the handle offsets `deltas` (rig order), the jaw at rest.
+    fn vertex_point_with(&self, deltas: &[DVec3], v: u32) -> Result<DVec3, RigError> {
         let deformed = DeformedCage::new(&self.cage.cage, self.posed_cage(deltas))?;
-        let v = rig.handles[h].vertex as usize;
+        let v = v as usize;
         Ok(deformed.deform_slices(self.table.phi(v), self.table.psi(v)))
     }
 
@@ -190,6 +195,12 @@ impl GcBaseline {
         h: usize,
         target: DVec3,
     ) -> Result<(DVec3, f64), RigError> {
+        if rig.is_jaw(h) {
+            let deltas = rig.resolve(pose)?;
+            let chin = rig.grab_vertex(h).ok_or_else(|| RigError::UnknownHandle(JAW_HANDLE.into()))?;
+            let chin_without_jaw = self.vertex_point_with(&deltas, chin)?;
+            return rig.solve_jaw(pose, chin_without_jaw, target);
+        }
         let handle = rig.handles.get(h).ok_or_else(|| RigError::UnknownHandle(format!("#{h}")))?;
         if !target.is_finite() {
             return Err(RigError::NonFiniteOffset(handle.name.clone()));
@@ -197,11 +208,13 @@ impl GcBaseline {
         let deltas = rig.resolve(pose)?;
         let start = deltas[h];
         let gain = self.table.phi(handle.vertex as usize)[self.handle_vertex[h] as usize];
+        let jaw = rig.jaw_displacement_at(pose, handle.vertex)?;
         let f = |d: DVec3| {
             let mut moved = deltas.clone();
             moved[h] = d;
             // A cage that cannot be deformed (degenerate faces) counts as far off.
-            self.skin_point_with(rig, &moved, h).map_or(DVec3::splat(f64::INFINITY), |p| p - target)
+            self.vertex_point_with(&moved, handle.vertex)
+                .map_or(DVec3::splat(f64::INFINITY), |p| p + jaw - target)
         };
         solve3(f, start, gain, SOLVE_ITERATIONS)
     }

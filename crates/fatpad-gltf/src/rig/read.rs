@@ -429,9 +429,37 @@ fn read_rig_mesh(
             .map_err(|source| RigFileError::Green { cage: name.clone(), source })?;
         cages.push(RigCage { name, cage, fixed });
     }
-    let rig = Rig { triangles, rest, pads, handles, cages, coordinates };
+    let jaw = match fatpad.get("jaw") {
+        None | Some(Value::Null) => None,
+        Some(v) => Some(read_jaw(&r, v)?),
+    };
+    let rig = Rig { triangles, rest, pads, handles, cages, coordinates, jaw };
     check_rig(&rig)?;
     Ok((face, rig))
+}
+
+/// The jaw (`mesh.extras.fatpad.jaw`, docs/rig-format.md): pivot, axes, chin, weighted
+/// vertices; [`check_rig`] then checks it against the face.
+fn read_jaw(r: &Reader<'_, '_>, v: &Value) -> Result<Jaw, RigFileError> {
+    let vec3 = |value: &Value, path: &str| -> Result<DVec3, RigFileError> {
+        let a = as_array(value, path)?;
+        let x: Vec<f64> = a.iter().filter_map(|c| c.as_f64().filter(|x| x.is_finite())).collect();
+        match x[..] {
+            [x, y, z] if a.len() == 3 => Ok(DVec3::new(x, y, z)),
+            _ => Err(field(path, "not three finite numbers")),
+        }
+    };
+    let pivot = vec3(get(v, "pivot", "jaw")?, "jaw.pivot")?;
+    let axes = as_array(get(v, "axes", "jaw")?, "jaw.axes")?;
+    if axes.len() != 3 {
+        return Err(field("jaw.axes", format!("{} axes, 3 expected", axes.len())));
+    }
+    let axes =
+        [vec3(&axes[0], "jaw.axes[0]")?, vec3(&axes[1], "jaw.axes[1]")?, vec3(&axes[2], "jaw.axes[2]")?];
+    let chin = as_u32(get(v, "chin", "jaw")?, "jaw.chin")?;
+    let vertices = r.indices(get(v, "vertices", "jaw")?, "jaw.vertices", None)?;
+    let weights = r.scalars(get(v, "weights", "jaw")?, "jaw.weights", Some(vertices.len()))?;
+    Ok(Jaw { pivot, axes, chin, vertices, weights })
 }
 
 /// [`read_rig`] for a self-contained file (`.glb`, or `.gltf` with data URIs).
