@@ -142,7 +142,7 @@ impl Document {
 
     /// Where handle `h`'s point on the skin is now, under the deformation in use.
     pub fn skin_point(&self, h: usize) -> Option<DVec3> {
-        (h < self.rig.handles.len())
+        (h < self.rig.grab_count())
             .then(|| self.deformer().skin_point(&self.rig, &self.pose, h).ok())
             .flatten()
     }
@@ -182,7 +182,7 @@ impl Document {
     /// A pointer took hold of handle `h`. Several handles may be held at once; the gesture
     /// lasts until the last one is released.
     pub fn begin_drag(&mut self, h: usize) -> Result<(), EditError> {
-        if h >= self.rig.handles.len() {
+        if h >= self.rig.grab_count() {
             return Err(EditError::NoHandle(h));
         }
         if self.gesture_start.is_none() {
@@ -199,18 +199,25 @@ impl Document {
     /// arbitrarily far).
     pub fn drag_to(&mut self, h: usize, target: DVec3) -> Result<f64, EditError> {
         let deformer = self.deformer();
-        let name = self.rig.handles.get(h).ok_or(EditError::NoHandle(h))?.name.clone();
+        if h >= self.rig.grab_count() {
+            return Err(EditError::NoHandle(h));
+        }
+        let name = self.rig.grab_name(h).to_owned();
         if !self.drags.contains_key(&h) {
             return Err(EditError::NotDragging(name));
         }
         if !target.is_finite() {
             return Err(EditError::NotFinite(name));
         }
-        let twin = self.rig.handles[h].twin.map(|t| t as usize);
+        let twin = self.rig.handles.get(h).and_then(|g| g.twin).map(|t| t as usize);
         let midline = twin == Some(h);
         let (mut offset, residual) = deformer.solve_handle(&self.rig, &self.pose, h, target)?;
         if self.symmetry && midline {
             offset.x = 0.0;
+        }
+        if self.symmetry && self.rig.is_jaw(h) {
+            // A symmetric jaw opens and slides, never turns sideways (its value is (open, yaw, forward)).
+            offset.y = 0.0;
         }
         let mut next = self.pose.clone();
         next.offsets.insert(name, offset);
@@ -333,7 +340,7 @@ impl Document {
     /// `pose` with handles at rest dropped, or why the rig refuses it.
     fn checked(&self, mut pose: Pose) -> Result<Pose, EditError> {
         for (name, d) in &pose.offsets {
-            if self.rig.handle_index(name).is_none() {
+            if self.rig.grab_index(name).is_none() {
                 return Err(PoseFileError::UnknownHandle(name.clone()).into());
             }
             if !d.is_finite() {

@@ -62,11 +62,10 @@ impl OpenFace {
             .collect();
         let points: Vec<[f32; 3]> = face.positions.iter().map(|p| p.as_vec3().to_array()).collect();
         let normals = fatpad_render::smooth_normals(&points, &face.triangles);
-        let handle_normals = rig
-            .handles
-            .iter()
-            .map(|h| {
-                welded_to_render[h.vertex as usize]
+        let handle_normals = (0..rig.grab_count())
+            .filter_map(|k| rig.grab_vertex(k))
+            .map(|v| {
+                welded_to_render[v as usize]
                     .first()
                     .map_or(Vec3::Z, |&r| Vec3::from_array(normals[r as usize]))
             })
@@ -240,10 +239,10 @@ impl OpenFace {
         self.doc.rig().handles.get(h).map_or(&[], |handle| &self.pad_render[handle.pad as usize])
     }
 
-    /// Where handle `h`'s skin point is drawn now (its welded vertex, posed).
+    /// Where handle `h`'s skin point (the chin for the jaw) is drawn now (its welded vertex, posed).
     pub fn handle_point(&self, h: usize) -> Vec3 {
-        let v = self.doc.rig().handles[h].vertex as usize;
-        self.welded[v].as_vec3()
+        let v = self.doc.rig().grab_vertex(h).unwrap_or(0) as usize;
+        self.welded.get(v).map_or(Vec3::ZERO, |p| p.as_vec3())
     }
 
     /// Whether handle `h`'s skin faces a camera at `eye` (its marker is shown).

@@ -6,7 +6,8 @@
 //! u32  fingerprint of the rig's handle names (FNV-1a over the names in rig order, each
 //!      followed by a newline): a link made on another face is refused, not misapplied
 //! then, per handle whose offset is not (+0, +0, +0), in rig order:
-//! u16  handle index in the rig
+//! u16  handle index in the rig (the jaw, when the rig has one, is index `handles.len()`,
+//!      its value `(open, yaw, forward)`)
 //! u8   which components follow (bit 0 x, bit 1 y, bit 2 z; a component whose bits are 0 is +0)
 //! f64  each component named by the mask, x then y then z
 //! ```
@@ -77,8 +78,8 @@ pub fn fingerprint(rig: &Rig) -> u32 {
 /// cannot be in a document's pose; they are skipped.
 pub fn encode(pose: &Pose, rig: &Rig) -> String {
     let mut bytes = fingerprint(rig).to_le_bytes().to_vec();
-    for (index, handle) in rig.handles.iter().enumerate() {
-        let Some(offset) = pose.offsets.get(&handle.name) else { continue };
+    for index in 0..rig.grab_count() {
+        let Some(offset) = pose.offsets.get(rig.grab_name(index)) else { continue };
         let components = offset.to_array();
         let mask = components
             .iter()
@@ -114,8 +115,9 @@ pub fn decode(fragment: &str, rig: &Rig) -> Result<Pose, ShareError> {
     while reader.at < bytes.len() {
         let raw = reader.take(2)?;
         let index = usize::from(u16::from_le_bytes([raw[0], raw[1]]));
-        let handle =
-            rig.handles.get(index).ok_or(ShareError::NoHandle { index, count: rig.handles.len() })?;
+        if index >= rig.grab_count() {
+            return Err(ShareError::NoHandle { index, count: rig.grab_count() });
+        }
         if index < next {
             return Err(ShareError::Order(index));
         }
@@ -136,7 +138,7 @@ pub fn decode(fragment: &str, rig: &Rig) -> Result<Pose, ShareError> {
         if !offset.is_finite() {
             return Err(ShareError::NotFinite(index));
         }
-        pose.offsets.insert(handle.name.clone(), offset);
+        pose.offsets.insert(rig.grab_name(index).to_owned(), offset);
     }
     Ok(pose)
 }

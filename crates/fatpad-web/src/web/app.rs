@@ -461,12 +461,12 @@ impl App {
         let shown = marker_positions(face, &viewport);
         let rig = face.doc.rig();
         let out = js_sys::Array::new();
-        for (h, handle) in rig.handles.iter().enumerate() {
+        for h in 0..rig.grab_count() {
             let at = viewport.project(face.handle_point(h)).unwrap_or((f32::NAN, f32::NAN));
             let (x, y) = self.stage.client_point(at);
-            let twin = handle.twin.and_then(|t| rig.handles.get(t as usize));
+            let twin = rig.handles.get(h).and_then(|g| g.twin).and_then(|t| rig.handles.get(t as usize));
             out.push(&js_object(&[
-                ("name", handle.name.as_str().into()),
+                ("name", rig.grab_name(h).into()),
                 ("twin", twin.map_or(JsValue::NULL, |t| t.name.as_str().into())),
                 ("x", x.into()),
                 ("y", y.into()),

@@ -233,7 +233,7 @@ pub(crate) fn attach_pointer<S: PointerInput>(
 /// Every handle's marker position on the canvas (CSS px), `None` when it is hidden (the skin
 /// there faces away from the camera and the handle is not held).
 pub(crate) fn marker_positions(face: &OpenFace, viewport: &Viewport) -> Vec<Option<(f32, f32)>> {
-    (0..face.doc.rig().handles.len())
+    (0..face.doc.rig().grab_count())
         .map(|h| {
             let visible = face.handle_faces(h, viewport.eye) || face.doc.is_dragging(h);
             visible.then(|| viewport.project(face.handle_point(h))).flatten()
@@ -245,11 +245,12 @@ pub(crate) fn marker_positions(face: &OpenFace, viewport: &Viewport) -> Vec<Opti
 pub(crate) fn create_markers(overlay: &HtmlElement, face: &OpenFace) -> Vec<HtmlElement> {
     let Some(document) = overlay.owner_document() else { return Vec::new() };
     let mut markers = Vec::new();
-    for handle in &face.doc.rig().handles {
+    let rig = face.doc.rig();
+    for k in 0..rig.grab_count() {
         let Ok(marker) = document.create_element("div") else { continue };
-        marker.set_class_name("handle");
+        marker.set_class_name(if rig.is_jaw(k) { "handle jaw" } else { "handle" });
         // Names come from the file: attributes and text only, never markup.
-        let _ = marker.set_attribute("data-name", &handle.name);
+        let _ = marker.set_attribute("data-name", rig.grab_name(k));
         if let (Ok(marker), Ok(())) =
             (marker.clone().dyn_into::<HtmlElement>(), overlay.append_child(&marker).map(drop))
         {

@@ -397,14 +397,11 @@ impl FaceView {
         self.edit(|e| {
             let viewport = e.stage.viewport();
             let out = js_sys::Array::new();
-            for (h, handle) in e.face.doc.rig().handles.iter().enumerate() {
+            let rig = e.face.doc.rig();
+            for h in 0..rig.grab_count() {
                 let at = viewport.project(e.face.handle_point(h)).unwrap_or((f32::NAN, f32::NAN));
                 let (x, y) = e.stage.client_point(at);
-                out.push(&js_object(&[
-                    ("name", handle.name.as_str().into()),
-                    ("x", x.into()),
-                    ("y", y.into()),
-                ]));
+                out.push(&js_object(&[("name", rig.grab_name(h).into()), ("x", x.into()), ("y", y.into())]));
             }
             Ok(out)
         })
