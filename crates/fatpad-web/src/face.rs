@@ -65,20 +65,19 @@ impl OpenFace {
             .collect();
         let points: Vec<[f32; 3]> = face.positions.iter().map(|p| p.as_vec3().to_array()).collect();
         let normals = fatpad_render::smooth_normals(&points, &face.triangles);
-        let handle_normals = rig
-            .handles
-            .iter()
-            .map(|h| {
+        let handle_normals = (0..rig.grab_count())
+            .filter_map(|k| rig.grab_point(k))
+            .map(|point| {
                 // The corners' normals mixed by the skin point's weights.
                 let at = |v: u32| {
                     welded_to_render[v as usize]
                         .first()
                         .map_or(Vec3::Z, |&r| Vec3::from_array(normals[r as usize]))
                 };
-                match h.point.as_vertex() {
+                match point.as_vertex() {
                     Some(v) => at(v),
                     None => (0..3)
-                        .map(|k| at(h.point.corners[k]) * h.point.weights[k] as f32)
+                        .map(|k| at(point.corners[k]) * point.weights[k] as f32)
                         .sum::<Vec3>()
                         .normalize_or(Vec3::Z),
                 }
@@ -254,10 +253,10 @@ impl OpenFace {
         self.doc.rig().handles.get(h).map_or(&[], |handle| &self.pad_render[handle.pad as usize])
     }
 
-    /// Where handle `h`'s skin point is drawn now (its vertex, or the point of its
-    /// triangle, on the posed face).
+    /// Where handle `h`'s skin point (the chin for the jaw) is drawn now (its vertex, or
+    /// the point of its triangle, on the posed face).
     pub fn handle_point(&self, h: usize) -> Vec3 {
-        self.doc.rig().handles[h].point.at(&self.welded).as_vec3()
+        self.doc.rig().grab_point(h).map_or(Vec3::ZERO, |p| p.at(&self.welded).as_vec3())
     }
 
     /// Whether handle `h`'s skin faces a camera at `eye` (its marker is shown).
