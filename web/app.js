@@ -318,12 +318,12 @@ const reference = { id: "", ready: false, distance: null, measuring: null, measu
 function showDistance() {
   const text = $("reference-rms");
   if (!reference.id) {
-    text.textContent = "Choose a reference to see how close the pose is.";
+    text.textContent = "Choose a reference.";
   } else if (!reference.distance) {
     text.textContent = "Measuring…";
   } else {
     const [rms, max] = reference.distance.map((m) => (m * 1000).toFixed(3));
-    text.textContent = `Distance to the reference: RMS ${rms} mm · max ${max} mm`;
+    text.textContent = `RMS ${rms} mm · max ${max} mm`;
   }
   text.dataset.rms = reference.distance ? String(reference.distance[0]) : "";
   $("auto-pose").disabled = !reference.id || autoPosing || replaying;

@@ -518,13 +518,23 @@ test("Replay shows the scripted person's drags towards the reference, farthest h
       await page.selectOption("#reference", id);
       await page.waitForFunction(() => document.getElementById("reference-rms").dataset.rms !== "");
       assert.equal(await page.isDisabled("#replay"), false);
-      // Halfway through, the dragged handle's marker is lit and the line names it.
-      const running = page.evaluate(() => window.fatpad.replay({ dragMs: 120 }));
-      await page.waitForSelector("#handles .handle.replayed", { timeout: 60_000 });
-      assert.match(await page.textContent("#progress-line"), /^Drag \d+ of 10: \S+/);
-      if (id === "au12") await shot(page, "editor-replay-running");
-      const { study, shown, distance } = await running;
+      // Every marker lit during the replay, in order (a MutationObserver sees each change,
+      // however short: a loaded machine may draw a fast drag in one frame).
+      const { study, shown, distance, lit } = await page.evaluate(async () => {
+        const lit = [];
+        const observer = new MutationObserver((records) => {
+          for (const r of records) {
+            if (!/\breplayed\b/.test(r.oldValue ?? "") && r.target.classList.contains("replayed")) lit.push(r.target.dataset.name);
+          }
+        });
+        observer.observe(document.getElementById("handles"), { subtree: true, attributeFilter: ["class"], attributeOldValue: true });
+        const out = await window.fatpad.replay({ dragMs: 120 });
+        observer.disconnect();
+        return { ...out, lit };
+      });
       assert.equal(shown, study.drags.length);
+      // The markers lit are the handles of the kept drags, one after the other.
+      assert.deepEqual(lit, study.drags.filter((d) => d.kept).map((d) => d.handle));
       const kept = study.drags.filter((d) => d.kept).length;
       assert.ok(kept >= 2, `${kept} of ${study.drags.length} drags kept on ${id}`);
       // The first grab is the handle farthest from its place; the curve never rises.
@@ -540,9 +550,14 @@ test("Replay shows the scripted person's drags towards the reference, farthest h
       await page.click("#undo");
       await page.waitForFunction((p) => JSON.stringify(window.fatpad.getPose()) === JSON.stringify(p), mine);
     }
-    // Stop in the middle: the pose shown stays, still one undo step.
-    const running = page.evaluate(() => window.fatpad.replay({ dragMs: 2000 }));
+    // Slow drags: the dragged handle's marker is lit and the line names it. Stop in the
+    // middle: the pose shown stays, still one undo step.
+    await page.selectOption("#reference", "au12");
+    await page.waitForFunction(() => document.getElementById("reference-rms").dataset.rms !== "");
+    const running = page.evaluate(() => window.fatpad.replay({ dragMs: 4000 }));
     await page.waitForSelector("#handles .handle.replayed", { timeout: 60_000 });
+    assert.match(await page.textContent("#progress-line"), /^Drag \d+ of 10: \S+ · RMS \d+\.\d{3} mm$/);
+    await shot(page, "editor-replay-running");
     await page.click("#replay");
     const { shown } = await running;
     assert.ok(shown < 10, `stopped after ${shown} drags`);
