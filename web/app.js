@@ -455,6 +455,11 @@ async function replay({ dragMs, drags = REPLAY_DRAGS } = {}) {
   showDistance();
   const line = $("progress-line");
   let begun = false;
+  let reopened = false;
+  const onModel = () => {
+    reopened = true;
+  };
+  document.addEventListener("fatpad:model-opened", onModel);
   try {
     const mode = call((h) => h.mode());
     const study = await withProgress("Replay…", async (progress) => (await worker()).study(mode, drags, progress));
@@ -467,11 +472,12 @@ async function replay({ dragMs, drags = REPLAY_DRAGS } = {}) {
       say: (text) => {
         line.textContent = text;
       },
-      stopped: () => replayStop || window.fatpad.stats().model !== model,
+      stopped: () => replayStop || reopened,
       dragMs,
     });
     return { study, shown, distance: await measureNow() };
   } finally {
+    document.removeEventListener("fatpad:model-opened", onModel);
     if (begun) quietly(() => call((h) => h.replay_end()))();
     line.hidden = true;
     replaying = false;

@@ -100,7 +100,7 @@ export class ComputeClient {
 
   /**
    * The scripted person of `fatpad study` on the reference: resolves with `{ rest, drags:
-   * [{ handle, kept, rms, max, undos, pose }], pose, rms, max }` (metres, pose JSON strings).
+   * [{ handle, kept, rms, pose }], pose, rms, max }` (metres, pose JSON strings).
    */
   study(mode, drags, onProgress) {
     return this.#request({ type: "study", mode: String(mode), drags: Number(drags) }, [], onProgress);

@@ -143,23 +143,8 @@ impl Compute {
     /// which counts as the first part of the progress). Returns the pose file,
     /// `{"handles": {NAME: [dx, dy, dz]}}` (`fatpad_editor::pose_to_json`).
     pub fn fit(&mut self, mode: &str, progress: &js_sys::Function) -> Result<String, JsError> {
-        if self.reference.is_none() {
-            return Err(JsError::new("no reference is set"));
-        }
-        let Some(mode) = Mode::from_name(mode) else {
-            return Err(JsError::new(&format!("fit mode must be \"fatpad\" or \"gc\", not {mode:?}")));
-        };
-        let (start, share) = if mode == Mode::Gc && self.gc.is_none() {
-            self.baseline(&mut |f| report(progress, f * GC_BUILD_SHARE))?;
-            (GC_BUILD_SHARE, 1.0 - GC_BUILD_SHARE)
-        } else {
-            (0.0, 1.0)
-        };
-        let target = self.reference.as_ref().ok_or_else(|| JsError::new("no reference is set"))?.reference();
-        let deformer = Deformer::new(mode, self.gc.as_ref());
-        if deformer.mode() != mode {
-            return Err(JsError::new("the plain GC baseline is missing"));
-        }
+        let (start, share) = self.prepare(mode, "fit", progress)?;
+        let (target, deformer) = self.deformer(mode)?;
         let fit = fit_pose_with_progress(&self.rig, target, deformer, &FitParams::default(), &mut |f| {
             report(progress, start + share * f)
         })
@@ -170,7 +155,7 @@ impl Compute {
     /// The scripted person of `fatpad study` on the reference (`fatpad_core::study`): `drags`
     /// grabs of the handle farthest from its place, each dragged there with the editor's
     /// direct manipulation of `mode` and undone if the face got no closer. Returns `{ rest,
-    /// drags: [{ handle, kept, rms, max, undos, pose }], pose, rms, max }`: distances in
+    /// drags: [{ handle, kept, rms, pose }], pose, rms, max }`: distances in
     /// metres, poses as pose files (`fatpad_editor::pose_to_json`). What the page's Replay
     /// button animates.
     pub fn study(
@@ -179,32 +164,17 @@ impl Compute {
         drags: usize,
         progress: &js_sys::Function,
     ) -> Result<js_sys::Object, JsError> {
-        if self.reference.is_none() {
-            return Err(JsError::new("no reference is set"));
-        }
-        let Some(mode) = Mode::from_name(mode) else {
-            return Err(JsError::new(&format!("study mode must be \"fatpad\" or \"gc\", not {mode:?}")));
-        };
-        if mode == Mode::Gc {
-            self.baseline(&mut |f| report(progress, f * GC_BUILD_SHARE))?;
-        }
-        let target = self.reference.as_ref().ok_or_else(|| JsError::new("no reference is set"))?.reference();
-        let deformer = Deformer::new(mode, self.gc.as_ref());
-        if deformer.mode() != mode {
-            return Err(JsError::new("the plain GC baseline is missing"));
-        }
+        self.prepare(mode, "study", progress)?;
+        let (target, deformer) = self.deformer(mode)?;
         let params = StudyParams { drags, ..StudyParams::default() };
         let study = run_study(&self.rig, target, deformer, &params)
             .map_err(|e| JsError::new(&format!("replay: {e}")))?;
         let list = js_sys::Array::new();
         for d in &study.drags {
             let drag = js_sys::Object::new();
-            let name = self.rig.handles.get(d.handle).map_or("", |h| h.name.as_str());
-            set(&drag, "handle", &JsValue::from_str(name))?;
+            set(&drag, "handle", &JsValue::from_str(self.rig.grab_name(d.handle)))?;
             set(&drag, "kept", &JsValue::from_bool(d.kept))?;
             set(&drag, "rms", &JsValue::from_f64(d.rms))?;
-            set(&drag, "max", &JsValue::from_f64(d.max))?;
-            set(&drag, "undos", &JsValue::from_f64(d.undos as f64))?;
             set(&drag, "pose", &JsValue::from_str(&fatpad_editor::pose_to_json(&d.pose)))?;
             list.push(&drag);
         }
@@ -275,6 +245,35 @@ impl Compute {
 }
 
 impl Compute {
+    /// Checks that a reference is set and `mode` names a deformation (`job` names the request
+    /// in the message), and builds the plain-GC baseline first when `mode` is `"gc"` and it is
+    /// missing, as the first part of the progress. Returns where the job's own progress starts
+    /// and its share of the bar.
+    fn prepare(&mut self, mode: &str, job: &str, progress: &js_sys::Function) -> Result<(f64, f64), JsError> {
+        if self.reference.is_none() {
+            return Err(JsError::new("no reference is set"));
+        }
+        match Mode::from_name(mode) {
+            None => Err(JsError::new(&format!("{job} mode must be \"fatpad\" or \"gc\", not {mode:?}"))),
+            Some(Mode::Gc) if self.gc.is_none() => {
+                self.baseline(&mut |f| report(progress, f * GC_BUILD_SHARE))?;
+                Ok((GC_BUILD_SHARE, 1.0 - GC_BUILD_SHARE))
+            }
+            Some(_) => Ok((0.0, 1.0)),
+        }
+    }
+
+    /// The reference and the deformation of `mode` (after [`Self::prepare`]).
+    fn deformer(&self, mode: &str) -> Result<(&[DVec3], Deformer<'_>), JsError> {
+        let mode = Mode::from_name(mode).ok_or_else(|| JsError::new(&format!("unknown mode {mode:?}")))?;
+        let target = self.reference.as_ref().ok_or_else(|| JsError::new("no reference is set"))?.reference();
+        let deformer = Deformer::new(mode, self.gc.as_ref());
+        if deformer.mode() != mode {
+            return Err(JsError::new("the plain GC baseline is missing"));
+        }
+        Ok((target, deformer))
+    }
+
     /// The cached baseline, built on first use.
     fn baseline(&mut self, progress: &mut dyn FnMut(f64)) -> Result<&GcBaseline, JsError> {
         if self.gc.is_none() {
