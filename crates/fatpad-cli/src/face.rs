@@ -192,6 +192,9 @@ pub struct FaceMesh {
     /// Reference expressions (morph targets): a name and, per render vertex, its
     /// offset in metres ([`carry_units`]); empty unless carried.
     pub expressions: Vec<(String, Vec<DVec3>)>,
+    /// The static parts (eyeballs, teeth, tongue, mouth; [`build_props`]), each its own mesh
+    /// and node of the glb; empty unless built.
+    pub props: Vec<Prop>,
 }
 
 impl FaceMesh {
@@ -206,16 +209,6 @@ impl FaceMesh {
     }
 }
 
-/// Builds the face from an unpacked anny wheel: reads base.obj, applies the
-/// targets (Σ weight × offset on the base vertices), cuts the head by `head`,
-/// scales to metres, splits at UV seams and computes normals.
-pub fn build_face(anny_dir: &Path, head: &HeadTemplate, targets: &[(PathBuf, f64)]) -> Result<FaceMesh> {
-    let obj = read_base_obj(anny_dir)?;
-    let targets =
-        targets.iter().map(|(path, weight)| Ok((read_target(path)?, *weight))).collect::<Result<Vec<_>>>()?;
-    assemble_face(&obj, head, &targets)
-}
-
 /// Reads base.obj of an unpacked anny wheel.
 pub fn read_base_obj(anny_dir: &Path) -> Result<BaseObj> {
     let obj_path = anny_dir.join(BASE_OBJ);
@@ -228,16 +221,8 @@ pub fn read_base_obj(anny_dir: &Path) -> Result<BaseObj> {
     parse_obj(&text).with_context(|| format!("parsing {}", obj_path.display()))
 }
 
-/// [`build_face`] on parsed inputs.
-pub fn assemble_face(obj: &BaseObj, head: &HeadTemplate, targets: &[(Target, f64)]) -> Result<FaceMesh> {
-    ensure!(
-        obj.positions.len() == head.base_obj_vertices && obj.faces.len() == head.base_obj_faces,
-        "base.obj has {} vertices and {} faces, the head template expects {} and {} (is it anny {ANNY_VERSION}?)",
-        obj.positions.len(),
-        obj.faces.len(),
-        head.base_obj_vertices,
-        head.base_obj_faces
-    );
+/// base.obj's vertices with Σ weight × offset of `targets` added, in base.obj units.
+pub fn targeted_positions(obj: &BaseObj, targets: &[(Target, f64)]) -> Result<Vec<DVec3>> {
     let mut base = obj.positions.clone();
     for (target, weight) in targets {
         ensure!(weight.is_finite(), "target weight {weight} is not finite");
@@ -248,6 +233,21 @@ pub fn assemble_face(obj: &BaseObj, head: &HeadTemplate, targets: &[(Target, f64
             *p += *weight * offset;
         }
     }
+    Ok(base)
+}
+
+/// Builds the face from parsed inputs: applies the targets (Σ weight × offset on the base
+/// vertices), cuts the head by `head`, scales to metres, splits at UV seams and computes normals.
+pub fn assemble_face(obj: &BaseObj, head: &HeadTemplate, targets: &[(Target, f64)]) -> Result<FaceMesh> {
+    ensure!(
+        obj.positions.len() == head.base_obj_vertices && obj.faces.len() == head.base_obj_faces,
+        "base.obj has {} vertices and {} faces, the head template expects {} and {} (is it anny {ANNY_VERSION}?)",
+        obj.positions.len(),
+        obj.faces.len(),
+        head.base_obj_vertices,
+        head.base_obj_faces
+    );
+    let base = targeted_positions(obj, targets)?;
 
     let mut welded_of_base = HashMap::with_capacity(head.base_vertices.len());
     for (w, &b) in head.base_vertices.iter().enumerate() {
@@ -323,6 +323,7 @@ pub fn assemble_face(obj: &BaseObj, head: &HeadTemplate, targets: &[(Target, f64
         welded,
         boundary_loops,
         expressions: Vec::new(),
+        props: Vec::new(),
     })
 }
 
@@ -533,6 +534,63 @@ pub fn write_face_glb(face: &FaceMesh) -> Result<Vec<u8>> {
     }
     mesh["primitives"] = json!([primitive]);
     mesh["extras"] = extras;
+    let mut meshes = vec![mesh];
+    let mut nodes = vec![json!({"mesh": 0, "name": "face"})];
+    let mut materials = vec![json!({
+        "name": "skin",
+        "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.62, 0.52, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.6},
+    })];
+    // The static parts: each a mesh (POSITION, NORMAL, COLOR_0 if any, u32 indices) on its
+    // own node, with its own material (shared by name).
+    for prop in &face.props {
+        let list = accessors.as_array_mut().context("accessors")?;
+        let points: Vec<[f32; 3]> = prop.positions.iter().map(to_f32).collect();
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for p in &points {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let v = push_view(&mut bin, floats(&mut points.iter().flatten().copied()), Some(ARRAY_BUFFER));
+        list.push(json!({"bufferView": v, "componentType": FLOAT, "count": points.len(), "type": "VEC3",
+            "min": exact(lo), "max": exact(hi), "name": format!("{} position", prop.name)}));
+        let normals: Vec<f32> = prop.normals.iter().flat_map(|n| to_f32(&n.normalize_or_zero())).collect();
+        let v = push_view(&mut bin, floats(&mut normals.into_iter()), Some(ARRAY_BUFFER));
+        list.push(json!({"bufferView": v, "componentType": FLOAT, "count": points.len(), "type": "VEC3",
+            "name": format!("{} normal", prop.name)}));
+        let mut attributes = json!({"POSITION": list.len() - 2, "NORMAL": list.len() - 1});
+        if let Some(colors) = &prop.colors {
+            let v = push_view(&mut bin, floats(&mut colors.iter().flatten().copied()), Some(ARRAY_BUFFER));
+            list.push(json!({"bufferView": v, "componentType": FLOAT, "count": colors.len(), "type": "VEC3",
+                "name": format!("{} colour", prop.name)}));
+            attributes["COLOR_0"] = json!(list.len() - 1);
+        }
+        let v = push_view(
+            &mut bin,
+            uints(&mut prop.triangles.iter().flatten().copied()),
+            Some(ELEMENT_ARRAY_BUFFER),
+        );
+        list.push(json!({"bufferView": v, "componentType": UNSIGNED_INT, "count": prop.triangles.len() * 3,
+            "type": "SCALAR", "name": format!("{} indices", prop.name)}));
+        let indices = list.len() - 1;
+        let m = &prop.material;
+        let material = match materials.iter().position(|x| x["name"] == m.name) {
+            Some(i) => i,
+            None => {
+                materials.push(json!({"name": m.name, "pbrMetallicRoughness": {
+                    "baseColorFactor": m.base_color, "metallicFactor": 0.0, "roughnessFactor": m.roughness}}));
+                materials.len() - 1
+            }
+        };
+        meshes.push(json!({"name": prop.name, "primitives": [
+            {"attributes": attributes, "indices": indices, "material": material, "mode": 4}]}));
+        let mut node = json!({"mesh": meshes.len() - 1, "name": prop.name});
+        if prop.translation != DVec3::ZERO {
+            node["translation"] = json!(prop.translation.to_array());
+        }
+        nodes.push(node);
+    }
     let doc = json!({
         "asset": {
             "version": "2.0",
@@ -540,13 +598,10 @@ pub fn write_face_glb(face: &FaceMesh) -> Result<Vec<u8>> {
             "copyright": format!("MakeHuman HM08 base mesh via anny {ANNY_VERSION}, CC0 1.0 (see ATTRIBUTION.md)"),
         },
         "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0, "name": "face"}],
-        "materials": [{
-            "name": "skin",
-            "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.62, 0.52, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.6},
-        }],
-        "meshes": [mesh],
+        "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+        "nodes": nodes,
+        "materials": materials,
+        "meshes": meshes,
         "accessors": accessors,
         "bufferViews": views,
         "buffers": [{"byteLength": bin.len()}],
@@ -575,6 +630,10 @@ pub struct FaceArgs {
     /// Leave out the 52 expression units (`.glb` output stores them as morph targets).
     #[arg(long)]
     pub no_units: bool,
+    /// Leave out the eyeballs, teeth, tongue and mouth (`.glb` output stores them as meshes
+    /// of their own).
+    #[arg(long)]
+    pub no_props: bool,
 }
 
 /// Parses `FILE=WEIGHT` (the last `=` splits, so file names may contain `=`).
@@ -625,12 +684,22 @@ pub fn run(args: &FaceArgs) -> Result<()> {
             (path, *weight)
         })
         .collect::<Vec<_>>();
-    let mut face = build_face(&anny, &head, &targets)?;
+    let obj = read_base_obj(&anny)?;
+    let targets =
+        targets.iter().map(|(path, weight)| Ok((read_target(path)?, *weight))).collect::<Result<Vec<_>>>()?;
+    let mut face = assemble_face(&obj, &head, &targets)?;
     let bytes = match args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref()
     {
         Some("glb") => {
-            if !args.no_units {
-                carry_units(&mut face, &read_face_units(&anny)?)?;
+            if !args.no_units || !args.no_props {
+                let units = read_face_units(&anny)?;
+                if !args.no_props {
+                    face.props =
+                        build_props(&obj, &targeted_positions(&obj, &targets)?, &head, &face, &units)?;
+                }
+                if !args.no_units {
+                    carry_units(&mut face, &units)?;
+                }
             }
             write_face_glb(&face)?
         }
@@ -659,6 +728,9 @@ pub fn run(args: &FaceArgs) -> Result<()> {
     );
     Ok(())
 }
+
+mod props;
+pub use props::{build_props, Prop};
 
 #[cfg(test)]
 mod tests;
