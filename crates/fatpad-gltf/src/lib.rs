@@ -105,6 +105,7 @@ mod obj;
 pub mod policy;
 pub mod pose;
 pub mod posed;
+pub mod props;
 pub mod rig;
 mod weights;
 
@@ -133,6 +134,7 @@ pub use policy::FileResolver;
 pub use policy::ResourceError;
 pub use pose::{parse_pose, pose_from_json, pose_to_json, PoseFileError};
 pub use posed::{write_posed_glb, PosedAs};
+pub use props::{read_props, PropMesh};
 pub use rig::{
     read_rig, read_rig_glb, write_rig_document, write_rig_glb, write_rig_glb_quantised,
     write_rig_gltf_embedded, RigFileError, RiggedFace, BASE_VERTEX_ATTRIBUTE, RIG_SCHEMA,

@@ -15,7 +15,7 @@ mod normals;
 
 pub use camera::{Bounds, CameraUniform, OrbitCamera};
 pub use colors::{heat_color, pad_palette};
-pub use mesh_renderer::{MeshRenderer, RenderError, DEPTH_FORMAT};
+pub use mesh_renderer::{MeshRenderer, PropUpload, RenderError, DEPTH_FORMAT};
 pub use normals::{smooth_normals, SmoothNormals};
 
 /// Prepends `shaders/common.wgsl` (camera uniform, output encoding) to a shader file of the

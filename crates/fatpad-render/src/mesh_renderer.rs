@@ -197,6 +197,28 @@ impl GpuMesh {
     }
 }
 
+/// A static mesh drawn with the face (eyes, teeth, mouth): its own buffers, drawn with the
+/// colour pipeline (albedo = its vertex colours), never deformed, tinted or mapped.
+struct GpuProp {
+    positions: wgpu::Buffer,
+    normals: wgpu::Buffer,
+    tint: wgpu::Buffer,
+    colors: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+}
+
+/// What [`MeshRenderer::set_props`] uploads of one static mesh.
+#[derive(Clone, Copy, Debug)]
+pub struct PropUpload<'a> {
+    /// Vertex positions, in the face's frame.
+    pub positions: &'a [[f32; 3]],
+    /// Linear RGB albedo per vertex.
+    pub colors: &'a [[f32; 3]],
+    /// Triangles (either side is drawn and lit).
+    pub triangles: &'a [[u32; 3]],
+}
+
 /// Vertex buffers of the ghost overlay: other positions and their normals, the mesh's indices.
 struct GpuGhost {
     positions: wgpu::Buffer,
@@ -249,6 +271,7 @@ pub struct MeshRenderer {
     color_mode: bool,
     lines_visible: bool,
     mesh: Option<GpuMesh>,
+    props: Vec<GpuProp>,
     lines: Option<GpuLines>,
     targets: Option<Targets>,
 }
@@ -320,6 +343,7 @@ impl MeshRenderer {
             color_mode: false,
             lines_visible: true,
             mesh: None,
+            props: Vec::new(),
             lines: None,
             targets: None,
         }
@@ -388,6 +412,53 @@ impl MeshRenderer {
             normal_solver,
             ghost: None,
         });
+        Ok(())
+    }
+
+    /// Replaces the static meshes drawn with the face (the eyeballs, teeth and mouth of the
+    /// default face; empty: none). They keep their own colours in every colour mode and are
+    /// never deformed: [`MeshRenderer::set_mesh`] leaves them as they are.
+    pub fn set_props(&mut self, device: &wgpu::Device, props: &[PropUpload<'_>]) -> Result<(), RenderError> {
+        let mut uploads = Vec::with_capacity(props.len());
+        for prop in props {
+            check_upload(device, prop.positions, prop.triangles.as_flattened(), |index, vertex_count| {
+                RenderError::IndexOutOfRange { index, vertex_count }
+            })?;
+            if prop.colors.len() != prop.positions.len() {
+                return Err(RenderError::ColorCountMismatch {
+                    expected: prop.positions.len(),
+                    actual: prop.colors.len(),
+                });
+            }
+            if let Some(vertex) = prop.colors.iter().position(|c| !c.iter().all(|v| v.is_finite())) {
+                return Err(RenderError::NonFiniteColor { vertex });
+            }
+            let normals = SmoothNormals::new(prop.positions, prop.triangles).compute(prop.positions);
+            let buffer = |label, contents: &[u8], usage| {
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents,
+                    usage,
+                })
+            };
+            let vertex = wgpu::BufferUsages::VERTEX;
+            uploads.push(GpuProp {
+                positions: buffer("prop positions", bytemuck::cast_slice(prop.positions), vertex),
+                normals: buffer("prop normals", bytemuck::cast_slice(&normals), vertex),
+                tint: buffer("prop tint", bytemuck::cast_slice(&vec![0f32; prop.positions.len()]), vertex),
+                colors: buffer("prop colours", bytemuck::cast_slice(prop.colors), vertex),
+                indices: buffer(
+                    "prop indices",
+                    bytemuck::cast_slice(prop.triangles),
+                    wgpu::BufferUsages::INDEX,
+                ),
+                index_count: (prop.triangles.len() * 3) as u32,
+            });
+        }
+        if !uploads.is_empty() && self.color_pipeline.is_none() {
+            self.color_pipeline = Some(self.factory.build(Kind::Colors));
+        }
+        self.props = uploads;
         Ok(())
     }
 
@@ -652,11 +723,23 @@ impl MeshRenderer {
             pass.set_vertex_buffer(3, mesh.colors.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            if let (false, Some(pipeline)) = (self.props.is_empty(), &self.color_pipeline) {
+                pass.set_pipeline(pipeline);
+                for prop in &self.props {
+                    pass.set_vertex_buffer(0, prop.positions.slice(..));
+                    pass.set_vertex_buffer(1, prop.normals.slice(..));
+                    pass.set_vertex_buffer(2, prop.tint.slice(..));
+                    pass.set_vertex_buffer(3, prop.colors.slice(..));
+                    pass.set_index_buffer(prop.indices.slice(..), wgpu::IndexFormat::Uint32);
+                    pass.draw_indexed(0..prop.index_count, 0, 0..1);
+                }
+            }
             if let (Some(ghost), Some(pipeline)) = (&mesh.ghost, &self.ghost_pipeline) {
                 // After the skin, whose depth it is tested against; same index buffer.
                 pass.set_pipeline(pipeline);
                 pass.set_vertex_buffer(0, ghost.positions.slice(..));
                 pass.set_vertex_buffer(1, ghost.normals.slice(..));
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
                 pass.draw_indexed(0..mesh.index_count, 0, 0..1);
             }
         }

@@ -38,6 +38,9 @@ pub struct OpenFace {
     pub replay_before: Option<fatpad_core::rig::Pose>,
     /// The whole rig file, which exports keep (material, names, expression units).
     document: SourceDocument,
+    /// The file's other meshes (the default face's eyeballs, teeth, tongue, mouth), drawn rigid
+    /// with the head: not deformed, not handles, not in the pad or heat maps.
+    pub props: Vec<fatpad_gltf::PropMesh>,
 }
 
 impl OpenFace {
@@ -46,6 +49,7 @@ impl OpenFace {
     pub fn from_glb(bytes: &[u8]) -> Result<Self, RigFileError> {
         let (mut face, rig) = read_rig_glb(bytes)?;
         let document = SourceDocument::parse(bytes, &fatpad_gltf::no_external)?;
+        let props = fatpad_gltf::read_props(bytes, document.rig_mesh())?;
         let rest: Vec<f32> = face.positions.iter().flat_map(|p| p.as_vec3().to_array()).collect();
         let mut welded_to_render: Vec<Vec<u32>> = vec![Vec::new(); rig.rest.len()];
         for (r, &w) in face.render_to_welded.iter().enumerate() {
@@ -99,6 +103,7 @@ impl OpenFace {
             library: fatpad_editor::Library::default(),
             replay_before: None,
             document,
+            props,
         })
     }
 
@@ -246,6 +251,26 @@ impl OpenFace {
     /// Render positions as points, for bounds.
     pub fn points(&self) -> Vec<[f32; 3]> {
         self.positions.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+    }
+
+    /// Uploads the face (the skin at the posed `points`) and its static meshes to `renderer`.
+    pub fn upload(
+        &self,
+        renderer: &mut fatpad_render::MeshRenderer,
+        device: &wgpu::Device,
+        points: &[[f32; 3]],
+    ) -> Result<(), fatpad_render::RenderError> {
+        renderer.set_mesh(device, points, &self.triangles)?;
+        let props: Vec<fatpad_render::PropUpload<'_>> = self
+            .props
+            .iter()
+            .map(|p| fatpad_render::PropUpload {
+                positions: &p.positions,
+                colors: &p.colors,
+                triangles: &p.triangles,
+            })
+            .collect();
+        renderer.set_props(device, &props)
     }
 
     /// Render vertices of handle `h`'s pad.

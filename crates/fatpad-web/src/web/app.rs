@@ -163,9 +163,7 @@ impl App {
     pub fn open_face(&mut self, mut face: OpenFace, key: &str) -> Result<Option<String>, String> {
         let points = face.points();
         if !self.health.lost {
-            self.stage
-                .renderer
-                .set_mesh(&self.stage.gpu.device, &points, &face.triangles)
+            face.upload(&mut self.stage.renderer, &self.stage.gpu.device, &points)
                 .map_err(|e| e.to_string())?;
         }
         self.stage.bounds = Bounds::from_positions(&points);
@@ -216,9 +214,7 @@ impl App {
         self.health.generation += 1;
         if let Some(face) = &self.face {
             let points = face.points();
-            self.stage
-                .renderer
-                .set_mesh(&self.stage.gpu.device, &points, &face.triangles)
+            face.upload(&mut self.stage.renderer, &self.stage.gpu.device, &points)
                 .map_err(|e| e.to_string())?;
         }
         self.pose_changed();

@@ -247,10 +247,7 @@ impl FaceView {
         };
         let mut stage = Stage::new(open_gpu(canvas, choice).await.map_err(fail)?).map_err(fail)?;
         let points = face.points();
-        stage
-            .renderer
-            .set_mesh(&stage.gpu.device, &points, &face.triangles)
-            .map_err(|e| fail(e.to_string()))?;
+        face.upload(&mut stage.renderer, &stage.gpu.device, &points).map_err(|e| fail(e.to_string()))?;
         stage.bounds = Bounds::from_positions(&points);
         stage.basis = face_basis(&face.source);
         let home = orbit_camera(&stage, 0.0, 0.0, 1.0);
