@@ -139,12 +139,7 @@ impl std::error::Error for RenderError {}
 
 /// Vertex and index buffers of the current mesh, with the topology for normal recomputation.
 struct GpuMesh {
-    positions: wgpu::Buffer,
-    normals: wgpu::Buffer,
-    tint: wgpu::Buffer,
-    colors: wgpu::Buffer,
-    indices: wgpu::Buffer,
-    index_count: u32,
+    buffers: MeshBuffers,
     normal_solver: SmoothNormals,
     /// The ghost shares this mesh's triangles, so it lives and dies with it.
     ghost: Option<GpuGhost>,
@@ -197,15 +192,54 @@ impl GpuMesh {
     }
 }
 
-/// A static mesh drawn with the face (eyes, teeth, mouth): its own buffers, drawn with the
-/// colour pipeline (albedo = its vertex colours), never deformed, tinted or mapped.
-struct GpuProp {
+/// The vertex buffers of `mesh.wgsl` (position, normal, tint, colour) and the indices of one
+/// mesh: the face's, or a static mesh drawn with it (eyes, teeth, mouth: with the colour
+/// pipeline, albedo its vertex colours, never deformed, tinted or mapped).
+struct MeshBuffers {
     positions: wgpu::Buffer,
     normals: wgpu::Buffer,
     tint: wgpu::Buffer,
     colors: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
+}
+
+impl MeshBuffers {
+    /// Uploads a mesh with no tint.
+    fn new(
+        device: &wgpu::Device,
+        positions: &[[f32; 3]],
+        normals: &[[f32; 3]],
+        colors: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+    ) -> Self {
+        let buffer = |label, contents: &[u8], usage| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            })
+        };
+        let vertex = wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST;
+        Self {
+            positions: buffer("positions", bytemuck::cast_slice(positions), vertex),
+            normals: buffer("normals", bytemuck::cast_slice(normals), vertex),
+            tint: buffer("tint", bytemuck::cast_slice(&vec![0f32; positions.len()]), vertex),
+            colors: buffer("colors", bytemuck::cast_slice(colors), vertex),
+            indices: buffer("indices", bytemuck::cast_slice(triangles), wgpu::BufferUsages::INDEX),
+            index_count: (triangles.len() * 3) as u32,
+        }
+    }
+
+    /// Draws it with the pipeline set.
+    fn draw(&self, pass: &mut wgpu::RenderPass<'_>) {
+        pass.set_vertex_buffer(0, self.positions.slice(..));
+        pass.set_vertex_buffer(1, self.normals.slice(..));
+        pass.set_vertex_buffer(2, self.tint.slice(..));
+        pass.set_vertex_buffer(3, self.colors.slice(..));
+        pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..self.index_count, 0, 0..1);
+    }
 }
 
 /// What [`MeshRenderer::set_props`] uploads of one static mesh.
@@ -271,7 +305,7 @@ pub struct MeshRenderer {
     color_mode: bool,
     lines_visible: bool,
     mesh: Option<GpuMesh>,
-    props: Vec<GpuProp>,
+    props: Vec<MeshBuffers>,
     lines: Option<GpuLines>,
     targets: Option<Targets>,
 }
@@ -356,7 +390,7 @@ impl MeshRenderer {
 
     /// Number of triangles of the current mesh (0 when none).
     pub fn triangle_count(&self) -> u32 {
-        self.mesh.as_ref().map_or(0, |m| m.index_count / 3)
+        self.mesh.as_ref().map_or(0, |m| m.buffers.index_count / 3)
     }
 
     /// Number of vertices of the current mesh (0 when none).
@@ -387,28 +421,14 @@ impl MeshRenderer {
         })?;
         let normal_solver = SmoothNormals::new(positions, triangles);
         let normals = normal_solver.compute(positions);
-        let vertex_buffer = |label, data: &[[f32; 3]]| {
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents: bytemuck::cast_slice(data),
-                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-            })
-        };
         self.mesh = Some(GpuMesh {
-            positions: vertex_buffer("positions", positions),
-            normals: vertex_buffer("normals", &normals),
-            tint: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("tint"),
-                contents: bytemuck::cast_slice(&vec![0f32; positions.len()]),
-                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-            }),
-            indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("indices"),
-                contents: bytemuck::cast_slice(triangles),
-                usage: wgpu::BufferUsages::INDEX,
-            }),
-            colors: vertex_buffer("colors", &vec![DEFAULT_VERTEX_COLOR; positions.len()]),
-            index_count: (triangles.len() * 3) as u32,
+            buffers: MeshBuffers::new(
+                device,
+                positions,
+                &normals,
+                &vec![DEFAULT_VERTEX_COLOR; positions.len()],
+                triangles,
+            ),
             normal_solver,
             ghost: None,
         });
@@ -434,26 +454,7 @@ impl MeshRenderer {
                 return Err(RenderError::NonFiniteColor { vertex });
             }
             let normals = SmoothNormals::new(prop.positions, prop.triangles).compute(prop.positions);
-            let buffer = |label, contents: &[u8], usage| {
-                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(label),
-                    contents,
-                    usage,
-                })
-            };
-            let vertex = wgpu::BufferUsages::VERTEX;
-            uploads.push(GpuProp {
-                positions: buffer("prop positions", bytemuck::cast_slice(prop.positions), vertex),
-                normals: buffer("prop normals", bytemuck::cast_slice(&normals), vertex),
-                tint: buffer("prop tint", bytemuck::cast_slice(&vec![0f32; prop.positions.len()]), vertex),
-                colors: buffer("prop colours", bytemuck::cast_slice(prop.colors), vertex),
-                indices: buffer(
-                    "prop indices",
-                    bytemuck::cast_slice(prop.triangles),
-                    wgpu::BufferUsages::INDEX,
-                ),
-                index_count: (prop.triangles.len() * 3) as u32,
-            });
+            uploads.push(MeshBuffers::new(device, prop.positions, &normals, prop.colors, prop.triangles));
         }
         if !uploads.is_empty() && self.color_pipeline.is_none() {
             self.color_pipeline = Some(self.factory.build(Kind::Colors));
@@ -468,8 +469,8 @@ impl MeshRenderer {
     pub fn update_positions(&mut self, queue: &wgpu::Queue, positions: &[f32]) -> Result<(), RenderError> {
         let mesh = self.mesh.as_ref().ok_or(RenderError::NoMesh)?;
         let (points, normals) = mesh.checked_points(positions)?;
-        queue.write_buffer(&mesh.positions, 0, bytemuck::cast_slice(points));
-        queue.write_buffer(&mesh.normals, 0, bytemuck::cast_slice(&normals));
+        queue.write_buffer(&mesh.buffers.positions, 0, bytemuck::cast_slice(points));
+        queue.write_buffer(&mesh.buffers.normals, 0, bytemuck::cast_slice(&normals));
         Ok(())
     }
 
@@ -481,7 +482,7 @@ impl MeshRenderer {
         if tint.len() != expected {
             return Err(RenderError::TintCountMismatch { expected, actual: tint.len() });
         }
-        queue.write_buffer(&mesh.tint, 0, bytemuck::cast_slice(tint));
+        queue.write_buffer(&mesh.buffers.tint, 0, bytemuck::cast_slice(tint));
         Ok(())
     }
 
@@ -499,7 +500,7 @@ impl MeshRenderer {
         if let Some(vertex) = colors.iter().position(|c| !c.iter().all(|v| v.is_finite())) {
             return Err(RenderError::NonFiniteColor { vertex });
         }
-        queue.write_buffer(&mesh.colors, 0, bytemuck::cast_slice(colors));
+        queue.write_buffer(&mesh.buffers.colors, 0, bytemuck::cast_slice(colors));
         Ok(())
     }
 
@@ -717,21 +718,11 @@ impl MeshRenderer {
         if let Some(mesh) = &self.mesh {
             let colored = self.color_pipeline.as_ref().filter(|_| self.color_mode);
             pass.set_pipeline(colored.unwrap_or(&self.pipeline));
-            pass.set_vertex_buffer(0, mesh.positions.slice(..));
-            pass.set_vertex_buffer(1, mesh.normals.slice(..));
-            pass.set_vertex_buffer(2, mesh.tint.slice(..));
-            pass.set_vertex_buffer(3, mesh.colors.slice(..));
-            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            mesh.buffers.draw(&mut pass);
             if let (false, Some(pipeline)) = (self.props.is_empty(), &self.color_pipeline) {
                 pass.set_pipeline(pipeline);
                 for prop in &self.props {
-                    pass.set_vertex_buffer(0, prop.positions.slice(..));
-                    pass.set_vertex_buffer(1, prop.normals.slice(..));
-                    pass.set_vertex_buffer(2, prop.tint.slice(..));
-                    pass.set_vertex_buffer(3, prop.colors.slice(..));
-                    pass.set_index_buffer(prop.indices.slice(..), wgpu::IndexFormat::Uint32);
-                    pass.draw_indexed(0..prop.index_count, 0, 0..1);
+                    prop.draw(&mut pass);
                 }
             }
             if let (Some(ghost), Some(pipeline)) = (&mesh.ghost, &self.ghost_pipeline) {
@@ -739,8 +730,8 @@ impl MeshRenderer {
                 pass.set_pipeline(pipeline);
                 pass.set_vertex_buffer(0, ghost.positions.slice(..));
                 pass.set_vertex_buffer(1, ghost.normals.slice(..));
-                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+                pass.set_index_buffer(mesh.buffers.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mesh.buffers.index_count, 0, 0..1);
             }
         }
         let lines = self.lines.as_ref().filter(|l| self.lines_visible && l.index_count > 0);

@@ -9,7 +9,7 @@ use std::future::Future;
 use std::sync::{Arc, Mutex};
 use std::task::{Context, Poll, Waker};
 
-use fatpad_render::{heat_color, pad_palette, MeshRenderer, OrbitCamera, RenderError};
+use fatpad_render::{heat_color, pad_palette, MeshRenderer, OrbitCamera, PropUpload, RenderError};
 
 /// Drives a future that wgpu-core resolves without waiting (every future of the no-op backend).
 fn block_on<F: Future>(future: F) -> F::Output {
@@ -119,6 +119,11 @@ fn every_overlay_validates_at_both_sample_counts_and_formats() {
             r.set_lines(&device, &p, &e).expect("lines");
             draw_frame(&device, &queue, &r, format);
             r.set_mesh(&device, &p, &t).expect("mesh");
+            // A static mesh (an eyeball) drawn between the skin and the ghost, its own colours.
+            let small: Vec<[f32; 3]> = p.iter().map(|v| v.map(|c| c * 0.3)).collect();
+            let palette = pad_palette(8);
+            let prop = PropUpload { positions: &small, colors: &palette, triangles: &t };
+            r.set_props(&device, &[prop, prop]).expect("props");
             r.set_tint(&queue, &[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5]).expect("tint");
             draw_frame(&device, &queue, &r, format);
             r.set_colors(&queue, &pad_palette(8)).expect("colours");
@@ -173,6 +178,24 @@ fn overlay_inputs_are_validated_and_ghost_follows_the_mesh() {
     assert!(!r.has_ghost(), "a refused ghost is not shown");
     r.set_ghost(&device, &queue, Some(&flat)).expect("ghost");
     assert!(r.has_ghost());
+
+    // Static meshes: indices, colour count and finiteness checked.
+    let grey = [[0.5f32; 3]; 8];
+    let prop = |positions, colors, triangles| PropUpload { positions, colors, triangles };
+    assert_eq!(
+        r.set_props(&device, &[prop(&p, &grey, &[[0, 1, 8]])]),
+        Err(RenderError::IndexOutOfRange { index: 8, vertex_count: 8 })
+    );
+    assert_eq!(
+        r.set_props(&device, &[prop(&p, &grey[..7], &t)]),
+        Err(RenderError::ColorCountMismatch { expected: 8, actual: 7 })
+    );
+    assert_eq!(
+        r.set_props(&device, &[prop(&[[0.0, f32::NAN, 0.0]], &[[0.5; 3]], &[[0, 0, 0]])]),
+        Err(RenderError::NonFinitePosition { vertex: 0 })
+    );
+    r.set_props(&device, &[prop(&p, &grey, &t)]).expect("props");
+    r.set_props(&device, &[]).expect("no props");
 
     // Lines: indices and finiteness checked, updates keep the count.
     assert_eq!(
