@@ -11,8 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use fatpad_core::DVec3;
-use fatpad_gltf::ImportedMesh;
-use fatpad_rig::{Flow, LandmarksProblem, TemplateRig};
+use fatpad_rig::{Flow, Head, LandmarksProblem, TemplateRig};
 use serde_json::{json, Value};
 
 use crate::bake::Progress;
@@ -67,8 +66,9 @@ pub fn read_landmarks(path: &Path) -> Result<Vec<(String, DVec3)>> {
     })
 }
 
-/// The head mesh of a file: `--mesh NAME`, else the glTF mesh with the most triangles.
-pub fn load_head(path: &Path, name: Option<&str>) -> Result<(ImportedMesh, String)> {
+/// The head mesh of a file: `--mesh NAME`, else the glTF mesh with the most triangles;
+/// with its document (a glTF), which the rig file is written into.
+pub fn load_head(path: &Path, name: Option<&str>) -> Result<Head> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let ext = path.extension().and_then(|e| e.to_str());
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
@@ -85,23 +85,25 @@ pub fn run(args: &RigArgs, out: &mut impl Write) -> Result<()> {
     };
     let template = template_rig(&template)?;
     let landmarks = args.landmarks.as_deref().map(read_landmarks).transpose()?;
-    let (head, mesh_label) = load_head(&args.input, args.mesh_name.as_deref())?;
+    let head = load_head(&args.input, args.mesh_name.as_deref())?;
     let bar = Progress::new();
-    let result = fatpad_rig::rig_head(&template, &head, landmarks.as_deref(), &mut |p| {
+    let result = fatpad_rig::rig_head(&template, &head.mesh, landmarks.as_deref(), &mut |p| {
         bar.stage(p.stage.label(), p.done, p.total);
         Flow::Continue
     });
     bar.clear();
-    let r = result?;
+    let r = result.map_err(|e| not_the_face(e, &head, args.mesh_name.is_some()))?;
     let report = fatpad_rig::report_json(
         &args.input.display().to_string(),
-        &mesh_label,
+        &head.name,
         &args.output.display().to_string(),
-        &head,
+        &head.mesh,
         &r,
         started.elapsed().as_secs_f64(),
     );
-    let bytes = fatpad_rig::rig_glb(&head, &r, &report)?;
+    let written = fatpad_rig::rig_glb(&head, &r, &report)?;
+    crate::output::warn_dropped(&written.dropped_extensions);
+    let bytes = written.glb;
     std::fs::write(&args.output, &bytes)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
     if args.json {
@@ -114,6 +116,30 @@ pub fn run(args: &RigArgs, out: &mut impl Write) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// A rig that failed on the mesh picked by default (the one with the most triangles) of
+/// a file with several: the error says so and names the meshes, for `--mesh`.
+fn not_the_face(e: fatpad_rig::RigError, head: &Head, named: bool) -> anyhow::Error {
+    use fatpad_rig::RigError as E;
+    let names: Vec<String> = head
+        .document
+        .as_ref()
+        .and_then(|(d, _)| d.json().get("meshes").and_then(Value::as_array).cloned())
+        .unwrap_or_default()
+        .iter()
+        .enumerate()
+        .map(|(i, m)| m.get("name").and_then(Value::as_str).map_or_else(|| format!("#{i}"), str::to_string))
+        .collect();
+    if named || names.len() < 2 || !matches!(e, E::Register(_) | E::Transfer(_) | E::Bake(_)) {
+        return e.into();
+    }
+    anyhow::anyhow!(
+        "mesh `{}` (the one with the most triangles of {}: {}) did not rig as a face: {e}; name the face with --mesh NAME",
+        head.name,
+        names.len(),
+        names.join(", ")
+    )
 }
 
 fn report_lines(report: &Value, bytes: usize) -> Vec<String> {

@@ -13,7 +13,8 @@
 //! Renumbered: accessors and buffer views. Only what is still referenced after the
 //! edit is kept, in source order, then the new accessors follow; all data goes to
 //! one buffer, the glb BIN chunk (buffers that were external files or data URIs
-//! are embedded). Each view keeps its byte offset modulo 4, so every accessor
+//! are embedded, and so are images named by an external URI that the resolver reads;
+//! data-URI images stay as they are). Each view keeps its byte offset modulo 4, so every accessor
 //! stays aligned. Accessor indices that other meshes' `extras` hold cannot be
 //! known and are not rewritten (the edited mesh's `extras.fatpad` is written by the
 //! caller in the new numbering).
@@ -28,7 +29,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use fatpad_core::DVec3;
 use serde_json::{json, Map, Value};
 
-use crate::export::{bounds, flatten, to_f32, Buffers};
+use crate::export::{bounds, flatten, to_f32, Buffers, MESH_QUANTIZATION};
 use crate::{assemble_glb, glb, ExportError, GltfAsset, ImportError};
 
 /// Extensions the writer keeps: they refer to materials, textures, images, lights or
@@ -119,6 +120,10 @@ pub struct MeshEdit {
     pub weight_clips: Vec<(String, usize)>,
     /// Keys set in the edited mesh's `extras` (besides `fatpad` and `targetNames`).
     pub mesh_extras: Vec<(String, Value)>,
+    /// New morph targets whose offsets are all within ±1 unit are written as
+    /// `KHR_mesh_quantization` normalized i16 (at most 1/65534 of a unit off; the
+    /// document then uses and requires the extension); the others stay f32.
+    pub quantise_targets: bool,
 }
 
 /// A written document.
@@ -130,11 +135,30 @@ pub struct Written {
     pub dropped_extensions: Vec<String>,
 }
 
-/// A source glTF document: its JSON as written (unknown fields kept) and its buffers.
+/// A source glTF document: its JSON as written (unknown fields kept), its buffers, and
+/// the bytes of the images it names by an external URI (embedded when written).
 #[derive(Clone, Debug)]
 pub struct SourceDocument {
     json: Value,
     buffers: Vec<Vec<u8>>,
+    /// Per image: `Ok(bytes)` of an external (not `data:`) URI that resolved, `Err(why)`
+    /// for one that did not, `None` for images in a buffer view or a data URI.
+    images: Vec<Option<Result<Vec<u8>, String>>>,
+}
+
+/// The media type of image bytes by their signature (PNG, JPEG, WebP, KTX2), or `None`.
+fn sniff_image_type(bytes: &[u8]) -> Option<&'static str> {
+    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+        Some("image/png")
+    } else if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        Some("image/jpeg")
+    } else if bytes.len() >= 12 && &bytes[0..4] == b"RIFF" && &bytes[8..12] == b"WEBP" {
+        Some("image/webp")
+    } else if bytes.starts_with(b"\xABKTX 20\xBB\r\n\x1a\n") {
+        Some("image/ktx2")
+    } else {
+        None
+    }
 }
 
 /// The accessor reference sites of the glTF JSON that this writer renumbers.
@@ -253,13 +277,42 @@ impl SourceDocument {
         for b in 0..count {
             buffers.push(asset.buffer(b, &format!("buffer {b}"))?.to_vec());
         }
-        Ok(Self { json, buffers })
+        // Images named by a URI beside the file: read through the same resolver (the
+        // resource policy), to be embedded; one that cannot be read stays a URI
+        // ([`SourceDocument::unresolved_images`] names it).
+        let images = json
+            .get("images")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .map(|image| {
+                let uri = image.get("uri").and_then(Value::as_str)?;
+                (image.get("bufferView").is_none() && !uri.starts_with("data:"))
+                    .then(|| external(uri).map_err(|e| e.to_string()))
+            })
+            .collect();
+        Ok(Self { json, buffers, images })
     }
 
     /// A source made by [`crate::write_glb`]'s document model (for faces that come
     /// from an OBJ or from computed arrays).
     pub(crate) fn from_parts(json: Value, bin: Vec<u8>) -> Self {
-        Self { json, buffers: vec![bin] }
+        Self { json, buffers: vec![bin], images: Vec::new() }
+    }
+
+    /// The images named by an external URI that could not be read (index, URI, why):
+    /// they stay URIs in what [`SourceDocument::write_glb`] writes, so that file is not
+    /// self-contained. Every other image is written inside the `.glb`.
+    pub fn unresolved_images(&self) -> Vec<(usize, String, String)> {
+        self.images
+            .iter()
+            .enumerate()
+            .filter_map(|(i, r)| {
+                let why = r.as_ref()?.as_ref().err()?;
+                let uri = self.json.pointer(&format!("/images/{i}/uri")).and_then(Value::as_str)?;
+                Some((i, uri.to_string(), why.clone()))
+            })
+            .collect()
     }
 
     /// The source's JSON.
@@ -472,9 +525,26 @@ impl SourceDocument {
                 *v = json!(new);
             }
         });
-        for image in doc.get_mut("images").and_then(Value::as_array_mut).into_iter().flatten() {
+        for (i, image) in
+            doc.get_mut("images").and_then(Value::as_array_mut).into_iter().flatten().enumerate()
+        {
             if let Some(v) = image.get_mut("bufferView") {
                 *v = json!(index_of(v).and_then(|i| view_map.get(&i)).copied().unwrap_or(0));
+            } else if let Some(Some(Ok(bytes))) = self.images.get(i) {
+                // An external image file: embedded, its media type as declared, else
+                // by its signature (glTF requires one for an image in a buffer view).
+                let declared = image.get("mimeType").and_then(Value::as_str).map(str::to_string);
+                let Some(mime) = declared.or_else(|| sniff_image_type(bytes).map(str::to_string)) else {
+                    return Err(
+                        edit_error(mi, format!("image {i}: not a PNG, JPEG, WebP or KTX2 file")).into()
+                    );
+                };
+                let view = b.view(bytes, None);
+                if let Some(o) = image.as_object_mut() {
+                    o.remove("uri");
+                    o.insert("bufferView".into(), json!(view));
+                    o.insert("mimeType".into(), json!(mime));
+                }
             }
         }
 
@@ -485,6 +555,7 @@ impl SourceDocument {
         let targets: Vec<Vec<f32>> =
             new_targets.iter().map(|(_, d, _)| f32s("morph target", d)).collect::<Result<_, _>>()?;
         let mut start = 0usize;
+        let mut quantised_any = false;
         let mut attributes_per_prim = Vec::with_capacity(counts.len());
         for &(count, triangles) in &counts {
             let mut attributes = Map::new();
@@ -506,7 +577,11 @@ impl SourceDocument {
                     attributes.insert(name.clone(), json!(a));
                 }
                 for t in &targets {
-                    prim_targets.push(json!({"POSITION": b.position_target(&t[range3.clone()], None)}));
+                    let t = &t[range3.clone()];
+                    let quantised = if edit.quantise_targets { b.position_target_i16(t, None) } else { None };
+                    quantised_any |= quantised.is_some();
+                    let a = quantised.unwrap_or_else(|| b.position_target(t, None));
+                    prim_targets.push(json!({"POSITION": a}));
                 }
                 start += count;
             } else {
@@ -671,6 +746,16 @@ impl SourceDocument {
             if !asset.contains_key("copyright") {
                 if let Some(c) = &edit.default_copyright {
                     asset.insert("copyright".into(), json!(c));
+                }
+            }
+        }
+        if quantised_any {
+            for key in ["extensionsUsed", "extensionsRequired"] {
+                let list = doc.as_object_mut().map(|d| d.entry(key).or_insert_with(|| json!([])));
+                if let Some(Value::Array(list)) = list {
+                    if !list.iter().any(|e| e == MESH_QUANTIZATION) {
+                        list.push(json!(MESH_QUANTIZATION));
+                    }
                 }
             }
         }

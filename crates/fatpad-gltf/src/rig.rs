@@ -762,8 +762,9 @@ pub fn write_rig_document(
     })
 }
 
-/// The face alone as a source document (one mesh, one primitive).
-fn face_source(face: &RiggedFace) -> Result<SourceDocument, RigFileError> {
+/// The face alone as a source document (one mesh, one primitive, its targets f32), for
+/// [`write_rig_document`] where there is no source file (an OBJ, computed arrays).
+pub fn face_document(face: &RiggedFace) -> Result<SourceDocument, RigFileError> {
     face_source_with(face, false)
 }
 
@@ -789,7 +790,7 @@ fn face_source_with(face: &RiggedFace, quantise_targets: bool) -> Result<SourceD
 /// file reads back. To keep a source file's materials and other content, use
 /// [`write_rig_document`].
 pub fn write_rig_glb(face: &RiggedFace, rig: &Rig) -> Result<Vec<u8>, RigFileError> {
-    Ok(write_rig_document(&face_source(face)?, &MeshEdit::default(), face, rig)?.glb)
+    Ok(write_rig_document(&face_document(face)?, &MeshEdit::default(), face, rig)?.glb)
 }
 
 /// [`write_rig_glb`] with the morph targets quantised: each target whose offsets are

@@ -29,9 +29,7 @@ fn set(object: &js_sys::Object, key: &str, value: &JsValue) -> Result<(), JsErro
 /// One head being rigged in the worker.
 #[wasm_bindgen]
 pub struct Rigger {
-    head: fatpad_gltf::ImportedMesh,
-    mesh_name: String,
-    label: String,
+    head: fatpad_rig::Head,
     template: Option<TemplateRig>,
     /// The head's frame → the template's, once proposed.
     to_template: Option<fatpad_core::transfer::Similarity>,
@@ -45,10 +43,9 @@ impl Rigger {
     pub fn new(bytes: &[u8], name: &str) -> Result<Rigger, JsError> {
         let ext = name.rsplit_once('.').map(|(_, e)| e.to_ascii_lowercase());
         let label = format!("“{name}”");
-        let (head, mesh_name) =
-            fatpad_rig::load_head(bytes, ext.as_deref(), &fatpad_gltf::no_external, None, &label)
-                .map_err(|e| js_error(&e))?;
-        Ok(Self { head, mesh_name, label, template: None, to_template: None })
+        let head = fatpad_rig::load_head(bytes, ext.as_deref(), &fatpad_gltf::no_external, None, &label)
+            .map_err(|e| js_error(&e))?;
+        Ok(Self { head, template: None, to_template: None })
     }
 
     /// Sets the template: the default face's `.glb`, `fatpads.json` and `landmarks.json`
@@ -69,12 +66,12 @@ impl Rigger {
 
     /// Welded vertices of the head.
     pub fn vertex_count(&self) -> usize {
-        self.head.welded.mesh.positions.len()
+        self.head.mesh.welded.mesh.positions.len()
     }
 
     /// The welded triangles (3 indices each), for the panel's picture.
     pub fn triangles(&self) -> Vec<u32> {
-        self.head.welded.mesh.triangles.iter().flatten().copied().collect()
+        self.head.mesh.welded.mesh.triangles.iter().flatten().copied().collect()
     }
 
     /// Proposes the landmarks: `{ positions: Float64Array, landmarks: [{ name, position }] }`,
@@ -82,11 +79,12 @@ impl Rigger {
     /// head's units and axes detected on the way.
     pub fn propose(&mut self) -> Result<js_sys::Object, JsError> {
         let template = self.template.as_ref().ok_or_else(|| JsError::new("no template set"))?;
-        let p = fatpad_rig::propose_landmarks(template, &self.head.welded.mesh).map_err(|e| js_error(&e))?;
+        let p =
+            fatpad_rig::propose_landmarks(template, &self.head.mesh.welded.mesh).map_err(|e| js_error(&e))?;
         let s = p.to_template;
         self.to_template = Some(s);
         let positions: Vec<f64> =
-            self.head.welded.mesh.positions.iter().flat_map(|&q| s.apply(q).to_array()).collect();
+            self.head.mesh.welded.mesh.positions.iter().flat_map(|&q| s.apply(q).to_array()).collect();
         let list = js_sys::Array::new();
         for (name, at, vertex) in &p.landmarks {
             let o = js_sys::Object::new();
@@ -144,10 +142,11 @@ impl Rigger {
                 Flow::Continue
             }
         };
-        let r = fatpad_rig::rig_head(template, &self.head, landmarks.as_deref(), &mut callback)
+        let h = &self.head;
+        let r = fatpad_rig::rig_head(template, &h.mesh, landmarks.as_deref(), &mut callback)
             .map_err(|e| js_error(&e))?;
-        let report = fatpad_rig::report_json(&self.label, &self.mesh_name, "", &self.head, &r, 0.0);
-        let glb = fatpad_rig::rig_glb(&self.head, &r, &report).map_err(|e| js_error(&e))?;
+        let report = fatpad_rig::report_json(&h.file, &h.name, "", &h.mesh, &r, 0.0);
+        let glb = fatpad_rig::rig_glb(h, &r, &report).map_err(|e| js_error(&e))?.glb;
         let out = js_sys::Object::new();
         set(&out, "glb", &js_sys::Uint8Array::from(glb.as_slice()).into())?;
         set(&out, "report", &JsValue::from_str(&report.to_string()))?;

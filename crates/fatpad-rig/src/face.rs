@@ -85,17 +85,30 @@ pub fn pad_specs(face: &FaceInput, template: &Template) -> Result<Vec<PadSpec>, 
         .collect())
 }
 
+/// The head a user brings: the mesh to rig and, for a glTF, the whole document it came
+/// from, which the rig file is written into ([`crate::rig_glb`]: every other mesh, node,
+/// material, texture and animation kept).
+pub struct Head {
+    /// The mesh to rig.
+    pub mesh: ImportedMesh,
+    /// Its label: its name, else `#index`, else `obj`.
+    pub name: String,
+    /// The file's label, for messages.
+    pub file: String,
+    /// The glTF document and the mesh's index in it; `None` for an OBJ.
+    pub document: Option<(SourceDocument, usize)>,
+}
+
 /// The head to rig from a file's bytes: `.glb`, `.gltf` (its other files through
 /// `resolve`) or `.obj` (by content, else by `extension`). `mesh` picks a glTF mesh by
-/// name; otherwise the one with the most triangles. Returns the mesh and its label
-/// (its name, else `#index`, else `obj`). `label` names the file in messages.
+/// name; otherwise the one with the most triangles. `label` names the file in messages.
 pub fn load_head(
     bytes: &[u8],
     extension: Option<&str>,
     resolve: &External<'_>,
     mesh: Option<&str>,
     label: &str,
-) -> Result<(ImportedMesh, String), RigError> {
+) -> Result<Head, RigError> {
     let is_gltf = fatpad_gltf::is_gltf_file(bytes, extension)
         .ok_or_else(|| RigError::NotAModel { label: label.into() })?;
     let import = |source| RigError::Import { label: label.into(), source };
@@ -105,14 +118,24 @@ pub fn load_head(
         }
         let m = fatpad_gltf::read_obj(&String::from_utf8_lossy(bytes)).map_err(import)?;
         let name = m.name.clone().unwrap_or_else(|| "obj".into());
-        return Ok((m, name));
+        return Ok(Head { mesh: m, name, file: label.into(), document: None });
     }
     let asset = fatpad_gltf::GltfAsset::parse(bytes, resolve).map_err(import)?;
+    let document = || {
+        SourceDocument::parse(bytes, resolve)
+            .map_err(|source| RigError::Document { label: label.into(), source })
+    };
     if let Some(n) = mesh {
-        let m = asset
-            .import_mesh(&MeshSelector::Name(n.to_string()))
-            .map_err(|source| RigError::Mesh { label: label.into(), source })?;
-        return Ok((m, n.to_string()));
+        let selector = MeshSelector::Name(n.to_string());
+        let mesh_error = |source| RigError::Mesh { label: label.into(), source };
+        let index = asset.mesh_index(&selector).map_err(mesh_error)?;
+        let m = asset.import_mesh(&selector).map_err(mesh_error)?;
+        return Ok(Head {
+            mesh: m,
+            name: n.to_string(),
+            file: label.into(),
+            document: Some((document()?, index)),
+        });
     }
     let count = asset.root().meshes.len();
     let mut best: Option<(ImportedMesh, usize)> = None;
@@ -133,7 +156,7 @@ pub fn load_head(
     match best {
         Some((m, i)) => {
             let name = m.name.clone().unwrap_or_else(|| format!("#{i}"));
-            Ok((m, name))
+            Ok(Head { mesh: m, name, file: label.into(), document: Some((document()?, i)) })
         }
         None => match last_error {
             Some(e) => Err(import(e)),

@@ -15,7 +15,7 @@ pub mod frame;
 pub mod pipeline;
 pub mod template;
 
-pub use face::{face_from, load_face_bytes, load_head, pad_specs, FaceInput};
+pub use face::{face_from, load_face_bytes, load_head, pad_specs, FaceInput, Head};
 pub use frame::FileFrame;
 pub use pipeline::{
     parse_landmarks, propose_landmarks, report_json, rig_glb, rig_head, stored_frame, stored_landmarks,
@@ -111,9 +111,19 @@ pub enum RigError {
     /// The rig file could not be written.
     #[error("{0}")]
     Write(#[from] fatpad_gltf::RigFileError),
-    /// The rig file's transfer record could not be written.
-    #[error("writing the rig's landmarks: {0}")]
-    Extras(String),
+    /// An image the head's glTF names by URI could not be read, so the rig file
+    /// (one self-contained `.glb`) cannot carry it.
+    #[error("{label}: image {image} (\"{uri}\") cannot be read ({why}): the rig file would not be self-contained; put it beside the .gltf or use a .glb")]
+    Image {
+        /// The file.
+        label: String,
+        /// The image's index.
+        image: usize,
+        /// Its URI as written.
+        uri: String,
+        /// Why it was not read.
+        why: String,
+    },
     /// The progress callback answered [`Flow::Cancel`].
     #[error("cancelled")]
     Cancelled,

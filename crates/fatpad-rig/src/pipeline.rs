@@ -12,10 +12,11 @@ use fatpad_core::register::{register, vertices_near_boundary, Landmark, Register
 use fatpad_core::rig::{bake, BakeParams, PadSpec, Rig};
 use fatpad_core::transfer::{map_rig, transfer, Similarity, TemplateFace, Transfer, TransferParams};
 use fatpad_core::{DVec3, TriMesh};
-use fatpad_gltf::ImportedMesh;
+use fatpad_gltf::rig::RiggedFace;
+use fatpad_gltf::{ImportedMesh, MeshEdit, TargetEdit, Written};
 use serde_json::{json, Value};
 
-use crate::face::{load_face_bytes, pad_specs, FaceInput};
+use crate::face::{load_face_bytes, pad_specs, FaceInput, Head};
 use crate::frame::FileFrame;
 use crate::template::Template;
 use crate::{Flow, Progress, RigError, RigStage};
@@ -356,41 +357,58 @@ pub fn report_json(
     })
 }
 
-/// The rig file (`.glb`) of a rigged head: the head's own file data (its topology,
-/// UVs, normals, materials) with the rig, the transferred units as morph targets,
-/// and `mesh.extras.fatpadTransfer` (the landmarks and frame the rig was made from,
-/// what `fatpad inspect` lists), taken from `report` ([`report_json`]).
-pub fn rig_glb(head: &ImportedMesh, r: &RigResult, report: &Value) -> Result<Vec<u8>, RigError> {
-    let rigged = fatpad_gltf::rig::RiggedFace {
-        targets: r.render_units.clone(),
-        ..fatpad_gltf::rig::RiggedFace::from_imported(head, None)
-    };
-    let bytes = fatpad_gltf::rig::write_rig_glb_quantised(&rigged, &r.rig)?;
-    with_transfer_extras(&bytes, report).map_err(RigError::Extras)
+/// `mesh.extras.fatpadTransfer` of a rig file: the landmarks and frame the rig was made
+/// from (what `fatpad inspect` lists), the fit's residual, the fused openings, taken from
+/// `report` ([`report_json`]).
+fn transfer_record(report: &Value) -> Value {
+    json!({
+        "template": "hm08 default face",
+        "landmarks": report["landmarks"],
+        "frame": report["frame"],
+        "residual_rms_mm": report["residual_rms_mm"],
+        "fused": report["fused"],
+    })
 }
 
-fn with_transfer_extras(glb: &[u8], report: &Value) -> Result<Vec<u8>, String> {
-    let (json_chunk, bin) = split_glb(glb)?;
-    let mut doc: Value = serde_json::from_slice(json_chunk).map_err(|e| e.to_string())?;
-    let extras = doc
-        .pointer_mut("/meshes/0")
-        .and_then(Value::as_object_mut)
-        .ok_or("the rig file has no mesh")?
-        .entry("extras")
-        .or_insert_with(|| json!({}));
-    let obj = extras.as_object_mut().ok_or("mesh extras is not an object")?;
-    obj.insert(
-        "fatpadTransfer".into(),
-        json!({
-            "template": "hm08 default face",
-            "landmarks": report["landmarks"],
-            "frame": report["frame"],
-            "residual_rms_mm": report["residual_rms_mm"],
-            "fused": report["fused"],
-        }),
-    );
-    let json = serde_json::to_vec(&doc).map_err(|e| e.to_string())?;
-    fatpad_gltf::assemble_glb(&json, bin).map_err(|e| e.to_string())
+/// The rig file (`.glb`) of a rigged head, with `mesh.extras.fatpadTransfer`
+/// ([`transfer_record`]). A glTF head is written into its own document
+/// (`fatpad_gltf::write_rig_document`): every other mesh, node (transforms, hierarchy),
+/// material, texture, image, sampler, skin and animation is kept, external buffers and
+/// images embedded; the face mesh keeps its material, attributes and its own morph
+/// targets, and the transferred units follow them (a unit whose name the mesh already
+/// has a target of is not added: the head's own shape is kept). An OBJ head is written
+/// alone (its topology, UVs and normals). Either way the units are `KHR_mesh_quantization`
+/// normalized i16 morph targets where every offset is within one file unit, and the rest
+/// pose is the file's positions bit for bit.
+pub fn rig_glb(head: &Head, r: &RigResult, report: &Value) -> Result<Written, RigError> {
+    let rigged = RiggedFace::from_imported(&head.mesh, None);
+    let alone;
+    let (document, mesh) = match &head.document {
+        Some((document, mesh)) => (document, *mesh),
+        None => {
+            alone = fatpad_gltf::rig::face_document(&rigged)?;
+            (&alone, 0)
+        }
+    };
+    if let Some((image, uri, why)) = document.unresolved_images().into_iter().next() {
+        return Err(RigError::Image { label: head.file.clone(), image, uri, why });
+    }
+    let own = head.mesh.extras.as_ref().and_then(|e| e.get("targetNames")).and_then(Value::as_array);
+    let has = |name: &str| own.is_some_and(|names| names.iter().any(|n| n == name));
+    let units = r
+        .render_units
+        .iter()
+        .filter(|(name, _)| !has(name))
+        .map(|(name, offsets)| (name.clone(), offsets.clone(), 0.0))
+        .collect();
+    let edit = MeshEdit {
+        mesh,
+        targets: TargetEdit::Append(units),
+        quantise_targets: true,
+        mesh_extras: vec![("fatpadTransfer".into(), transfer_record(report))],
+        ..MeshEdit::default()
+    };
+    Ok(fatpad_gltf::write_rig_document(document, &edit, &rigged, &r.rig)?)
 }
 
 /// The similarity from a rig's file frame to the template's frame, as [`rig_glb`]
@@ -418,26 +436,6 @@ pub fn stored_landmarks(extras: Option<&Value>) -> Option<Vec<(String, DVec3)>> 
                 .then(|| (l["name"].as_str().unwrap_or("").to_string(), DVec3::new(p[0], p[1], p[2])))
         })
         .collect()
-}
-
-/// The JSON and BIN chunks of a glb the project wrote.
-fn split_glb(glb: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
-    let u32_at = |o: usize| -> Result<usize, String> {
-        let b: [u8; 4] = glb.get(o..o + 4).and_then(|s| s.try_into().ok()).ok_or("truncated glb")?;
-        Ok(u32::from_le_bytes(b) as usize)
-    };
-    if glb.get(0..4) != Some(b"glTF") {
-        return Err("not a glb".into());
-    }
-    let json_len = u32_at(12)?;
-    let json = glb.get(20..20 + json_len).ok_or("truncated glb JSON")?;
-    let at = 20 + json_len;
-    if at + 8 > glb.len() {
-        return Ok((json, None));
-    }
-    let bin_len = u32_at(at)?;
-    let bin = glb.get(at + 8..at + 8 + bin_len).ok_or("truncated glb BIN")?;
-    Ok((json, Some(bin)))
 }
 
 /// Landmarks proposed on a head before it is rigged (what the page shows as pins): the
