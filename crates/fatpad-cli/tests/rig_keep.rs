@@ -347,3 +347,43 @@ fn mesh_names_the_face_when_a_larger_mesh_is_not_it() {
     assert_kept(&input, &output, 0);
     assert_rig_on_face(&rig, &input, 0);
 }
+
+/// What the page's rig worker runs (`crates/fatpad-rig-web`'s `Rigger`: `load_head` of the
+/// dropped file's bytes with no external files, the template from `public/`, `rig_head`,
+/// `report_json`, `rig_glb`), whose `.glb` the page opens and `File → Save rigged model`
+/// downloads as it is (`model_bytes`): the eyes, materials and texture are in it. A `.gltf`
+/// naming files beside it cannot be read there (the page fetches nothing a file names).
+#[test]
+fn the_page_workers_rig_keeps_the_other_meshes() {
+    let (mut doc, bin) = head_document(&[]);
+    let input = glb_of(&doc, &bin);
+    let label = "“head.glb”";
+    let head = fatpad_rig::load_head(&input, Some("glb"), &no_external, None, label).expect("a head");
+    let read = |p: &str| std::fs::read_to_string(repo().join(p)).expect("public/ file");
+    let fatpads =
+        fatpad_rig::Template::from_json(&read("public/templates/hm08/fatpads.json")).expect("template");
+    let face_glb = std::fs::read(repo().join("public/face.glb")).expect("face.glb");
+    let template = fatpad_rig::TemplateRig::new(
+        &face_glb,
+        "the default face",
+        &fatpads,
+        &read("public/templates/hm08/landmarks.json"),
+    )
+    .expect("template rig");
+    let r =
+        fatpad_rig::rig_head(&template, &head.mesh, None, &mut |_| fatpad_rig::Flow::Continue).expect("rigs");
+    let report = fatpad_rig::report_json(&head.file, &head.name, "", &head.mesh, &r, 0.0);
+    let saved = fatpad_rig::rig_glb(&head, &r, &report).expect("rig file").glb;
+    assert_kept(&input, &saved, 0);
+    let dir = scratch("worker");
+    let file = dir.join("head.rig.glb");
+    std::fs::write(&file, &saved).expect("write");
+    assert_rig_on_face(&file, &input, 0);
+
+    doc["buffers"][0]["uri"] = json!("head.bin");
+    let gltf = doc.to_string();
+    let e = fatpad_rig::load_head(gltf.as_bytes(), Some("gltf"), &no_external, None, "“head.gltf”")
+        .err()
+        .expect("refused");
+    assert!(e.to_string().contains("head.bin"), "{e}");
+}
