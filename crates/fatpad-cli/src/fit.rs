@@ -69,7 +69,7 @@ pub fn run(args: &FitArgs, out: &mut impl std::io::Write) -> Result<()> {
     let (face, rig) = (&input.face, &input.rig);
     let target = target_welded(face, rig, &args.target)?;
     let setup = Instant::now();
-    let gc = crate::baseline(rig, args.mode)?;
+    let gc = crate::baseline(rig, face, args.mode)?;
     let setup_seconds = setup.elapsed().as_secs_f64();
     let deformer = Deformer::new(args.mode, gc.as_ref());
     let started = Instant::now();

@@ -63,10 +63,15 @@ fn mode_arg() -> impl clap::builder::TypedValueParser<Value = Mode> {
 }
 
 /// The plain-GC baseline of `rig` (default bake settings) when `mode` needs one.
-pub(crate) fn baseline(rig: &Rig, mode: Mode) -> Result<Option<GcBaseline>> {
-    Ok(match mode {
-        Mode::FatPad => None,
-        Mode::Gc => Some(GcBaseline::new(rig, &BakeParams::default())?),
+/// The plain-GC baseline under `--mode gc`: built in the template's frame where the rig
+/// file stores its own (`fatpad rig` on a head in another unit or axes,
+/// [`fatpad_gltf::RiggedFace::to_template`]), so its cage means the same on any head.
+pub(crate) fn baseline(rig: &Rig, face: &fatpad_gltf::RiggedFace, mode: Mode) -> Result<Option<GcBaseline>> {
+    let params = BakeParams::default();
+    Ok(match (mode, &face.to_template) {
+        (Mode::FatPad, _) => None,
+        (Mode::Gc, None) => Some(GcBaseline::new(rig, &params)?),
+        (Mode::Gc, Some(frame)) => Some(GcBaseline::in_frame(rig, frame, &params, &mut |_| {})?),
     })
 }
 
@@ -534,7 +539,7 @@ fn pose_command(
     let input = output::read_rig_input(rig_path)?;
     let rig = &input.rig;
     let pose = read_pose(pose_path, rig)?;
-    let gc = baseline(rig, mode)?;
+    let gc = baseline(rig, &input.face, mode)?;
     let welded = Deformer::new(mode, gc.as_ref()).deform(rig, &pose)?;
     output::write_posed(output, &input, &welded, as_target)
 }

@@ -76,7 +76,7 @@ pub fn run(args: &StudyArgs, out: &mut impl std::io::Write) -> Result<()> {
         rig = rig.with_jaw(&spec)?;
     }
     let target = crate::fit::target_welded(&face, &rig, &args.target)?;
-    let gc = crate::baseline(&rig, args.mode)?;
+    let gc = crate::baseline(&rig, &face, args.mode)?;
     let deformer = Deformer::new(args.mode, gc.as_ref());
     let started = Instant::now();
     let params = StudyParams { drags: args.drags, ..StudyParams::default() };

@@ -10,7 +10,7 @@ use std::path::Path;
 use fatpad_core::hausdorff::hausdorff;
 use fatpad_core::register::Similarity;
 use fatpad_core::remesh::{decimate, remesh, subdivide};
-use fatpad_core::rig::{Pose, Rig};
+use fatpad_core::rig::{GcBaseline, Pose, Rig};
 use fatpad_core::transfer::pad_area_jaccard;
 use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::rig::RiggedFace;
@@ -56,6 +56,7 @@ struct Figures {
     unit_rms_max_mm: f64,
     pose_rms_mm: f64,
     pose_max_mm: f64,
+    gc_rms_mm: f64,
 }
 
 /// Template frame → a Z-up, −Y-facing frame in `scale` units per metre, tilted and moved.
@@ -201,6 +202,33 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     let pa = TriMesh::new(posed, rig.triangles.clone());
     let pb = TriMesh::new(reference.deform(&pose).expect("pose"), reference.triangles.clone());
     let h = hausdorff(&pa, &pb).expect("hausdorff");
+
+    // The same pose under the plain-GC baseline, built in the rig file's stored frame
+    // (what `fatpad pose --mode gc` and the page's worker build), against the HM08 rig's
+    // baseline: the comparison of the two deformations means the same on this head.
+    let params = fatpad_core::rig::BakeParams::default();
+    let frame = face.to_template.expect("a transfer rig stores its frame");
+    let gc = GcBaseline::in_frame(&rig, &frame, &params, &mut |_| {}).expect("plain GC in the file's frame");
+    let gc_posed: Vec<DVec3> =
+        gc.deform(&rig, &file_pose).expect("GC pose").iter().map(|&p| back.apply(p)).collect();
+    let gc_ref = GcBaseline::new(&reference, &params).expect("HM08 plain GC");
+    let gc_ref =
+        TriMesh::new(gc_ref.deform(&reference, &pose).expect("GC pose"), reference.triangles.clone());
+    let gc_h = hausdorff(&TriMesh::new(gc_posed, rig.triangles.clone()), &gc_ref).expect("hausdorff");
+    // Before: the baseline built in the file's frame with metre lengths and +Z front.
+    let naive = match GcBaseline::new(&rig, &params).and_then(|g| g.deform(&rig, &file_pose)) {
+        Ok(p) => {
+            let p: Vec<DVec3> = p.iter().map(|&q| back.apply(q)).collect();
+            let n = hausdorff(&TriMesh::new(p, rig.triangles.clone()), &gc_ref).expect("hausdorff");
+            format!("RMS {:.3} mm max {:.3} mm from the HM08 plain-GC pose", n.rms * 1e3, n.max * 1e3)
+        }
+        Err(e) => format!("not built: {e}"),
+    };
+    eprintln!(
+        "{name}: plain GC in the rig's frame: pose RMS {:.3} mm max {:.3} mm from HM08's; built in the file's frame as before: {naive}",
+        gc_h.rms * 1e3,
+        gc_h.max * 1e3
+    );
     let f = Figures {
         handle_max_mm,
         handle_median_mm,
@@ -208,6 +236,7 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
         unit_rms_max_mm,
         pose_rms_mm: h.rms * 1e3,
         pose_max_mm: h.max * 1e3,
+        gc_rms_mm: gc_h.rms * 1e3,
     };
     eprintln!(
         "{name}: {} vertices; handles max {:.2} mm median {:.2} mm; pad Jaccard min {:.3}; units RMS ≤ {:.3} mm; pose RMS {:.3} mm max {:.3} mm",
@@ -237,6 +266,7 @@ fn a_subdivided_default_face_rigs_like_the_hm08_rig() {
     assert!(f.jaccard_min >= 0.85);
     assert!(f.unit_rms_max_mm <= 0.3);
     assert!(f.pose_rms_mm <= 0.5);
+    assert!(f.gc_rms_mm <= 0.5, "plain GC {} mm", f.gc_rms_mm);
 }
 
 #[test]
@@ -262,6 +292,7 @@ fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
     // this remesh measures 0.376 mm at its worst unit: the measured limit, not the target.
     assert!(f.unit_rms_max_mm <= 0.4, "units RMS {} mm", f.unit_rms_max_mm);
     assert!(f.pose_rms_mm <= 0.5);
+    assert!(f.gc_rms_mm <= 0.5, "plain GC {} mm", f.gc_rms_mm);
 }
 
 #[test]
@@ -278,6 +309,7 @@ fn a_decimated_default_face_rigs() {
     assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
     assert!(f.unit_rms_max_mm <= 0.3);
     assert!(f.pose_rms_mm <= 0.5);
+    assert!(f.gc_rms_mm <= 0.5, "plain GC {} mm", f.gc_rms_mm);
 }
 
 /// The size figure: the 50k-vertex head's rig file (the default face subdivided

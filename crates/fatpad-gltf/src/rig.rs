@@ -21,6 +21,7 @@
 use std::collections::HashSet;
 
 use fatpad_core::green::{Cage, GreenError};
+use fatpad_core::register::Similarity;
 use fatpad_core::rig::{Handle, HandleCoordinates, Jaw, Pad, Rig, RigCage, SkinPoint};
 use fatpad_core::{DVec3, TriMesh};
 use gltf::json::accessor::{ComponentType, Type};
@@ -86,6 +87,27 @@ pub struct RiggedFace {
     /// looking along +Z. Read only (the rig writers never write it from here): viewers turn
     /// their camera to it, so a Z-up head is seen from the front.
     pub facing: Option<Facing>,
+    /// The similarity from the file's frame to the template's (+Y up, +Z front, metres),
+    /// when `fatpad rig` stored it (`mesh.extras.fatpadTransfer.frame.to_template`,
+    /// [`stored_to_template`]); `None`: the rig is in the template's frame (`fatpad bake`).
+    /// Read only, like [`RiggedFace::facing`]: the plain-GC baseline is built in it.
+    pub to_template: Option<Similarity>,
+}
+
+/// The similarity from a rig's file frame to the template's frame as `fatpad rig` stores
+/// it in the face mesh's extras (`fatpadTransfer.frame.to_template`: `scale`, `rotation`
+/// column-major, `translation`); `None` when absent or not a valid similarity.
+pub fn stored_to_template(extras: Option<&Value>) -> Option<Similarity> {
+    let f = extras?.pointer("/fatpadTransfer/frame/to_template")?;
+    let nums = |v: &Value| -> Option<Vec<f64>> { v.as_array()?.iter().map(Value::as_f64).collect() };
+    let r = nums(&f["rotation"]).filter(|r| r.len() == 9)?;
+    let t = nums(&f["translation"]).filter(|t| t.len() == 3)?;
+    let s = Similarity {
+        scale: f["scale"].as_f64()?,
+        rotation: fatpad_core::transfer::DMat3::from_cols_slice(&r),
+        translation: DVec3::new(t[0], t[1], t[2]),
+    };
+    s.is_valid().then_some(s)
 }
 
 /// The up and front directions of a head in its file's frame (unit vectors).
@@ -135,6 +157,7 @@ impl RiggedFace {
             targets: Vec::new(),
             name: mesh.name.clone(),
             facing: Facing::from_extras(mesh.extras.as_ref()),
+            to_template: stored_to_template(mesh.extras.as_ref()),
         }
     }
 

@@ -72,6 +72,7 @@ fn render_face(face: &TriMesh) -> RiggedFace {
         targets: Vec::new(),
         name: Some("dome".into()),
         facing: None,
+        to_template: None,
     }
 }
 

@@ -414,16 +414,7 @@ pub fn rig_glb(head: &Head, r: &RigResult, report: &Value) -> Result<Written, Ri
 /// The similarity from a rig's file frame to the template's frame, as [`rig_glb`]
 /// stores it (`mesh.extras.fatpadTransfer.frame.to_template`); `None` for other rigs.
 pub fn stored_frame(extras: Option<&Value>) -> Option<Similarity> {
-    let f = extras?.pointer("/fatpadTransfer/frame/to_template")?;
-    let nums = |v: &Value| -> Option<Vec<f64>> { v.as_array()?.iter().map(Value::as_f64).collect() };
-    let r = nums(&f["rotation"]).filter(|r| r.len() == 9)?;
-    let t = nums(&f["translation"]).filter(|t| t.len() == 3)?;
-    let s = Similarity {
-        scale: f["scale"].as_f64()?,
-        rotation: fatpad_core::transfer::DMat3::from_cols_slice(&r),
-        translation: DVec3::new(t[0], t[1], t[2]),
-    };
-    s.is_valid().then_some(s)
+    fatpad_gltf::rig::stored_to_template(extras)
 }
 
 /// The landmarks a rig file was made from (`mesh.extras.fatpadTransfer.landmarks`).

@@ -277,8 +277,13 @@ impl Compute {
     /// The cached baseline, built on first use.
     fn baseline(&mut self, progress: &mut dyn FnMut(f64)) -> Result<&GcBaseline, JsError> {
         if self.gc.is_none() {
-            let gc = GcBaseline::new_with_progress(&self.rig, &BakeParams::default(), progress)
-                .map_err(|e| JsError::new(&format!("plain GC baseline: {e}")))?;
+            let params = BakeParams::default();
+            // A head rigged in its own unit and axes: built in the template's frame.
+            let gc = match &self.face.to_template {
+                Some(frame) => GcBaseline::in_frame(&self.rig, frame, &params, progress),
+                None => GcBaseline::new_with_progress(&self.rig, &params, progress),
+            }
+            .map_err(|e| JsError::new(&format!("plain GC baseline: {e}")))?;
             self.gc = Some(gc);
         } else {
             progress(1.0);

@@ -69,6 +69,38 @@ impl GcBaseline {
         Ok(Self { cage, handle_vertex, table })
     }
 
+    /// [`GcBaseline::new_with_progress`] for a rig in a file's own frame and unit (a head
+    /// `fatpad rig` rigged: `to_template` maps the file's frame to the template's, +Y up,
+    /// +Z front, metres, as `mesh.extras.fatpadTransfer.frame.to_template` stores it). The
+    /// builder's lengths (cage offsets, normal radius) are metres and its front view is
+    /// along +Z, so the cage is built on the rest moved into the template's frame and
+    /// moved back, as the rig's own cages are (`transfer::map_rig`): φ are unchanged and ψ
+    /// scale with the length unit (Green coordinates are similarity-invariant). A pose in
+    /// file units then deforms as its image does on the baseline of the same face in the
+    /// template's frame. Errors as [`GcBaseline::new`]; [`RigError::Spec`] for a
+    /// similarity that is not finite with a positive scale.
+    pub fn in_frame(
+        rig: &Rig,
+        to_template: &crate::register::Similarity,
+        params: &BakeParams,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<Self, RigError> {
+        if !to_template.is_valid() {
+            return Err(RigError::Spec("the file's frame is not a similarity".into()));
+        }
+        let moved = Rig { rest: rig.rest.iter().map(|&p| to_template.apply(p)).collect(), ..rig.clone() };
+        let parts = Self::new_with_progress(&moved, params, progress)?.to_parts();
+        let back = to_template.inverse();
+        GcBaseline::from_parts(
+            parts.cage_vertices.iter().map(|&p| back.apply(p)).collect(),
+            parts.cage_triangles,
+            parts.handle_vertex,
+            parts.phi,
+            parts.psi.iter().map(|&x| x * back.scale).collect(),
+            rig,
+        )
+    }
+
     /// The baseline as flat arrays; [`GcBaseline::from_parts`] takes them back.
     pub fn to_parts(&self) -> GcParts {
         GcParts {

@@ -429,6 +429,7 @@ fn read_rig_mesh(
         render_to_welded,
         base_vertex,
         facing: Facing::from_extras(mesh.extras.as_ref()),
+        to_template: stored_to_template(mesh.extras.as_ref()),
         name: mesh.name,
     };
     let triangles = face.welded_triangles();
