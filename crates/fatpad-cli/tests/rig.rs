@@ -235,7 +235,7 @@ fn a_subdivided_default_face_rigs_like_the_hm08_rig() {
     assert!(f.handle_max_mm < 1e-3, "handles {} mm", f.handle_max_mm);
     assert!(f.handle_median_mm <= 1.0);
     assert!(f.jaccard_min >= 0.85);
-    assert!(f.unit_rms_max_mm <= 0.3);
+    assert!(f.unit_rms_max_mm <= 0.3, "units RMS {} mm", f.unit_rms_max_mm);
     assert!(f.pose_rms_mm <= 0.5);
 }
 
@@ -258,9 +258,9 @@ fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
         f.handle_median_mm
     );
     assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
-    // The target is 0.3 mm; with the final registration (softer last stiffness)
-    // this remesh measures 0.376 mm at its worst unit: the measured limit, not the target.
-    assert!(f.unit_rms_max_mm <= 0.4, "units RMS {} mm", f.unit_rms_max_mm);
+    // The 0.3 mm. The floor is the rest surfaces' own distance (0.178 mm: the
+    // remesh's chords under the original's curved surface, printed above).
+    assert!(f.unit_rms_max_mm <= 0.3, "units RMS {} mm", f.unit_rms_max_mm);
     assert!(f.pose_rms_mm <= 0.5);
 }
 
@@ -276,7 +276,7 @@ fn a_decimated_default_face_rigs() {
         f.handle_median_mm
     );
     assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
-    assert!(f.unit_rms_max_mm <= 0.3);
+    assert!(f.unit_rms_max_mm <= 0.3, "units RMS {} mm", f.unit_rms_max_mm);
     assert!(f.pose_rms_mm <= 0.5);
 }
 

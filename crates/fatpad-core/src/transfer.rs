@@ -1,6 +1,6 @@
 //! Carrying the fat pad template over onto a face of any topology (docs/transfer.md).
 //!
-//! **Why this file is long** (~930 lines): one transfer in the steps listed below (closest
+//! **Why this file is long** (~1100 lines): one transfer in the steps listed below (closest
 //! points, pads, movable borders matched to openings, handles, units), each step reading the
 //! previous one's correspondence; being optimised at the time of writing, so not cut up.
 //!
@@ -28,8 +28,12 @@
 //!   deformed template handle point, a triangle and barycentric weights (a vertex when
 //!   it is on one); two handles of one cage never share a point (the second then takes
 //!   the nearest free interior vertex);
-//! - **units**: offsets interpolated barycentrically, rotated by the triangle's frame
-//!   change from template rest to deformed ([`TransferParams::rotate_units`]).
+//! - **units**: each corner's offset rotated by the fit's rotation round that template
+//!   vertex (the least-squares rotation of the vertices within two edges of it, rest to
+//!   deformed; [`TransferParams::rotate_units`]), then interpolated barycentrically. A
+//!   triangle's own frame change is not used: where the registration lets a vertex slide
+//!   (the free rims of the openings) its triangles shear, and their frames turn in the
+//!   plane by the shear's angle (docs/transfer.md, "Units").
 //!
 //! User vertices farther than [`TransferParams::max_distance`] from the deformed
 //! template, or facing away from it, correspond to nothing: static, no unit offset.
@@ -112,8 +116,13 @@ pub struct TransferParams {
     /// A user boundary loop matches a template opening when the mean distance of
     /// each loop's vertices to the other loop is below this. Default 5 mm.
     pub opening_distance: f64,
-    /// Rotate unit offsets by each template triangle's frame change. Default true.
+    /// Rotate unit offsets by the fit's local rotation (see `unit_rotation_rings`).
+    /// Default true.
     pub rotate_units: bool,
+    /// The neighbourhood a template vertex's rotation is fitted over: the vertices
+    /// within this many edges of it, rest → deformed (Horn's least-squares rotation).
+    /// Default 2.
+    pub unit_rotation_rings: usize,
     /// Unit offsets shorter than this (metres, the template's frame) become zero: the
     /// rounding noise of interpolating and rotating a zero offset, and a fringe no one
     /// sees, which would otherwise be stored (a morph target is stored sparse, only
@@ -130,6 +139,7 @@ impl Default for TransferParams {
             membership: 0.75,
             opening_distance: 0.005,
             rotate_units: true,
+            unit_rotation_rings: 2,
             min_unit_offset: 1e-5,
         }
     }
@@ -297,16 +307,6 @@ fn triangle_normal(m: &[DVec3], t: [u32; 3]) -> DVec3 {
 }
 
 /// An orthonormal frame of a triangle: first edge, in-plane normal to it, face normal.
-fn triangle_frame(m: &[DVec3], t: [u32; 3]) -> Option<DMat3> {
-    let [a, b, c] = t.map(|i| m[i as usize]);
-    let e = (b - a).normalize_or_zero();
-    let n = (b - a).cross(c - a).normalize_or_zero();
-    if e == DVec3::ZERO || n == DVec3::ZERO {
-        return None;
-    }
-    Some(DMat3::from_cols(e, n.cross(e), n))
-}
-
 /// Carries the template over onto the user's mesh (module documentation).
 pub fn transfer(
     template: &TemplateFace<'_>,
@@ -577,20 +577,13 @@ pub fn transfer(
         }
     }
 
-    // Units: barycentric offsets, rotated by the triangle's frame change.
-    let rotations: Vec<DMat3> = tm
-        .triangles
-        .iter()
-        .map(|&t| {
-            if !params.rotate_units {
-                return DMat3::IDENTITY;
-            }
-            match (triangle_frame(&tm.positions, t), triangle_frame(deformed, t)) {
-                (Some(r), Some(d)) => d * r.transpose(),
-                _ => DMat3::IDENTITY,
-            }
-        })
-        .collect();
+    // Units: each corner's offset rotated by its vertex's fitted rotation, then
+    // interpolated barycentrically.
+    let rotations = if params.rotate_units {
+        vertex_rotations(tm, deformed, params.unit_rotation_rings)
+    } else {
+        vec![DMat3::IDENTITY; nt]
+    };
     let units = template
         .units
         .iter()
@@ -602,8 +595,8 @@ pub fn transfer(
                         return DVec3::ZERO;
                     }
                     let t = tm.triangles[c.triangle as usize];
-                    let o: DVec3 = (0..3).map(|k| offsets[t[k] as usize] * c.bary[k]).sum();
-                    let o = rotations[c.triangle as usize] * o;
+                    let o: DVec3 =
+                        (0..3).map(|k| rotations[t[k] as usize] * offsets[t[k] as usize] * c.bary[k]).sum();
                     if o.length() < params.min_unit_offset {
                         DVec3::ZERO
                     } else {
@@ -623,6 +616,54 @@ pub fn transfer(
         _ => 1.0,
     };
     Ok(Transfer { pads, units, correspondence, pad_report, handle_report, openings, border_edge_ratio })
+}
+
+/// Per template vertex, the rotation that best carries the vertices within `rings`
+/// edges of it from rest to deformed ([`crate::register::fit_rigid`], Horn's method);
+/// the identity where that neighbourhood is degenerate (fewer than three vertices, or
+/// collinear).
+fn vertex_rotations(mesh: &TriMesh, deformed: &[DVec3], rings: usize) -> Vec<DMat3> {
+    let n = mesh.positions.len();
+    let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            neighbours[a as usize].push(b);
+            neighbours[b as usize].push(a);
+        }
+    }
+    for l in &mut neighbours {
+        l.sort_unstable();
+        l.dedup();
+    }
+    let mut stamp = vec![usize::MAX; n];
+    let mut ring: Vec<u32> = Vec::new();
+    let (mut src, mut dst) = (Vec::new(), Vec::new());
+    (0..n)
+        .map(|v| {
+            ring.clear();
+            ring.push(v as u32);
+            stamp[v] = v;
+            let mut start = 0;
+            for _ in 0..rings {
+                let end = ring.len();
+                for i in start..end {
+                    for &w in &neighbours[ring[i] as usize] {
+                        if stamp[w as usize] != v {
+                            stamp[w as usize] = v;
+                            ring.push(w);
+                        }
+                    }
+                }
+                start = end;
+            }
+            src.clear();
+            dst.clear();
+            src.extend(ring.iter().map(|&w| mesh.positions[w as usize]));
+            dst.extend(ring.iter().map(|&w| deformed[w as usize]));
+            crate::register::fit_rigid(&src, &dst, None).map_or(DMat3::IDENTITY, |s| s.rotation)
+        })
+        .collect()
 }
 
 /// The vertices of the largest (by area) edge-connected patch of triangles whose
@@ -913,6 +954,41 @@ mod tests {
         }
         assert!(out.openings.iter().all(|o| o.user_loop.is_some()));
         assert!(out.pad_report.iter().all(|p| !p.fused && p.dropped == 0));
+    }
+
+    /// A registration's free vertex may slide along the surface (the openings' rims are
+    /// free, docs/registration.md): the triangles round it shear, and each one's own
+    /// frame change turns in the plane by up to the shear's angle (about 22° here). The
+    /// units turn with the fit's rotation over the neighbourhood instead: the head's
+    /// turn, within a few degrees, however the triangles under the slide shear.
+    #[test]
+    fn units_turn_with_the_fit_not_with_a_sheared_triangle() {
+        let (face, pads, units) = dome_with_mouth();
+        let turn = DMat3::from_axis_angle(DVec3::new(0.3, 1.0, 0.2).normalize(), 25f64.to_radians());
+        // Row 18, column 20: just under the slot's rim, where the unit moves the skin.
+        let slid = 18 * 41 + 20;
+        let edge = (face.positions[slid + 1] - face.positions[slid]).length();
+        let mut deformed = face.positions.clone();
+        deformed[slid].x += 0.4 * edge;
+        let deformed: Vec<DVec3> = deformed.iter().map(|&p| turn * p).collect();
+        let user = TriMesh::new(face.positions.iter().map(|&p| turn * p).collect(), face.triangles.clone());
+        let t = TemplateFace { mesh: &face, pads: &pads, units: &units };
+        let plain = TransferParams { rotate_units: false, ..TransferParams::default() };
+        let unturned = transfer(&t, &deformed, &user, &plain).expect("transfer");
+        let out = transfer(&t, &deformed, &user, &TransferParams::default()).expect("transfer");
+        let (mut compared, mut worst) = (0, 0.0f64);
+        for (got, u) in out.units[0].1.iter().zip(&unturned.units[0].1) {
+            if *got == DVec3::ZERO {
+                continue;
+            }
+            let want = turn * *u;
+            let angle = got.normalize().dot(want.normalize()).clamp(-1.0, 1.0).acos().to_degrees();
+            worst = worst.max(angle);
+            assert!((*got - want).length() <= 0.05 * want.length(), "{got} vs {want}");
+            compared += 1;
+        }
+        assert!(compared > 100, "{compared} offsets compared");
+        assert!(worst < 3.0, "turned {worst}° off the head's turn");
     }
 
     #[test]
