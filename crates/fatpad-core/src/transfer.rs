@@ -120,7 +120,7 @@ pub struct TransferParams {
     /// Default true.
     pub rotate_units: bool,
     /// The neighbourhood a template vertex's rotation is fitted over: the vertices
-    /// within this many edges of it, rest → deformed (Horn's least-squares rotation).
+    /// within this many edges of it, rest → deformed (the least-squares rotation).
     /// Default 2.
     pub unit_rotation_rings: usize,
     /// Unit offsets shorter than this (metres, the template's frame) become zero: the
@@ -619,11 +619,18 @@ pub fn transfer(
 }
 
 /// Per template vertex, the rotation that best carries the vertices within `rings`
-/// edges of it from rest to deformed ([`crate::register::fit_rigid`], Horn's method);
-/// the identity where that neighbourhood is degenerate (fewer than three vertices, or
-/// collinear).
+/// edges of it from rest to deformed: the least-squares rotation (Kabsch's, as Horn's
+/// [`crate::register::fit_rigid`] gives it), taken as the orthogonal polar factor of
+/// the cross-covariance `Σ d′ s′ᵀ` (centred deformed and rest positions) by Newton's
+/// iteration, a few 3×3 inversions where Horn's 4×4 eigenproblem took about 50 µs a
+/// vertex (0.17 s of CPU a rig). A surface patch is nearly flat, so the covariance is nearly
+/// of rank 2; the vertex's normals (rest and deformed), weighted by the patch's spread,
+/// make it full rank. The identity where the result is not a proper rotation (a patch
+/// folded over, or degenerate).
 fn vertex_rotations(mesh: &TriMesh, deformed: &[DVec3], rings: usize) -> Vec<DMat3> {
     let n = mesh.positions.len();
+    let rest_normals = mesh.vertex_normals();
+    let deformed_normals = TriMesh::new(deformed.to_vec(), mesh.triangles.clone()).vertex_normals();
     let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); n];
     for t in &mesh.triangles {
         for k in 0..3 {
@@ -638,7 +645,6 @@ fn vertex_rotations(mesh: &TriMesh, deformed: &[DVec3], rings: usize) -> Vec<DMa
     }
     let mut stamp = vec![usize::MAX; n];
     let mut ring: Vec<u32> = Vec::new();
-    let (mut src, mut dst) = (Vec::new(), Vec::new());
     (0..n)
         .map(|v| {
             ring.clear();
@@ -657,13 +663,52 @@ fn vertex_rotations(mesh: &TriMesh, deformed: &[DVec3], rings: usize) -> Vec<DMa
                 }
                 start = end;
             }
-            src.clear();
-            dst.clear();
-            src.extend(ring.iter().map(|&w| mesh.positions[w as usize]));
-            dst.extend(ring.iter().map(|&w| deformed[w as usize]));
-            crate::register::fit_rigid(&src, &dst, None).map_or(DMat3::IDENTITY, |s| s.rotation)
+            let k = ring.len() as f64;
+            let cs = ring.iter().map(|&w| mesh.positions[w as usize]).sum::<DVec3>() / k;
+            let cd = ring.iter().map(|&w| deformed[w as usize]).sum::<DVec3>() / k;
+            let mut m = DMat3::ZERO;
+            let mut spread = 0.0;
+            for &w in &ring {
+                let (s, d) = (mesh.positions[w as usize] - cs, deformed[w as usize] - cd);
+                m += outer(d, s);
+                spread += s.length_squared();
+            }
+            m += outer(deformed_normals[v], rest_normals[v]) * (spread / k);
+            polar_rotation(m).unwrap_or(DMat3::IDENTITY)
         })
         .collect()
+}
+
+/// `a bᵀ`.
+fn outer(a: DVec3, b: DVec3) -> DMat3 {
+    DMat3::from_cols(a * b.x, a * b.y, a * b.z)
+}
+
+/// The orthogonal polar factor of `m` (the rotation `R` maximising `tr(Rᵀ m)`) by
+/// Newton's iteration `X ← (X + X⁻ᵀ)/2` (Higham, *Computing the polar decomposition —
+/// with applications*, 1986), or `None` when `m` is (nearly) singular, the iteration
+/// ends off an orthogonal matrix, or the factor is a reflection.
+fn polar_rotation(m: DMat3) -> Option<DMat3> {
+    let norm = |x: DMat3| x.to_cols_array().iter().map(|c| c * c).sum::<f64>().sqrt();
+    let size = norm(m);
+    if !size.is_finite() || size <= 0.0 {
+        return None;
+    }
+    let mut x = m * (3f64.sqrt() / size);
+    for _ in 0..40 {
+        let det = x.determinant();
+        if !det.is_finite() || det.abs() <= 1e-12 {
+            return None;
+        }
+        let next = (x + x.inverse().transpose()) * 0.5;
+        let step = norm(next - x);
+        x = next;
+        if step < 1e-12 {
+            break;
+        }
+    }
+    let off = norm(x.transpose() * x - DMat3::IDENTITY);
+    (x.determinant() > 0.0 && off < 1e-9).then_some(x)
 }
 
 /// The vertices of the largest (by area) edge-connected patch of triangles whose
@@ -989,6 +1034,26 @@ mod tests {
         }
         assert!(compared > 100, "{compared} offsets compared");
         assert!(worst < 3.0, "turned {worst}° off the head's turn");
+    }
+
+    #[test]
+    fn the_polar_factor_of_a_turned_stretch_is_the_turn() {
+        let mut rng = crate::rng::SplitMix64::new(7);
+        for _ in 0..200 {
+            let axis = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+            let turn = DMat3::from_axis_angle(axis.normalize(), rng.range(-3.0, 3.0));
+            // A symmetric positive definite stretch, as far as 1 : 50.
+            let q = DMat3::from_axis_angle(DVec3::new(0.2, -0.5, 1.0).normalize(), rng.range(0.0, 6.0));
+            let scales = DVec3::new(rng.range(0.02, 1.0), rng.range(0.02, 1.0), rng.range(0.02, 1.0));
+            let stretch = q * DMat3::from_diagonal(scales) * q.transpose();
+            let r = polar_rotation(turn * stretch * rng.range(1e-6, 1e3)).expect("a rotation");
+            let off = (r - turn).to_cols_array().iter().fold(0.0f64, |a, c| a.max(c.abs()));
+            assert!(off < 1e-9, "{off}");
+        }
+        assert_eq!(polar_rotation(DMat3::from_diagonal(DVec3::new(1.0, 1.0, -1.0))), None, "a reflection");
+        assert_eq!(polar_rotation(DMat3::from_diagonal(DVec3::new(1.0, 1.0, 0.0))), None, "singular");
+        assert_eq!(polar_rotation(DMat3::ZERO), None);
+        assert_eq!(polar_rotation(DMat3::IDENTITY * f64::NAN), None);
     }
 
     #[test]
