@@ -213,7 +213,8 @@ function sizes() {
   const gz = (name) => gzipSync(readFileSync(join(DIST, name)), { level: 9 }).length;
   const files = readdirSync(DIST);
   const glue = files.find((f) => /^fatpad-web-.*\.js$/.test(f));
-  const wasm = files.find((f) => /_bg\.wasm$/.test(f));
+  // The page's wasm, not the rig worker's fatpad-rig_bg.wasm (which sorts first).
+  const wasm = files.find((f) => /^fatpad-web-.*_bg\.wasm$/.test(f));
   const core = gz(glue) + gz(wasm);
   const editorJs = ["app.js", "library.js", "compute.js", "worker.js", "share.js", "tablet.js"].filter((f) => files.includes(f));
   return {
