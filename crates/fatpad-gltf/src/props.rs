@@ -9,11 +9,14 @@ use gltf::json::validation::Checked;
 use crate::import::{no_external, GltfAsset};
 use crate::ImportError;
 
-/// At most this many meshes are read (nodes beyond are skipped), and nodes nest at most this deep.
+/// At most this many meshes are read (mesh nodes beyond are skipped), and nodes nest at most this deep.
 pub const MAX_PROPS: usize = 64;
 const MAX_DEPTH: usize = 32;
+/// Nodes visited at most (a scene's node lists may name one node many times).
+const MAX_NODES: usize = 4096;
 
-/// A static mesh of the scene, in the scene's frame (its nodes' transforms applied).
+/// A static mesh of the scene, in the frame of the rig's mesh (the one the viewer draws the
+/// face in: its own coordinates, its node's transform left out), its nodes' transforms applied.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PropMesh {
     /// The node's name, else the mesh's.
@@ -41,7 +44,8 @@ fn node_matrix(node: &gltf::json::Node) -> Mat4 {
 }
 
 /// Every mesh of the default scene's nodes but `skip` (the rig's mesh), triangle primitives
-/// only, with its node's world transform applied.
+/// only, with its node's world transform applied and the rig mesh's node's undone (the face is
+/// drawn in its mesh's own coordinates, so a head node's transform moves its eyes with it).
 pub fn read_props(bytes: &[u8], skip: usize) -> Result<Vec<PropMesh>, ImportError> {
     let asset = GltfAsset::parse(bytes, &no_external)?;
     let root = asset.root();
@@ -50,18 +54,36 @@ pub fn read_props(bytes: &[u8], skip: usize) -> Result<Vec<PropMesh>, ImportErro
         Some(s) => s.nodes.iter().rev().map(|n| (n.value(), Mat4::IDENTITY, 0)).collect(),
         None => return Ok(Vec::new()),
     };
-    let mut out = Vec::new();
+    // The scene's mesh nodes with their world transforms, and the rig mesh's first node's.
+    let (mut placed, mut face_world) = (Vec::new(), None);
+    let mut visited = 0;
     while let Some((index, parent, depth)) = stack.pop() {
         let Some(node) = root.nodes.get(index) else { continue };
-        if depth > MAX_DEPTH || out.len() >= MAX_PROPS {
+        visited += 1;
+        if depth > MAX_DEPTH || visited > MAX_NODES {
             continue;
         }
         let world = parent * node_matrix(node);
         for child in node.children.iter().flatten().rev() {
             stack.push((child.value(), world, depth + 1));
         }
-        let Some(mesh_index) = node.mesh.map(|m| m.value()).filter(|&m| m != skip) else { continue };
+        match node.mesh.map(|m| m.value()) {
+            Some(m) if m == skip => {
+                face_world.get_or_insert(world);
+            }
+            Some(m) if placed.len() < MAX_PROPS => placed.push((index, m, world)),
+            Some(_) => {}
+            None => {}
+        }
+    }
+    let to_face = face_world
+        .filter(|w| w.is_finite() && w.determinant().abs() > f64::MIN_POSITIVE)
+        .map_or(Mat4::IDENTITY, |w| w.inverse());
+    let mut out = Vec::new();
+    for (index, mesh_index, world) in placed {
+        let node = &root.nodes[index];
         let Some(mesh) = root.meshes.get(mesh_index) else { continue };
+        let world = to_face * world;
         if !world.is_finite() {
             continue;
         }

@@ -865,3 +865,24 @@ fn a_jaw_round_trips_and_old_rigs_read_without_one() {
     let (path, reason) = field_error(read_rig_glb(&broken));
     assert!(path == "jaw" && reason.contains("chin"), "{path}: {reason}");
 }
+
+/// The default face's eyes and teeth stay where they are on the face when the face's node is
+/// moved: props come in the rig mesh's frame, which is the one the face is drawn in.
+#[test]
+fn props_are_placed_relative_to_the_face_node() {
+    let glb = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/../../public/rig.glb")).expect("rig.glb");
+    let before = fatpad_gltf::read_props(&glb, 0).expect("props");
+    assert!(before.len() >= 2, "the default face has eyes");
+    let moved = edited(&glb, |d| d["nodes"][0]["translation"] = json!([1.0, 0.0, 0.0]));
+    let after = fatpad_gltf::read_props(&moved, 0).expect("props");
+    assert_eq!(after.len(), before.len());
+    for (a, b) in after.iter().zip(&before) {
+        for (p, q) in a.positions.iter().zip(&b.positions) {
+            assert!(
+                (p[0] - (q[0] - 1.0)).abs() < 1e-5 && p[1] == q[1] && p[2] == q[2],
+                "{:?}: {p:?} vs {q:?}",
+                a.name
+            );
+        }
+    }
+}
