@@ -1,8 +1,8 @@
 //! `fatpad rig` against known truth: the default face remeshed into other
 //! topologies (subdivided, decimated, subdivided then decimated back to its own
 //! density), rigged without landmarks and compared with the HM08 rig of the same
-//! surface (`public/rig.glb`): handle skin points, pad areas, transferred expression
-//! units and a pose (docs/transfer.md). Fixtures are generated here with
+//! surface (`public/rig.glb`): handle skin points, pad areas, all 52 transferred
+//! expression units and a pose (docs/transfer.md). Fixtures are generated here with
 //! `fatpad_core::remesh`; nothing is committed.
 
 use std::path::Path;
@@ -54,6 +54,7 @@ struct Figures {
     handle_median_mm: f64,
     jaccard_min: f64,
     unit_rms_max_mm: f64,
+    unit_rms_median_mm: f64,
     pose_rms_mm: f64,
     pose_max_mm: f64,
     gc_rms_mm: f64,
@@ -163,12 +164,13 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
         }
     }
 
-    // Units: the transferred expressions against the originals, as surfaces. The rest
+    // Units: every transferred expression against the original, as surfaces. The rest
     // surfaces' own distance is the floor of that measure (printed).
     let rest_h = hausdorff(&own, &ref_mesh).expect("hausdorff");
     eprintln!("{name}: rest surfaces RMS Hausdorff {:.3} mm", rest_h.rms * 1e3);
-    let mut unit_rms_max_mm: f64 = 0.0;
-    for unit in ["jawOpen", "mouthSmileLeft", "browInnerUp", "eyeBlinkLeft", "cheekPuff"] {
+    assert_eq!(ref_face.targets.len(), 52, "the HM08 rig's 52 units");
+    let mut units_mm: Vec<(f64, &str)> = Vec::new();
+    for (unit, _) in &ref_face.targets {
         let a: Vec<DVec3> = welded_unit(&face, &rig, unit).iter().map(|&o| back.apply_vector(o)).collect();
         let b = welded_unit(&ref_face, &reference, unit);
         let ma = TriMesh::new(rest.iter().zip(&a).map(|(p, o)| *p + *o).collect(), rig.triangles.clone());
@@ -177,11 +179,17 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
             reference.triangles.clone(),
         );
         let h = hausdorff(&ma, &mb).expect("hausdorff");
-        unit_rms_max_mm = unit_rms_max_mm.max(h.rms * 1e3);
+        units_mm.push((h.rms * 1e3, unit));
         if h.rms > 0.3e-3 {
             eprintln!("{name}: unit {unit} RMS Hausdorff {:.3} mm", h.rms * 1e3);
         }
     }
+    let (unit_rms_max_mm, worst_unit) =
+        units_mm.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0)).expect("52 units");
+    let unit_rms_median_mm = median(units_mm.iter().map(|u| u.0).collect());
+    eprintln!(
+        "{name}: the 52 units: RMS Hausdorff median {unit_rms_median_mm:.3} mm, worst {unit_rms_max_mm:.3} mm ({worst_unit})"
+    );
 
     // A pose with handles all over the face.
     let offsets: Vec<(&str, DVec3)> = vec![
@@ -234,17 +242,19 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
         handle_median_mm,
         jaccard_min,
         unit_rms_max_mm,
+        unit_rms_median_mm,
         pose_rms_mm: h.rms * 1e3,
         pose_max_mm: h.max * 1e3,
         gc_rms_mm: gc_h.rms * 1e3,
     };
     eprintln!(
-        "{name}: {} vertices; handles max {:.2} mm median {:.2} mm; pad Jaccard min {:.3}; units RMS ≤ {:.3} mm; pose RMS {:.3} mm max {:.3} mm",
+        "{name}: {} vertices; handles max {:.2} mm median {:.2} mm; pad Jaccard min {:.3}; 52 units RMS ≤ {:.3} mm (median {:.3}); pose RMS {:.3} mm max {:.3} mm",
         mesh.positions.len(),
         f.handle_max_mm,
         f.handle_median_mm,
         f.jaccard_min,
         f.unit_rms_max_mm,
+        f.unit_rms_median_mm,
         f.pose_rms_mm,
         f.pose_max_mm
     );
@@ -264,7 +274,7 @@ fn a_subdivided_default_face_rigs_like_the_hm08_rig() {
     assert!(f.handle_max_mm < 1e-3, "handles {} mm", f.handle_max_mm);
     assert!(f.handle_median_mm <= 1.0);
     assert!(f.jaccard_min >= 0.85);
-    assert!(f.unit_rms_max_mm <= 0.3, "units RMS {} mm", f.unit_rms_max_mm);
+    assert!(f.unit_rms_max_mm <= 0.3, "the worst of the 52 units: RMS {} mm", f.unit_rms_max_mm);
     assert!(f.pose_rms_mm <= 0.5);
     assert!(f.gc_rms_mm <= 0.5, "plain GC {} mm", f.gc_rms_mm);
 }
@@ -288,9 +298,9 @@ fn a_remeshed_default_face_of_its_own_density_rigs_like_the_hm08_rig() {
         f.handle_median_mm
     );
     assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
-    // The 0.3 mm. The floor is the rest surfaces' own distance (0.178 mm: the
+    // The 0.3 mm, on every unit. The floor is the rest surfaces' own distance (0.178 mm: the
     // remesh's chords under the original's curved surface, printed above).
-    assert!(f.unit_rms_max_mm <= 0.3, "units RMS {} mm", f.unit_rms_max_mm);
+    assert!(f.unit_rms_max_mm <= 0.3, "the worst of the 52 units: RMS {} mm", f.unit_rms_max_mm);
     assert!(f.pose_rms_mm <= 0.5);
     assert!(f.gc_rms_mm <= 0.5, "plain GC {} mm", f.gc_rms_mm);
 }
@@ -307,7 +317,11 @@ fn a_decimated_default_face_rigs() {
         f.handle_median_mm
     );
     assert!(f.jaccard_min >= 0.85, "pad Jaccard {}", f.jaccard_min);
-    assert!(f.unit_rms_max_mm <= 0.3, "units RMS {} mm", f.unit_rms_max_mm);
+    // Every one of the 52 units within the 0.3 mm. Before a facing-away closest
+    // triangle was checked against the other triangles holding the same closest point
+    // (`fatpad_core::transfer`, `facing_holder`), mouthClose read 0.329 mm here: three
+    // mouth-corner vertices on the template's fold took no offset.
+    assert!(f.unit_rms_max_mm <= 0.3, "the worst of the 52 units: RMS {} mm", f.unit_rms_max_mm);
     assert!(f.pose_rms_mm <= 0.5);
     assert!(f.gc_rms_mm <= 0.5, "plain GC {} mm", f.gc_rms_mm);
 }

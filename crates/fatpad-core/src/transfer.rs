@@ -36,7 +36,10 @@
 //!   plane by the shear's angle (docs/transfer.md, "Units").
 //!
 //! User vertices farther than [`TransferParams::max_distance`] from the deformed
-//! template, or facing away from it, correspond to nothing: static, no unit offset.
+//! template, or facing away from it, correspond to nothing: static, no unit offset. A
+//! closest point on an edge or a corner is held by every triangle meeting there, and a
+//! vertex faces the surface when it faces one of them (`facing_holder`: on a fold of the
+//! template the closest-point query may name any of them).
 
 use std::collections::{HashMap, HashSet};
 
@@ -105,8 +108,9 @@ pub struct TransferParams {
     /// nothing. Default 1 cm.
     pub max_distance: f64,
     /// Smallest cosine between a user vertex's normal and the normal of the template
-    /// triangle it corresponds to (so the inside of a mouth does not take the lips').
-    /// Default 0 (facing the same half-space).
+    /// triangle it corresponds to (so the inside of a mouth does not take the lips'); of
+    /// the triangles holding a closest point on an edge or a corner, the one facing it
+    /// most. Default 0 (facing the same half-space).
     pub min_normal_dot: f64,
     /// Interpolated pad indicator at which a user vertex joins a pad. Default 0.75: a
     /// pad's area is its triangles with three pad corners, and an edge midpoint between
@@ -306,7 +310,63 @@ fn triangle_normal(m: &[DVec3], t: [u32; 3]) -> DVec3 {
     (b - a).cross(c - a).normalize_or_zero()
 }
 
-/// An orthonormal frame of a triangle: first edge, in-plane normal to it, face normal.
+/// Barycentric coordinates under this are round-off: the closest point lies on the
+/// triangle's edge or corner (what [`closest_point_on_triangle`] returns off the
+/// interior, recomputed by [`barycentric`], differs from 0 by about 10⁻¹⁴).
+const ON_EDGE: f64 = 1e-9;
+
+/// Of the template triangles holding the closest point `sp` (its triangle, or every
+/// triangle round the edge or corner it lies on), the one facing the user vertex (normal
+/// `n`) most, and whether it faces it ([`TransferParams::min_normal_dot`]).
+///
+/// A closest point on an edge or a corner is a tie between the triangles meeting there,
+/// and the hierarchy returns any one of them. At a fold of the template (a mouth corner,
+/// where the lip rolls in; an eye's corner) the triangles round the point face many ways,
+/// so the one returned may face away from a user vertex lying on the surface
+/// there: on the default face decimated to 2k vertices, three mouth-corner vertices 27 to
+/// 87 µm from the template (closest points on a corner or an edge) faced away from the
+/// triangle returned (cosines −0.04 and −0.80), took no unit offset and put mouthClose at
+/// 0.329 mm RMS Hausdorff (docs/transfer.md, "Units"). The surface's normals at an edge or
+/// a corner are those of all its triangles, so the vertex faces it when it faces one of
+/// them; the point, and so every value interpolated at it, is the same on each.
+fn facing_holder(
+    topology: &Topology,
+    tm: &TriMesh,
+    deformed: &[DVec3],
+    sp: &crate::hausdorff::SurfacePoint,
+    n: DVec3,
+    params: &TransferParams,
+) -> (u32, bool) {
+    if n == DVec3::ZERO {
+        return (sp.triangle, true);
+    }
+    let cosine = |t: u32| triangle_normal(deformed, tm.triangles[t as usize]).dot(n);
+    let own = cosine(sp.triangle);
+    if own >= params.min_normal_dot {
+        return (sp.triangle, true);
+    }
+    let t = tm.triangles[sp.triangle as usize];
+    let [a, b, c] = t.map(|i| deformed[i as usize]);
+    let bary = barycentric(sp.point, a, b, c);
+    let zero: Vec<usize> = (0..3).filter(|&k| bary[k] < ON_EDGE).collect();
+    let holders: &[u32] = match zero.as_slice() {
+        // On the edge opposite corner k.
+        [k] => {
+            let (u, v) = (t[(k + 1) % 3], t[(k + 2) % 3]);
+            topology.edge_triangles.get(&(u.min(v), u.max(v))).map_or(&[], Vec::as_slice)
+        }
+        // On the corner left.
+        [i, j] => topology.vertex_triangles.get(t[3 - i - j] as usize).map_or(&[], Vec::as_slice),
+        _ => &[],
+    };
+    let best =
+        holders
+            .iter()
+            .map(|&h| (h, cosine(h)))
+            .fold((sp.triangle, own), |best, x| if x.1 > best.1 { x } else { best });
+    (best.0, best.1 >= params.min_normal_dot)
+}
+
 /// Carries the template over onto the user's mesh (module documentation).
 pub fn transfer(
     template: &TemplateFace<'_>,
@@ -347,6 +407,7 @@ pub fn transfer(
 
     // Correspondence of every user vertex.
     let user_normals = user.vertex_normals();
+    let template_topology = Topology::new(tm);
     // Consecutive vertices of a mesh are mostly neighbours: each query starts from the
     // previous vertex's triangle.
     let mut hint = None;
@@ -357,13 +418,12 @@ pub fn transfer(
         .map(|(&p, &n)| {
             let sp = bvh.closest_point_hinted(p, hint);
             hint = Some(sp.triangle);
-            let t = tm.triangles[sp.triangle as usize];
+            let (triangle, facing) = facing_holder(&template_topology, tm, deformed, &sp, n, params);
+            let t = tm.triangles[triangle as usize];
             let [a, b, c] = t.map(|i| deformed[i as usize]);
-            let bary = barycentric(sp.point, a, b, c);
-            let facing = n == DVec3::ZERO || triangle_normal(deformed, t).dot(n) >= params.min_normal_dot;
             Correspondence {
-                triangle: sp.triangle,
-                bary,
+                triangle,
+                bary: barycentric(sp.point, a, b, c),
                 distance: sp.distance,
                 matched: sp.distance <= params.max_distance && facing,
             }
@@ -376,7 +436,7 @@ pub fn transfer(
 
     let user_topology = Topology::new(user);
     let user_loops = user_topology.boundary_loops(user);
-    let template_loops = Topology::new(tm).boundary_loops(tm);
+    let template_loops = template_topology.boundary_loops(tm);
 
     // Pads: interpolated indicator, largest edge-connected patch.
     let mut pads: Vec<PadSpec> = Vec::with_capacity(template.pads.len());
@@ -1179,6 +1239,70 @@ mod tests {
             transfer(&tb, &face.positions, &face, &TransferParams::default()),
             Err(TransferError::TemplatePad { .. })
         ));
+    }
+
+    /// A template folded back on itself along one edge (a lip rolling in at the mouth's
+    /// corner): the upper triangle faces +Z, the lower one, almost under it, −Z. A user
+    /// vertex just outside the fold, facing +Z, is equally close to both (the point on the
+    /// edge): it faces the surface there whichever of the two the closest-point query
+    /// names, and lands on the triangle facing it; a point of the lower triangle's inside
+    /// still faces away.
+    #[test]
+    fn a_vertex_on_a_fold_faces_the_surface_whichever_tied_triangle_is_returned() {
+        let positions = vec![
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(0.5, 1.0, 0.0),
+            DVec3::new(0.5, 0.9, -0.1),
+        ];
+        let fold = TriMesh::new(positions.clone(), vec![[0, 1, 2], [1, 0, 3]]);
+        let topology = Topology::new(&fold);
+        let params = TransferParams::default();
+        assert!(triangle_normal(&positions, [0, 1, 2]).z > 0.99);
+        assert!(triangle_normal(&positions, [1, 0, 3]).z < -0.99);
+        let p = DVec3::new(0.4, -1e-3, 0.0);
+        let on_edge = DVec3::new(0.4, 0.0, 0.0);
+        for returned in [0, 1] {
+            let sp = crate::hausdorff::SurfacePoint { point: on_edge, triangle: returned, distance: 1e-3 };
+            assert!(
+                (closest_point_on_triangle(p, positions[0], positions[1], positions[3 - returned as usize])
+                    - on_edge)
+                    .length()
+                    < 1e-15
+            );
+            assert_eq!(
+                facing_holder(&topology, &fold, &positions, &sp, DVec3::Z, &params),
+                (0, true),
+                "returned {returned}"
+            );
+        }
+        // On a corner: the same.
+        let sp = crate::hausdorff::SurfacePoint { point: positions[0], triangle: 1, distance: 1e-3 };
+        assert_eq!(facing_holder(&topology, &fold, &positions, &sp, DVec3::Z, &params), (0, true));
+        // Inside the lower triangle: no tie, it faces away.
+        let inside = (positions[0] + positions[1] + positions[3]) / 3.0;
+        let sp = crate::hausdorff::SurfacePoint { point: inside, triangle: 1, distance: 1e-3 };
+        assert!(!facing_holder(&topology, &fold, &positions, &sp, DVec3::Z, &params).1);
+        // Through the transfer: a user triangle just outside the fold takes the offset.
+        let unit = vec![DVec3::new(0.0, 0.002, 0.0); 4];
+        let units = vec![("u".to_string(), unit)];
+        let pads = [PadSpec {
+            name: "p".into(),
+            cage: crate::cage::CageRegion::Upper,
+            vertices: vec![0, 1, 2, 3],
+            movable_border: vec![],
+            handles: vec![],
+        }];
+        let template = TemplateFace { mesh: &fold, pads: &pads, units: &units };
+        let user = TriMesh::new(
+            vec![DVec3::new(0.3, -1e-3, 0.0), DVec3::new(0.7, -1e-3, 0.0), DVec3::new(0.5, 0.5, 1e-4)],
+            vec![[0, 1, 2]],
+        );
+        let out = transfer(&template, &positions, &user, &params).expect("transfer");
+        for (v, c) in out.correspondence.iter().enumerate() {
+            assert!(c.matched, "vertex {v}: {c:?}");
+            assert!((out.units[0].1[v] - DVec3::new(0.0, 0.002, 0.0)).length() < 1e-12, "vertex {v}");
+        }
     }
 
     #[test]
