@@ -387,3 +387,40 @@ fn the_page_workers_rig_keeps_the_other_meshes() {
         .expect("refused");
     assert!(e.to_string().contains("head.bin"), "{e}");
 }
+
+/// The page's mesh choice (`crates/fatpad-rig-web`'s `Rigger::meshes` and its `mesh` index):
+/// `load_head_mesh` lists every mesh of the file with its triangles, picks the one with the
+/// most by default (as `fatpad rig` does) or the one at an index, and refuses an index out of
+/// range, or any other index for an OBJ, with a typed error.
+#[test]
+fn the_page_picks_the_face_mesh_by_index_and_lists_the_meshes() {
+    use fatpad_rig::{load_head_mesh, HeadMesh, MeshChoice, RigError};
+    let (doc, bin) = head_document(&[]);
+    let input = glb_of(&doc, &bin);
+    let triangles = |i: usize| mesh_of(&input, i).welded.mesh.triangles.len();
+    let expected: Vec<MeshChoice> = ["face", "eye.L", "eye.R"]
+        .iter()
+        .enumerate()
+        .map(|(index, name)| MeshChoice { index, name: (*name).into(), triangles: triangles(index) })
+        .collect();
+    assert!(expected[0].triangles > expected[1].triangles.max(expected[2].triangles));
+    let load = |pick| load_head_mesh(&input, Some("glb"), &no_external, pick, "“head.glb”");
+    let largest = load(HeadMesh::Largest).expect("the largest");
+    assert_eq!(largest.meshes, expected);
+    assert_eq!((largest.name.as_str(), largest.document.as_ref().map(|d| d.1)), ("face", Some(0)));
+    let eye = load(HeadMesh::Index(2)).expect("mesh 2");
+    assert_eq!(eye.meshes, expected, "the same list whichever is picked");
+    assert_eq!((eye.name.as_str(), eye.document.as_ref().map(|d| d.1)), ("eye.R", Some(2)));
+    assert_eq!(eye.mesh.welded.mesh.triangles.len(), expected[2].triangles);
+    let named = load(HeadMesh::Name("eye.L")).expect("by name");
+    assert_eq!(named.document.as_ref().map(|d| d.1), Some(1));
+    let e = load(HeadMesh::Index(3)).err().expect("out of range");
+    assert!(matches!(e, RigError::Mesh { .. }), "{e}");
+
+    let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    let one = load_head_mesh(obj.as_bytes(), Some("obj"), &no_external, HeadMesh::Index(0), "o")
+        .expect("an OBJ's one mesh");
+    assert_eq!(one.meshes, vec![MeshChoice { index: 0, name: "obj".into(), triangles: 1 }]);
+    let e = load_head_mesh(obj.as_bytes(), Some("obj"), &no_external, HeadMesh::Index(1), "o").err();
+    assert!(matches!(e, Some(RigError::MeshNameOnObj { .. })));
+}

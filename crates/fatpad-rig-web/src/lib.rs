@@ -37,15 +37,36 @@ pub struct Rigger {
 
 #[wasm_bindgen]
 impl Rigger {
-    /// Reads the head from the file's bytes (`.glb`, self-contained `.gltf` or `.obj`; the
-    /// glTF mesh with the most triangles). `name` is the file's name, for messages.
+    /// Reads the head from the file's bytes (`.glb`, self-contained `.gltf` or `.obj`). `mesh`:
+    /// the index of the glTF mesh to rig (the page's choice), else the one with the most
+    /// triangles (`fatpad rig`'s default). `name` is the file's name, for messages.
     #[wasm_bindgen(constructor)]
-    pub fn new(bytes: &[u8], name: &str) -> Result<Rigger, JsError> {
+    pub fn new(bytes: &[u8], name: &str, mesh: Option<u32>) -> Result<Rigger, JsError> {
         let ext = name.rsplit_once('.').map(|(_, e)| e.to_ascii_lowercase());
         let label = format!("“{name}”");
-        let head = fatpad_rig::load_head(bytes, ext.as_deref(), &fatpad_gltf::no_external, None, &label)
+        let pick = mesh.map_or(fatpad_rig::HeadMesh::Largest, |i| fatpad_rig::HeadMesh::Index(i as usize));
+        let head = fatpad_rig::load_head_mesh(bytes, ext.as_deref(), &fatpad_gltf::no_external, pick, &label)
             .map_err(|e| js_error(&e))?;
         Ok(Self { head, template: None, to_template: None })
+    }
+
+    /// The file's meshes that read as triangles, in file order: `[{ index, name, triangles }]`
+    /// (one for an OBJ); the page offers a choice when there are several.
+    pub fn meshes(&self) -> Result<js_sys::Array, JsError> {
+        let list = js_sys::Array::new();
+        for m in &self.head.meshes {
+            let o = js_sys::Object::new();
+            set(&o, "index", &JsValue::from_f64(m.index as f64))?;
+            set(&o, "name", &JsValue::from_str(&m.name))?;
+            set(&o, "triangles", &JsValue::from_f64(m.triangles as f64))?;
+            list.push(&o);
+        }
+        Ok(list)
+    }
+
+    /// The index of the mesh being rigged (0 for an OBJ).
+    pub fn mesh_index(&self) -> u32 {
+        self.head.document.as_ref().map_or(0, |(_, i)| *i as u32)
     }
 
     /// Sets the template: the default face's `.glb`, `fatpads.json` and `landmarks.json`

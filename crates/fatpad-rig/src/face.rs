@@ -97,6 +97,31 @@ pub struct Head {
     pub file: String,
     /// The glTF document and the mesh's index in it; `None` for an OBJ.
     pub document: Option<(SourceDocument, usize)>,
+    /// Every mesh of the file that reads as triangles, in file order (the page's mesh
+    /// choice); an OBJ's one mesh.
+    pub meshes: Vec<MeshChoice>,
+}
+
+/// A mesh of a head's file that could be the face: what the page's rig panel lists.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MeshChoice {
+    /// Its index in the file's `meshes` (0 for an OBJ).
+    pub index: usize,
+    /// Its name, else `#index` (an OBJ's: its object name, else `obj`).
+    pub name: String,
+    /// Its triangles, welded (what the default pick compares).
+    pub triangles: usize,
+}
+
+/// Which mesh of a glTF file is the face.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HeadMesh<'a> {
+    /// The mesh with the most triangles (the first of equals).
+    Largest,
+    /// The first mesh with this name (`fatpad rig --mesh NAME`).
+    Name(&'a str),
+    /// The mesh at this index of the file's `meshes` (the page's choice).
+    Index(usize),
 }
 
 /// The head to rig from a file's bytes: `.glb`, `.gltf` (its other files through
@@ -109,54 +134,70 @@ pub fn load_head(
     mesh: Option<&str>,
     label: &str,
 ) -> Result<Head, RigError> {
+    let pick = mesh.map_or(HeadMesh::Largest, HeadMesh::Name);
+    load_head_mesh(bytes, extension, resolve, pick, label)
+}
+
+/// [`load_head`] with the face picked by [`HeadMesh`] (an OBJ has one mesh: only
+/// [`HeadMesh::Largest`] or index 0).
+pub fn load_head_mesh(
+    bytes: &[u8],
+    extension: Option<&str>,
+    resolve: &External<'_>,
+    pick: HeadMesh<'_>,
+    label: &str,
+) -> Result<Head, RigError> {
     let is_gltf = fatpad_gltf::is_gltf_file(bytes, extension)
         .ok_or_else(|| RigError::NotAModel { label: label.into() })?;
     let import = |source| RigError::Import { label: label.into(), source };
+    let mesh_error = |source| RigError::Mesh { label: label.into(), source };
     if !is_gltf {
-        if mesh.is_some() {
-            return Err(RigError::MeshNameOnObj { label: label.into() });
+        match pick {
+            HeadMesh::Largest | HeadMesh::Index(0) => {}
+            _ => return Err(RigError::MeshNameOnObj { label: label.into() }),
         }
         let m = fatpad_gltf::read_obj(&String::from_utf8_lossy(bytes)).map_err(import)?;
         let name = m.name.clone().unwrap_or_else(|| "obj".into());
-        return Ok(Head { mesh: m, name, file: label.into(), document: None });
+        let meshes =
+            vec![MeshChoice { index: 0, name: name.clone(), triangles: m.welded.mesh.triangles.len() }];
+        return Ok(Head { mesh: m, name, file: label.into(), document: None, meshes });
     }
     let asset = fatpad_gltf::GltfAsset::parse(bytes, resolve).map_err(import)?;
-    let document = || {
-        SourceDocument::parse(bytes, resolve)
-            .map_err(|source| RigError::Document { label: label.into(), source })
+    let wanted = match pick {
+        HeadMesh::Largest => None,
+        HeadMesh::Name(n) => Some(asset.mesh_index(&MeshSelector::Name(n.to_string())).map_err(mesh_error)?),
+        HeadMesh::Index(i) => Some(asset.mesh_index(&MeshSelector::Index(i)).map_err(mesh_error)?),
     };
-    if let Some(n) = mesh {
-        let selector = MeshSelector::Name(n.to_string());
-        let mesh_error = |source| RigError::Mesh { label: label.into(), source };
-        let index = asset.mesh_index(&selector).map_err(mesh_error)?;
-        let m = asset.import_mesh(&selector).map_err(mesh_error)?;
-        return Ok(Head {
-            mesh: m,
-            name: n.to_string(),
-            file: label.into(),
-            document: Some((document()?, index)),
-        });
-    }
-    let count = asset.root().meshes.len();
+    let label_of = |m: &ImportedMesh, i: usize| m.name.clone().unwrap_or_else(|| format!("#{i}"));
+    let mut meshes = Vec::new();
     let mut best: Option<(ImportedMesh, usize)> = None;
     let mut last_error = None;
-    for i in 0..count {
+    for i in 0..asset.root().meshes.len() {
         match asset.import_mesh(&MeshSelector::Index(i)) {
             Ok(m) => {
-                if best
-                    .as_ref()
-                    .is_none_or(|(b, _)| m.welded.mesh.triangles.len() > b.welded.mesh.triangles.len())
-                {
+                let triangles = m.welded.mesh.triangles.len();
+                meshes.push(MeshChoice { index: i, name: label_of(&m, i), triangles });
+                let better = match wanted {
+                    Some(w) => w == i,
+                    None => best.as_ref().is_none_or(|(b, _)| triangles > b.welded.mesh.triangles.len()),
+                };
+                if better {
                     best = Some((m, i));
                 }
             }
+            Err(e) if wanted == Some(i) => return Err(mesh_error(e)),
             Err(e) => last_error = Some(e),
         }
     }
     match best {
         Some((m, i)) => {
-            let name = m.name.clone().unwrap_or_else(|| format!("#{i}"));
-            Ok(Head { mesh: m, name, file: label.into(), document: Some((document()?, i)) })
+            let name = match pick {
+                HeadMesh::Name(n) => n.to_string(),
+                _ => label_of(&m, i),
+            };
+            let document = SourceDocument::parse(bytes, resolve)
+                .map_err(|source| RigError::Document { label: label.into(), source })?;
+            Ok(Head { mesh: m, name, file: label.into(), document: Some((document, i)), meshes })
         }
         None => match last_error {
             Some(e) => Err(import(e)),

@@ -15,7 +15,9 @@ pub mod frame;
 pub mod pipeline;
 pub mod template;
 
-pub use face::{face_from, load_face_bytes, load_head, pad_specs, FaceInput, Head};
+pub use face::{
+    face_from, load_face_bytes, load_head, load_head_mesh, pad_specs, FaceInput, Head, HeadMesh, MeshChoice,
+};
 pub use frame::FileFrame;
 pub use pipeline::{
     parse_landmarks, propose_landmarks, report_json, rig_glb, rig_head, stored_frame, stored_landmarks,
