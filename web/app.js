@@ -108,6 +108,7 @@ window.fatpad = {
   positions: () => call((h) => h.positions()),
   /** Float32Array of the rest render-vertex positions. */
   restPositions: () => call((h) => h.rest_positions()),
+  propBounds: () => call((h) => h.prop_bounds()),
   /** Uint32Array of the render vertices in the pad of handle `name`. */
   padVertices: (name) => call((h) => h.pad_vertices(String(name))),
   undo: () => after(call((h) => h.undo())),

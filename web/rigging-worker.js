@@ -6,9 +6,14 @@
 // page's origin the first time.
 //
 // Messages in:
-//   { id, type: "rigOpen", jsUrl, wasmUrl, baseUrl, bytes: Uint8Array, name }   (jsUrl, wasmUrl: fatpad-rig.js, fatpad-rig_bg.wasm)
-//        → { vertexCount, triangles: Uint32Array, positions: Float64Array, landmarks: [{ name, position, vertex }] }
+//   { id, type: "rigOpen", jsUrl, wasmUrl, baseUrl, bytes: Uint8Array, name, mesh? }   (jsUrl, wasmUrl: fatpad-rig.js, fatpad-rig_bg.wasm;
+//          mesh: the index of the glTF mesh to rig, else the one with the most triangles)
+//        → { vertexCount, triangles: Uint32Array, positions: Float64Array, landmarks: [{ name, position, vertex }],
+//            meshes: [{ index, name, triangles }], mesh }   (the file's meshes, the index of the one proposed)
 //          (positions and landmarks in the template's frame: +Y up, +Z front, metres)
+//   { id, type: "rigMesh", mesh }   another mesh of the same file (its bytes kept from rigOpen) → as rigOpen;
+//          when it fails (no head in that mesh) the previous mesh stays open for rigRun; a mesh
+//          proposed before is answered from memory
 //   { id, type: "rigRun", names: [string], positions: Float64Array }   the landmarks placed by hand
 //        → { glb: Uint8Array, report: string, ms }, with { id, progress, stage } on the way
 // A synchronous rig cannot read messages: the page cancels by terminating this worker.
@@ -16,6 +21,50 @@
 let bindings = null;
 let template = null;
 let rigger = null;
+/** The open file: { bytes, name } (rigMesh reads another of its meshes). */
+let file = null;
+/** The meshes of the open file proposed so far: index → { rigger, proposal }; going back to
+ * one proposes nothing again. */
+const proposed = new Map();
+
+function forget() {
+  for (const p of proposed.values()) p.rigger.free();
+  proposed.clear();
+  rigger = null;
+}
+
+/** Reads mesh `message.mesh` (else the largest) of the open file and proposes its landmarks; the
+ * previous head stays until this one is proposed. */
+function open(b, t, message, post) {
+  const wanted = Number.isInteger(message.mesh) ? message.mesh : undefined;
+  let p = wanted === undefined ? undefined : proposed.get(wanted);
+  if (!p) {
+    post({ id: message.id, progress: 0, stage: "reading the head" });
+    const next = new b.Rigger(file.bytes, file.name, wanted);
+    try {
+      next.set_template(t.face, t.fatpads, t.landmarks);
+      post({ id: message.id, progress: 0, stage: "detecting the head's frame" });
+      p = { rigger: next, proposal: next.propose() };
+    } catch (e) {
+      next.free();
+      throw e;
+    }
+    proposed.set(next.mesh_index(), p);
+  }
+  rigger = p.rigger;
+  // Copies: the page receives them transferred, the worker keeps its own.
+  const triangles = new Uint32Array(rigger.triangles());
+  const positions = p.proposal.positions.slice();
+  const value = {
+    vertexCount: rigger.vertex_count(),
+    triangles,
+    positions,
+    landmarks: p.proposal.landmarks,
+    meshes: rigger.meshes(),
+    mesh: rigger.mesh_index(),
+  };
+  return { value, transfer: [triangles.buffer, positions.buffer] };
+}
 
 async function glue(jsUrl, wasmUrl) {
   if (bindings) return bindings;
@@ -52,17 +101,13 @@ export async function rigJob(message, post) {
     case "rigOpen": {
       if (!(message.bytes instanceof Uint8Array)) throw new Error("rigOpen: bytes must be a Uint8Array");
       const [b, t] = await Promise.all([glue(message.jsUrl, message.wasmUrl), fetchTemplate(message.baseUrl)]);
-      post({ id: message.id, progress: 0, stage: "reading the head" });
-      rigger?.free();
-      rigger = null;
-      const next = new b.Rigger(message.bytes, String(message.name));
-      next.set_template(t.face, t.fatpads, t.landmarks);
-      post({ id: message.id, progress: 0, stage: "detecting the head's frame" });
-      const proposal = next.propose();
-      rigger = next;
-      const triangles = new Uint32Array(next.triangles());
-      const value = { vertexCount: next.vertex_count(), triangles, positions: proposal.positions, landmarks: proposal.landmarks };
-      return { value, transfer: [triangles.buffer, proposal.positions.buffer] };
+      forget();
+      file = { bytes: message.bytes, name: String(message.name) };
+      return open(b, t, message, post);
+    }
+    case "rigMesh": {
+      if (!file || !bindings || !template) throw new Error("no file is open in the rig worker (send rigOpen first)");
+      return open(bindings, template, message, post);
     }
     case "rigRun": {
       if (!rigger) throw new Error("no head is open in the rig worker (send rigOpen first)");

@@ -8,8 +8,13 @@
 // The rig .glb then opens like any rig file, and `File → Save rigged model` saves it, so the
 // next opening computes nothing.
 //
+// A file with several meshes (a head with its eyes, teeth, hair) rigs the one with the most
+// triangles, as `fatpad rig` does; the panel names it in a select listing every mesh with its
+// triangle count, and picking another proposes that one (a pick that is no head says so in
+// the panel and the previous mesh stays). The other meshes stay in the rig file as they were.
+//
 // `window.fatpad.rigging` (for tests and people): { state, lastRun, runs, landmarks(), pin(name),
-// movePin(name, x, y), rig(), cancel() }.
+// movePin(name, x, y), meshes(), mesh, pickMesh(index), rig(), cancel() }.
 
 /** Short labels of the template's landmarks (docs/landmarks.md): where each belongs. */
 const WHERE = {
@@ -64,7 +69,11 @@ class RigClient {
     });
   }
 
+  /** False once the worker has died (its error event) or was terminated. */
+  alive = true;
+
   #fail(error) {
+    this.alive = false;
     for (const p of this.#pending.values()) p.reject(error);
     this.#pending.clear();
   }
@@ -187,12 +196,17 @@ export function installRigging(api) {
   const line = $("rig-progress");
   const where = $("rig-where");
   const rigButton = $("rig-run");
+  const meshRow = $("rig-mesh-row");
+  const meshSelect = $("rig-mesh");
+  const panelError = $("rig-error");
   const state = {
     state: "idle", // idle | proposing | placing | rigging
     name: "",
     client: null,
     view: null,
     landmarks: [], // { name, position: [x, y, z], moved }
+    meshes: [], // the file's meshes: { index, name, triangles }
+    mesh: 0, // the index of the one proposed
     runs: 0,
     lastRun: null,
     opened: 0,
@@ -211,6 +225,8 @@ export function installRigging(api) {
     state.state = "idle";
     panel.hidden = true;
     pins.replaceChildren();
+    meshRow.hidden = true;
+    panelError.hidden = true;
   }
 
   function failed(what, e) {
@@ -290,6 +306,7 @@ export function installRigging(api) {
     panel.hidden = false;
     $("rig-title").textContent = `Rig “${name}”`;
     rigButton.disabled = true;
+    meshSelect.disabled = true;
     setLine("Reading the head…");
     showWhere(null);
     const client = new RigClient(new URL("worker.js", document.baseURI).href);
@@ -310,15 +327,72 @@ export function installRigging(api) {
         (stage) => setLine(`${stage[0].toUpperCase()}${stage.slice(1)}…`),
       );
       if (state.client !== client) return;
-      state.landmarks = head.landmarks.map((l) => ({ name: l.name, position: Array.from(l.position), moved: false }));
-      state.view = new FrontView(canvas, head.positions, head.triangles);
-      state.view.draw();
-      makePins();
-      state.state = "placing";
-      rigButton.disabled = false;
-      setLine(`${head.vertexCount} vertices. Check the pins, then Rig.`);
+      show(head);
     } catch (e) {
       if (state.client === client) failed("no head found", e);
+    }
+  }
+
+  const meshLabel = (m) => `${m.name} · ${m.triangles.toLocaleString("en")} triangles`;
+
+  /** The worker's proposal for one mesh of the file: the picture, the pins, the mesh choice. */
+  function show(head) {
+    state.landmarks = head.landmarks.map((l) => ({ name: l.name, position: Array.from(l.position), moved: false }));
+    state.meshes = Array.from(head.meshes ?? [], (m) => ({ index: m.index, name: String(m.name), triangles: m.triangles }));
+    state.mesh = head.mesh ?? 0;
+    // Mesh names reach the page as option text only (textContent).
+    meshSelect.replaceChildren(
+      ...state.meshes.map((m) => {
+        const o = document.createElement("option");
+        o.value = String(m.index);
+        o.textContent = meshLabel(m);
+        return o;
+      }),
+    );
+    meshSelect.value = String(state.mesh);
+    meshSelect.disabled = false;
+    meshRow.hidden = state.meshes.length < 2;
+    state.view = new FrontView(canvas, head.positions, head.triangles);
+    state.view.draw();
+    makePins();
+    state.state = "placing";
+    rigButton.disabled = false;
+    const of = state.meshes.length > 1 ? ` (mesh “${state.meshes.find((m) => m.index === state.mesh)?.name}”)` : "";
+    setLine(`${head.vertexCount} vertices${of}. Check the pins, then Rig.`);
+  }
+
+  /** Proposes mesh `index` of the open file instead; when it is no head, the panel says so in
+   * one line and keeps the mesh it had. */
+  async function pickMesh(index) {
+    if (state.state !== "placing") throw new Error("no head is waiting to be rigged");
+    const client = state.client;
+    const was = state.mesh;
+    const picked = state.meshes.find((m) => m.index === index);
+    if (!picked) throw new Error(`no mesh #${index} in “${state.name}”`);
+    if (index === was) return;
+    state.state = "proposing";
+    rigButton.disabled = true;
+    meshSelect.disabled = true;
+    panelError.hidden = true;
+    setLine(`Reading mesh “${picked.name}”…`);
+    try {
+      const head = await client.request({ type: "rigMesh", mesh: index }, [], (stage) =>
+        setLine(`${stage[0].toUpperCase()}${stage.slice(1)}…`),
+      );
+      if (state.client !== client) return;
+      show(head);
+    } catch (e) {
+      if (state.client !== client) return;
+      const keep = state.meshes.find((m) => m.index === was);
+      panelError.textContent =
+        `Could not rig mesh “${picked.name}” of “${state.name}” (no head found): ${e?.message ?? e}. ` +
+        `The open face is unchanged; the panel keeps “${keep?.name}”.`;
+      panelError.hidden = false;
+      meshSelect.value = String(was);
+      meshSelect.disabled = false;
+      state.state = "placing";
+      rigButton.disabled = false;
+      setLine("Check the pins, then Rig.");
     }
   }
 
@@ -329,6 +403,8 @@ export function installRigging(api) {
     const positions = new Float64Array(moved.flatMap((l) => l.position));
     state.state = "rigging";
     rigButton.disabled = true;
+    meshSelect.disabled = true;
+    panelError.hidden = true;
     panel.classList.add("busy");
     const started = performance.now();
     let last = started;
@@ -362,13 +438,25 @@ export function installRigging(api) {
         `Rigged “${state.name}”: ${report.handles.length} handles, fit ${rms} mm RMS, ` +
         `${(result.ms / 1000).toFixed(1)} s${fused}. File → Save rigged model keeps it.`;
     } catch (e) {
-      if (state.client === client) failed("rigging failed", e);
+      if (state.client !== client) return;
+      // The worker answered (the rig failed, e.g. a mesh that is no face): the panel stays
+      // with its head and pins, so another mesh or other pins can be tried; a dead worker closes it.
+      if (!client.alive) return failed("rigging failed", e);
+      const several = state.meshes.length > 1;
+      const mesh = several ? `mesh “${state.meshes.find((m) => m.index === state.mesh)?.name}” of ` : "";
+      panelError.textContent = `Could not rig ${mesh}“${state.name}” (rigging failed): ${e?.message ?? e}. The open face is unchanged.`;
+      panelError.hidden = false;
+      state.state = "placing";
+      rigButton.disabled = false;
+      meshSelect.disabled = false;
+      setLine(several ? "Pick the face mesh, check the pins, then Rig." : "Check the pins, then Rig.");
     } finally {
       panel.classList.remove("busy");
     }
   }
 
   rigButton.addEventListener("click", () => rig().catch(() => {}));
+  meshSelect.addEventListener("change", () => pickMesh(Number(meshSelect.value)).catch(() => {}));
   $("rig-cancel").addEventListener("click", () => {
     const was = state.state;
     close();
@@ -412,6 +500,13 @@ export function installRigging(api) {
       return { x: r.left + r.width / 2, y: r.top + r.height / 2 };
     },
     movePin,
+    /** The file's meshes, `[{ index, name, triangles }]` (several: the panel offers a choice). */
+    meshes: () => state.meshes.map((m) => ({ ...m })),
+    /** The index of the mesh proposed (rigged by `rig()`). */
+    get mesh() {
+      return state.mesh;
+    },
+    pickMesh,
     rig,
     cancel: () => $("rig-cancel").click(),
   };

@@ -14,7 +14,7 @@
 //                                                           in the wasm halfway (a real trap)
 //   { id, type: "libraryGlb", library: string }             the library .glb of a library file
 //   { id, type: "arkit", pose: string }                     ARKit weights of a pose file
-//   { id, type: "rigOpen" | "rigRun", … }                   rigging a plain head (web/rigging-worker.js)
+//   { id, type: "rigOpen" | "rigMesh" | "rigRun", … }        rigging a plain head (web/rigging-worker.js)
 // Messages out:
 //   { id, progress }                      a fraction in [0, 1] (gc, fit)
 //   { id, ok: true, value }               init: { vertexCount }; gc: the baseline's parts (typed
@@ -125,6 +125,7 @@ function run(message) {
       return { value: ready().arkit_weights(String(message.pose)) };
     case "rigOpen":
     case "rigRun":
+    case "rigMesh":
       return rigJob(message, (m) => self.postMessage(m)); // web/rigging-worker.js
     default:
       throw new Error(`unknown request type ${JSON.stringify(message?.type)}`);

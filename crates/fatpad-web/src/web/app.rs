@@ -442,6 +442,7 @@ impl App {
                 ("undos", session.undos.into()),
                 ("redos", session.redos.into()),
                 ("handles", (face.doc.rig().handles.len() as u32).into()),
+                ("props", (face.props.len() as u32).into()),
                 ("mode", face.doc.mode().name().into()),
                 ("view", self.view.name().into()),
             ]);

@@ -64,7 +64,8 @@ impl WebHandle {
     /// Figures for tests and the curious: `{ backend, frames, firstFrameMs, vertices,
     /// triangles, samples, width, height, readMs, deformMs, deformMsMean, deforms, frameMs,
     /// frameMsMean, model, gpuLost, gpuRestores, autosaves, devicePixelRatio }` and, with a face
-    /// open, `{ seconds, manipulations, undos, redos, handles, mode, view }`.
+    /// open, `{ seconds, manipulations, undos, redos, handles, props, mode, view }` (`props`:
+    /// the file's other meshes drawn with the face).
     pub fn stats(&self) -> JsValue {
         let figures = match self.shared.app.try_borrow() {
             Ok(app) => app.as_ref().map_or_else(js_sys::Object::new, App::figures),
@@ -208,6 +209,15 @@ impl WebHandle {
     /// The rest render-vertex positions, flat `x, y, z`.
     pub fn rest_positions(&self) -> Result<js_sys::Float32Array, JsValue> {
         self.with_face(|app| app.face.as_ref().map(|f| js_sys::Float32Array::from(f.rest_positions())))
+    }
+
+    /// The box of each of the file's other meshes as drawn, in the face's frame (that of
+    /// `rest_positions`): flat `min x, y, z, max x, y, z` per mesh, in `stats().props` order.
+    pub fn prop_bounds(&self) -> Result<js_sys::Float32Array, JsValue> {
+        self.with_face(|app| {
+            let flat: Vec<f32> = app.face.as_ref()?.props.iter().flat_map(|p| bounds(&p.positions)).collect();
+            Some(js_sys::Float32Array::from(flat.as_slice()))
+        })
     }
 
     /// Render vertices of the pad of the handle named `name`.
@@ -471,4 +481,23 @@ impl WebHandle {
     pub fn destroy(&self) {
         self.shared.destroy();
     }
+}
+
+/// `[min x, y, z, max x, y, z]` of points.
+fn bounds(points: &[[f32; 3]]) -> [f32; 6] {
+    let mut b = [
+        f32::INFINITY,
+        f32::INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NEG_INFINITY,
+        f32::NEG_INFINITY,
+    ];
+    for p in points {
+        for (k, &c) in p.iter().enumerate() {
+            b[k] = b[k].min(c);
+            b[k + 3] = b[k + 3].max(c);
+        }
+    }
+    b
 }
