@@ -1,10 +1,17 @@
 // End-to-end: rigging your own head in the page (web/rigging.js), on WebGPU and on WebGL2.
-// The head is made in the setup by the project's own remesher (crates/fatpad-cli/examples/
-// remesh.rs: the default face remeshed to ~5k vertices, in centimetres and Z-up; no rig): open it,
-// drag a landmark pin with a finger, rig in the worker (the open face stays until the rig is
-// ready), drag a handle of the new rig and see its skin point follow the finger, save the rig
-// and reopen it with no computation. Cancelling keeps the open face. Prints (does not assert)
-// the worker's rig time and the longest gap between progress reports.
+// The heads are made in the setup by the project's own remesher (crates/fatpad-cli/examples/
+// remesh.rs; no rig). On both backends: a head with more than its face (`--with-props`: the
+// default face remeshed to ~3k vertices, its data in centimetres and Z-up on a node that scales,
+// turns and moves it, and the default face's eyeballs, teeth, tongue and mouth as six meshes of
+// their own at the scene's root): the panel proposes the face mesh and lists the others; picking
+// the teeth fails in one line, the face's proposal and the open face kept (on WebGL2 also an
+// eyeball, which fails at Rig); back on the face, drag a landmark pin with a finger, rig in the
+// worker (the open face stays until the rig is ready), see the six other meshes drawn where the
+// file puts them relative to the face, drag a handle of the new rig and see its skin point
+// follow the finger, save the rig (its other meshes, nodes and their data as they were) and
+// reopen it with no computation. Then a one-mesh head (~5k vertices, centimetres, Z-up): no
+// mesh choice; cancelling keeps the open face. Prints (does not assert) the worker's rig time
+// and the longest gap between progress reports.
 // RIG_20K=1 also rigs a 20k-vertex head once (WebGL2 run) and prints its time.
 import { after, before, describe, test } from "node:test";
 import assert from "node:assert/strict";
@@ -30,14 +37,14 @@ const heads = {};
  * --workspace` in scripts/test built it, so nothing is recompiled there); `cargo run -p
  * fatpad-cli` would resolve features for the CLI alone and rebuild every dependency.
  */
-function makeHead(name, vertices) {
+function makeHead(name, vertices, flag = "--cm-z-up") {
   const out = join(dir, name);
   execFileSync("cargo", ["build", "--quiet", "--profile", "test", "--workspace", "--examples"], {
     cwd: ROOT,
     stdio: ["ignore", "inherit", "inherit"],
   });
   const target = process.env.CARGO_TARGET_DIR ?? join(ROOT, "target");
-  execFileSync(join(target, "debug", "examples", "remesh"), [join(ROOT, "public", "face.glb"), String(vertices), out, "--cm-z-up"], {
+  execFileSync(join(target, "debug", "examples", "remesh"), [join(ROOT, "public", "face.glb"), String(vertices), out, flag], {
     cwd: ROOT,
     stdio: ["ignore", "inherit", "inherit"],
   });
@@ -47,6 +54,7 @@ function makeHead(name, vertices) {
 before(async () => {
   dir = mkdtempSync(join(tmpdir(), "fatpad-rig-page-"));
   makeHead("head-5k.glb", 5000);
+  makeHead("head-props.glb", 3000, "--with-props");
   if (process.env.RIG_20K === "1") makeHead("head-20k.glb", 20000);
   server = await serve({ "/": DIST });
 });
@@ -75,6 +83,54 @@ async function rig(page) {
   return page.evaluate(() => window.fatpad.rigging.lastRun);
 }
 
+/** A .glb's JSON and binary chunk. */
+function readGlb(bytes) {
+  const jsonLength = bytes.readUInt32LE(12);
+  const json = JSON.parse(bytes.subarray(20, 20 + jsonLength).toString("utf8"));
+  const binStart = 20 + jsonLength;
+  const bin = binStart < bytes.length ? bytes.subarray(binStart + 8, binStart + 8 + bytes.readUInt32LE(binStart)) : Buffer.alloc(0);
+  return { json, bin };
+}
+
+/** The bytes of accessor `i` of a .glb (tightly packed: the writers here use no byteStride). */
+function accessorBytes({ json, bin }, i) {
+  const a = json.accessors[i];
+  const v = json.bufferViews[a.bufferView];
+  const size = { 5126: 4, 5125: 4, 5123: 2, 5121: 1 }[a.componentType] * { SCALAR: 1, VEC2: 2, VEC3: 3, VEC4: 4 }[a.type];
+  const start = (v.byteOffset ?? 0) + (a.byteOffset ?? 0);
+  return bin.subarray(start, start + a.count * size);
+}
+
+/** A point of the scene into node `node`'s frame (its translation, rotation, scale undone; a node at
+ * the scene's root with no matrix, as the test head's face node is). */
+function intoNode(node, [x, y, z]) {
+  const [tx, ty, tz] = node.translation ?? [0, 0, 0];
+  const [qx, qy, qz, qw] = node.rotation ?? [0, 0, 0, 1];
+  const [sx, sy, sz] = node.scale ?? [1, 1, 1];
+  const v = [x - tx, y - ty, z - tz];
+  // Rotate by the conjugate quaternion: v + 2w(u × v) + 2u × (u × v), u = −q.xyz.
+  const u = [-qx, -qy, -qz];
+  const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+  const c = cross(u, v);
+  const cc = cross(u, c);
+  const r = [0, 1, 2].map((k) => v[k] + 2 * qw * c[k] + 2 * cc[k]);
+  return [r[0] / sx, r[1] / sy, r[2] / sz];
+}
+
+/** The box of accessor `i`'s VEC3 floats, mapped by `f`. */
+function boxOf(glb, i, f = (p) => p) {
+  const b = accessorBytes(glb, i);
+  const box = [Infinity, Infinity, Infinity, -Infinity, -Infinity, -Infinity];
+  for (let o = 0; o < b.length; o += 12) {
+    const p = f([b.readFloatLE(o), b.readFloatLE(o + 4), b.readFloatLE(o + 8)]);
+    for (let k = 0; k < 3; k++) {
+      box[k] = Math.min(box[k], p[k]);
+      box[k + 3] = Math.max(box[k + 3], p[k]);
+    }
+  }
+  return box;
+}
+
 const positions = (page) => page.evaluate(() => Array.from(window.fatpad.positions()));
 
 for (const run of BACKENDS) {
@@ -93,11 +149,69 @@ for (const run of BACKENDS) {
         await frame(page);
         const posed = await positions(page);
 
-        await openHead(page, "head-5k.glb");
+        // A file with seven meshes: the face (the most triangles) is proposed, every mesh listed.
+        const input = readGlb(heads["head-props.glb"]);
+        const names = input.json.meshes.map((m) => m.name);
+        await openHead(page, "head-props.glb");
+        assert.equal(await page.isVisible("#rig-mesh"), true, "several meshes: the panel offers a choice");
+        const choice = await page.evaluate(() => ({ meshes: window.fatpad.rigging.meshes(), mesh: window.fatpad.rigging.mesh }));
+        assert.deepEqual(choice.meshes.map((m) => m.name), names, "every mesh of the file is listed, in file order");
+        const largest = choice.meshes.reduce((a, b) => (b.triangles > a.triangles ? b : a));
+        assert.equal(largest.name, "face");
+        assert.equal(choice.mesh, largest.index, "the mesh with the most triangles is proposed");
+        assert.equal(await page.$eval("#rig-mesh", (el) => el.value), String(largest.index));
+        const selectedText = await page.$eval("#rig-mesh", (el) => el.selectedOptions[0].textContent);
+        assert.match(selectedText, new RegExp(`^face · ${largest.triangles.toLocaleString("en")} triangles$`));
+        const box = await page.locator("#rig-mesh").boundingBox();
+        assert.ok(box.height >= 44, `the select is a touch target: ${box.height} px high`);
         const proposed = await page.evaluate(() => window.fatpad.rigging.landmarks());
         assert.equal(proposed.length, 17, "the template's 17 landmarks are proposed");
         await shot(page, `rig-page-${slug}-proposed`);
         assert.deepEqual(await positions(page), posed, "the open face is untouched while the panel is open");
+
+        // Pick the upper teeth: no face is found there, the panel says so in one line and keeps
+        // the face's proposal; the open face and its pose are untouched.
+        const mark = performance.now();
+        const teeth = choice.meshes.find((m) => m.name === "teeth.upper");
+        await page.selectOption("#rig-mesh", String(teeth.index));
+        await page.waitForSelector("#rig-error:not([hidden])", { timeout: RIG_TIMEOUT_MS });
+        const teethError = await page.textContent("#rig-error");
+        console.log(`# ${run.name}: picking the teeth (${(performance.now() - mark).toFixed(0)} ms): ${teethError}`);
+        assert.match(teethError, /^Could not rig mesh “teeth\.upper” of “head-props\.glb” \(no head found\): [^\n]+\. The open face is unchanged; the panel keeps “face”\.$/);
+        assert.equal(teethError.split("\n").length, 1, "one line");
+        assert.equal(await page.evaluate(() => window.fatpad.rigging.state), "placing");
+        assert.equal(await page.evaluate(() => window.fatpad.rigging.mesh), largest.index, "the face is still the mesh to rig");
+        assert.equal(await page.$eval("#rig-mesh", (el) => el.value), String(largest.index), "the select shows it again");
+        assert.deepEqual(await page.evaluate(() => window.fatpad.rigging.landmarks()), proposed, "with its pins");
+        assert.equal(await page.evaluate(() => window.fatpad.stats().model), model0, "the open face stays");
+        assert.deepEqual(await positions(page), posed, "its pose too");
+        await shot(page, `rig-page-${slug}-teeth-refused`);
+
+        if (run.name === "WebGL2") {
+          // Once (it is the worker's, not the backend's): an eyeball has a frame and pins, but
+          // rigging it fails (its pads come out empty), in one line inside the panel, the open face
+          // kept; going back to the face then answers from the worker's memory.
+          const mark = performance.now();
+          const eye = choice.meshes.find((m) => m.name === "eye.L");
+          await page.selectOption("#rig-mesh", String(eye.index));
+          await page.waitForFunction((i) => window.fatpad.rigging.state === "placing" && window.fatpad.rigging.mesh === i, eye.index, { timeout: RIG_TIMEOUT_MS, polling: 200 });
+          assert.equal(await page.isHidden("#rig-error"), true, "the error line goes with a new pick");
+          await page.click("#rig-run");
+          await page.waitForSelector("#rig-error:not([hidden])", { timeout: RIG_TIMEOUT_MS });
+          const eyeError = await page.textContent("#rig-error");
+          console.log(`# ${run.name}: picking and rigging the eyeball (${(performance.now() - mark).toFixed(0)} ms): ${eyeError}`);
+          assert.match(eyeError, /^Could not rig mesh “eye\.L” of “head-props\.glb” \(rigging failed\): [^\n]+\. The open face is unchanged\.$/);
+          assert.equal(eyeError.split("\n").length, 1, "one line");
+          assert.equal(await page.evaluate(() => window.fatpad.stats().model), model0, "the open face stays");
+          assert.deepEqual(await positions(page), posed, "its pose too");
+          assert.equal(await page.evaluate(() => window.fatpad.rigging.state), "placing", "the panel stays for another pick");
+          await shot(page, `rig-page-${slug}-eyeball-refused`);
+          const back = performance.now();
+          await page.selectOption("#rig-mesh", String(largest.index));
+          await page.waitForFunction((i) => window.fatpad.rigging.state === "placing" && window.fatpad.rigging.mesh === i, largest.index, { timeout: RIG_TIMEOUT_MS, polling: 50 });
+          console.log(`# ${run.name}: back to the face in ${(performance.now() - back).toFixed(0)} ms (proposed before)`);
+          assert.deepEqual(await page.evaluate(() => window.fatpad.rigging.landmarks()), proposed, "the face's proposal again");
+        }
 
         // One finger drags the nose-tip pin 6 px right: it moves along the head's surface.
         const pin = await page.evaluate(() => window.fatpad.rigging.pin("noseTip"));
@@ -111,12 +225,34 @@ for (const run of BACKENDS) {
         await shot(page, `rig-page-${slug}-pin-moved`);
 
         const result = await rig(page);
-        console.log(`# ${run.name}: rigged the 5k-vertex head in the worker in ${(result.workerMs / 1000).toFixed(2)} s ` +
+        console.log(`# ${run.name}: rigged the 3k-vertex face of the seven-mesh head in the worker in ${(result.workerMs / 1000).toFixed(2)} s ` +
           `(wall ${(result.wallMs / 1000).toFixed(2)} s), longest gap between progress reports ${result.maxProgressGapMs.toFixed(0)} ms; ` +
           `stages: ${result.stages.join(" → ")}; fit ${result.report.residual_rms_mm.toFixed(2)} mm RMS`);
         const stats = await page.evaluate(() => window.fatpad.stats());
         assert.notEqual(stats.model, model0, "the rigged head is the open model");
         assert.equal(stats.handles, 55);
+        assert.equal(result.report.mesh, "face");
+        assert.equal(stats.props, names.length - 1, "the file's other meshes are drawn with the face");
+        {
+          // Where: in the face's frame (the face node's scale, turn and move undone), as an
+          // independent reading of the file places them, and inside the face's own box.
+          const drawn = Array.from(await page.evaluate(() => window.fatpad.propBounds()));
+          const faceBox = boxOf(input, input.json.meshes[largest.index].primitives[0].attributes.POSITION);
+          const faceNode = input.json.nodes.find((n) => n.mesh === largest.index);
+          const size = Math.max(...[0, 1, 2].map((k) => faceBox[k + 3] - faceBox[k]));
+          let n = 0;
+          for (const [i, m] of input.json.meshes.entries()) {
+            if (i === largest.index) continue;
+            const want = boxOf(input, m.primitives[0].attributes.POSITION, (p) => intoNode(faceNode, p));
+            const got = drawn.slice(6 * n, 6 * n + 6);
+            n += 1;
+            const off = Math.max(...got.map((g, k) => Math.abs(g - want[k])));
+            assert.ok(off < 1e-4 * size, `${m.name}: drawn at ${got.map((g) => g.toFixed(2))}, the file puts it at ${want.map((w) => w.toFixed(2))}`);
+            for (let k = 0; k < 3; k++) {
+              assert.ok(got[k] >= faceBox[k] && got[k + 3] <= faceBox[k + 3], `${m.name} inside the head (axis ${k}): ${got.map((g) => g.toFixed(2))} in ${faceBox.map((g) => g.toFixed(2))}`);
+            }
+          }
+        }
         assert.ok(result.report.landmarks.length >= 1);
         await shot(page, `rig-page-${slug}-rigged`);
         // The head is Z-up in its file, rigged and shown in that frame: the camera turns to the
@@ -151,16 +287,34 @@ for (const run of BACKENDS) {
         // File → Save rigged model, then open it again: no rig panel, no computation.
         await page.click("#file-toggle");
         const [download] = await Promise.all([page.waitForEvent("download"), page.click("#save-rig")]);
-        assert.equal(download.suggestedFilename(), "head-5k.rig.glb");
+        assert.equal(download.suggestedFilename(), "head-props.rig.glb");
         const saved = readFileSync(await download.path());
+        {
+          // The other meshes are kept as they were: names, nodes (the face's transform too),
+          // materials, and their vertex data byte for byte; the rig is on the face mesh.
+          const out = readGlb(saved);
+          assert.deepEqual(out.json.meshes.map((m) => m.name), names);
+          assert.deepEqual(out.json.nodes, input.json.nodes);
+          assert.deepEqual(out.json.materials, input.json.materials);
+          assert.ok(out.json.meshes[largest.index].extras?.fatpad, "the rig is in the face mesh's extras");
+          for (const [i, m] of input.json.meshes.entries()) {
+            if (i === largest.index) continue;
+            const [a, b] = [m.primitives[0], out.json.meshes[i].primitives[0]];
+            assert.deepEqual(Object.keys(b.attributes), Object.keys(a.attributes), `${m.name}: no attribute added`);
+            assert.ok(accessorBytes(out, b.attributes.POSITION).equals(accessorBytes(input, a.attributes.POSITION)), `${m.name}: positions kept`);
+            assert.ok(accessorBytes(out, b.indices).equals(accessorBytes(input, a.indices)), `${m.name}: triangles kept`);
+            assert.equal(b.material, a.material, `${m.name}: material`);
+          }
+        }
         const counts = await page.evaluate(() => ({ opened: window.fatpad.rigging.opened, runs: window.fatpad.rigging.runs, model: window.fatpad.stats().model }));
-        await page.setInputFiles("#model-file", { name: "head-5k.rig.glb", mimeType: "model/gltf-binary", buffer: saved });
+        await page.setInputFiles("#model-file", { name: "head-props.rig.glb", mimeType: "model/gltf-binary", buffer: saved });
         await page.waitForFunction((m) => window.fatpad.stats().model !== m, counts.model, { timeout: 60_000 });
         const again = await page.evaluate(() => ({ opened: window.fatpad.rigging.opened, runs: window.fatpad.rigging.runs, state: window.fatpad.rigging.state, stats: window.fatpad.stats() }));
         assert.equal(again.opened, counts.opened, "the saved rig did not go to the rig panel");
         assert.equal(again.runs, counts.runs, "no rig ran");
         assert.equal(again.state, "idle");
         assert.equal(again.stats.handles, 55);
+        assert.equal(again.stats.props, names.length - 1, "the other meshes again");
         console.log(`# ${run.name}: the saved rig (${saved.length} bytes) reopened in ${again.stats.readMs.toFixed(1)} ms, no computation`);
         await shot(page, `rig-page-${slug}-reopened`);
         assert.deepEqual(unexpected(messages), []);
@@ -184,6 +338,7 @@ describe("rigging a head in the page: cancel and failure", () => {
       const posed = await positions(page);
       const model = await page.evaluate(() => window.fatpad.stats().model);
       await openHead(page, "head-5k.glb");
+      assert.equal(await page.isHidden("#rig-mesh-row"), true, "one mesh: no choice");
       await page.click("#rig-run");
       await page.waitForFunction(() => /Rigging:/.test(document.getElementById("rig-progress").textContent), null, { timeout: RIG_TIMEOUT_MS });
       await shot(page, "rig-page-rigging");
