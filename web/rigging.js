@@ -383,6 +383,7 @@ export function installRigging(api) {
       show(head);
     } catch (e) {
       if (state.client !== client) return;
+      if (!client.alive) return failed("no head found", e);
       const keep = state.meshes.find((m) => m.index === was);
       panelError.textContent =
         `Could not rig mesh “${picked.name}” of “${state.name}” (no head found): ${e?.message ?? e}. ` +
