@@ -265,9 +265,12 @@ export function installRigging(api) {
       el.addEventListener("pointerdown", (e) => {
         if (state.state !== "placing") return;
         e.preventDefault();
-        el.setPointerCapture(e.pointerId);
-        el.classList.add("held");
-        showWhere(l);
+        // Pins' 44 px targets overlap where landmarks crowd (nose, mouth): the touch takes the
+        // pin whose centre is nearest, not the one drawn on top.
+        const pin = nearestPin(e.clientX, e.clientY) ?? el;
+        pin.setPointerCapture(e.pointerId);
+        pin.classList.add("held");
+        showWhere(state.landmarks.find((m) => m.name === pin.dataset.name));
       });
       el.addEventListener("pointermove", (e) => {
         if (!el.hasPointerCapture(e.pointerId)) return;
@@ -284,6 +287,18 @@ export function installRigging(api) {
       pins.append(el);
     });
     placePins();
+  }
+
+  /** The pin element whose centre is nearest to client px (x, y). */
+  function nearestPin(x, y) {
+    let best = null;
+    let bestD = Infinity;
+    for (const p of pins.children) {
+      const r = p.getBoundingClientRect();
+      const d = Math.hypot(r.left + r.width / 2 - x, r.top + r.height / 2 - y);
+      if (d < bestD) [best, bestD] = [p, d];
+    }
+    return best;
   }
 
   /** Moves a pin to the head's surface under canvas px (x, y); false when off the head. */
@@ -472,11 +487,13 @@ export function installRigging(api) {
       fail(`Could not save the rigged model: ${e?.message ?? e}`);
     }
   });
-  window.addEventListener("resize", () => {
+  // Redrawn whenever the picture's box changes: the window, or the panel's error line and mesh
+  // choice coming and going above it.
+  new ResizeObserver(() => {
     if (!state.view) return;
     state.view.draw();
     placePins();
-  });
+  }).observe(canvas);
 
   fatpad.rigging = {
     get state() {
