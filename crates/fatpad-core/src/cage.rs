@@ -60,6 +60,8 @@
 //! (counter-clockwise seen from the front), then the upper and the lower back vertex.
 //! Triangles are counter-clockwise seen from outside (outward normals).
 
+use std::ops::ControlFlow;
+
 use glam::{DVec2, DVec3};
 use spade::{DelaunayTriangulation, Point2, Triangulation};
 
@@ -209,6 +211,9 @@ impl BuiltCage {
 /// Why a cage could not be built. Each variant names the offending input.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum CageError {
+    /// The progress callback of [`build_cage_with`] answered `Break`.
+    #[error("cancelled")]
+    Cancelled,
     /// A cage needs at least three handles to span a front sheet.
     #[error("a cage needs at least {min} handles, got {count}")]
     TooFewHandles {
@@ -325,6 +330,19 @@ pub fn build_cage(
     params: &CageParams,
     skin: Option<&TriMesh>,
 ) -> Result<BuiltCage, CageError> {
+    build_cage_with(handles, region, params, skin, &mut || ControlFlow::Continue(()))
+}
+
+/// [`build_cage`], calling `tick` before each round of pushing the cage off the skin (a
+/// round tests every cage triangle against the skin); answering `Break` stops it with
+/// [`CageError::Cancelled`].
+pub fn build_cage_with(
+    handles: &[CageHandle],
+    region: CageRegion,
+    params: &CageParams,
+    skin: Option<&TriMesh>,
+    tick: &mut dyn FnMut() -> ControlFlow<()>,
+) -> Result<BuiltCage, CageError> {
     validate_params(params)?;
     validate_handles(handles)?;
     if let Some(skin) = skin {
@@ -334,7 +352,7 @@ pub fn build_cage(
     // first pass pushed off the skin by more than `helper_threshold` (it carried the
     // rim strip over some other part of the face).
     let none = vec![false; handles.len()];
-    let first = build_with_helpers(handles, region, params, skin, &none);
+    let first = build_with_helpers(handles, region, params, skin, &none, tick);
     if params.helper_margin <= 0.0 {
         return first;
     }
@@ -353,8 +371,9 @@ pub fn build_cage(
     if !outer.contains(&true) {
         return first;
     }
-    match build_with_helpers(handles, region, params, skin, &outer) {
+    match build_with_helpers(handles, region, params, skin, &outer, tick) {
         Ok(cage) => Ok(cage),
+        Err(CageError::Cancelled) => Err(CageError::Cancelled),
         Err(e) => first.map_err(|_| e),
     }
 }
@@ -366,6 +385,7 @@ fn build_with_helpers(
     params: &CageParams,
     skin: Option<&TriMesh>,
     outer: &[bool],
+    tick: &mut dyn FnMut() -> ControlFlow<()>,
 ) -> Result<BuiltCage, CageError> {
     let n = handles.len();
     let mut front: Vec<DVec3> =
@@ -455,6 +475,9 @@ fn build_with_helpers(
     let handle_points: Vec<DVec3> = handles.iter().map(|h| h.position).collect();
     let mut rounds = 0;
     loop {
+        if tick().is_break() {
+            return Err(CageError::Cancelled);
+        }
         let cage = assemble(&front, &rim, &back);
         let mut raise = vec![0.0f64; n];
         let mut rim_out = vec![0.0f64; rim.len()];

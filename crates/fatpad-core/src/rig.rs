@@ -17,6 +17,7 @@
 //! order, so a pose gives bit-identical vertices however it was built.
 
 use std::collections::{BTreeMap, HashMap};
+use std::ops::ControlFlow;
 
 use glam::{DMat3, DVec3};
 
@@ -24,8 +25,8 @@ use crate::attenuation::{
     attenuation_at, attenuation_with, movable_ramp, AttenuationError, Falloff, PadRegion, PadSurface,
 };
 use crate::cage::{
-    build_cage, smoothed_normals, smoothed_normals_at_points, BuiltCage, CageError, CageHandle, CageParams,
-    CageRegion, OffsetRule,
+    build_cage, build_cage_with, smoothed_normals, smoothed_normals_at_points, BuiltCage, CageError,
+    CageHandle, CageParams, CageRegion, OffsetRule,
 };
 use crate::green::{scaled_normal, Cage, CoordinateTable, DeformedCage, GreenError};
 use crate::mesh::{MeshError, Topology, TriMesh};
@@ -70,7 +71,22 @@ pub enum RigError {
     /// The jaw cannot be built or its stored data does not fit the rig.
     #[error(transparent)]
     Jaw(#[from] JawError),
+    /// The progress callback of [`bake_with`] answered `Break`.
+    #[error("cancelled")]
+    Cancelled,
 }
+
+/// `Err(Cancelled)` where a progress callback answered `Break`.
+fn go_on(flow: ControlFlow<()>) -> Result<(), RigError> {
+    match flow {
+        ControlFlow::Continue(()) => Ok(()),
+        ControlFlow::Break(()) => Err(RigError::Cancelled),
+    }
+}
+
+/// Chunks of points per cage whose Green coordinates [`bake_with`] computes between two
+/// progress reports.
+const COORDINATE_CHUNKS: usize = 100;
 
 /// A fat pad as the bake takes it: face vertices, cage, movable border, handles.
 #[derive(Clone, Debug, PartialEq)]
@@ -293,7 +309,7 @@ pub enum BakeStage {
     Cages,
     /// Attenuation weights (geodesics), one step per handle.
     Weights,
-    /// Green coordinates, one step per cage.
+    /// Green coordinates, a hundred steps per cage.
     Coordinates,
 }
 
@@ -316,6 +332,22 @@ pub fn bake(
     spec: &[PadSpec],
     params: &BakeParams,
     progress: &mut dyn FnMut(BakeStage, usize, usize),
+) -> Result<Rig, RigError> {
+    bake_with(face, spec, params, &mut |stage, done, total| {
+        progress(stage, done, total);
+        ControlFlow::Continue(())
+    })
+}
+
+/// [`bake`] with a progress callback that may stop it: `progress(stage, done, total)`
+/// is heard before every round of a cage's construction, twice per handle's weights and
+/// a hundred times per cage's coordinates; answering `Break` ends the bake there with
+/// [`RigError::Cancelled`].
+pub fn bake_with(
+    face: &TriMesh,
+    spec: &[PadSpec],
+    params: &BakeParams,
+    progress: &mut dyn FnMut(BakeStage, usize, usize) -> ControlFlow<()>,
 ) -> Result<Rig, RigError> {
     face.validate()?;
     let n = face.positions.len();
@@ -369,7 +401,7 @@ pub fn bake(
     }
 
     // Cages: every handle of a region is a vertex of that region's cage.
-    progress(BakeStage::Cages, 0, 2);
+    go_on(progress(BakeStage::Cages, 0, 2))?;
     let mut cages = Vec::new();
     for (ci, region) in [CageRegion::Upper, CageRegion::Lower].into_iter().enumerate() {
         let members: Vec<usize> = (0..handles.len()).filter(|&h| handles[h].cage == ci as u32).collect();
@@ -386,13 +418,18 @@ pub fn bake(
             })
             .collect();
         let name = if ci == 0 { "upper" } else { "lower" };
-        let built = build_cage(&cage_handles, region, &params.cage, Some(face))
-            .map_err(|source| RigError::Cage { cage: name, source })?;
+        let built = build_cage_with(&cage_handles, region, &params.cage, Some(face), &mut || {
+            progress(BakeStage::Cages, ci, 2)
+        })
+        .map_err(|source| match source {
+            CageError::Cancelled => RigError::Cancelled,
+            source => RigError::Cage { cage: name, source },
+        })?;
         for (k, &h) in members.iter().enumerate() {
             handles[h].cage_vertex = built.handle_vertex[k];
         }
         cages.push(rig_cage(name, built)?);
-        progress(BakeStage::Cages, ci + 1, 2);
+        go_on(progress(BakeStage::Cages, ci + 1, 2))?;
     }
 
     // Weights per handle over its pad (geodesics inside the pad).
@@ -400,7 +437,7 @@ pub fn bake(
     // Per pad: its surface, region and geodesic solver (built once for its handles).
     let mut surfaces: HashMap<u32, (PadSurface, PadRegion, crate::geodesic::GeodesicSolver)> = HashMap::new();
     for (hi, h) in handles.iter().enumerate() {
-        progress(BakeStage::Weights, hi, handles.len());
+        go_on(progress(BakeStage::Weights, hi, handles.len()))?;
         let p = &spec[h.pad as usize];
         if let std::collections::hash_map::Entry::Vacant(slot) = surfaces.entry(h.pad) {
             let surface = PadSurface::new(face, &p.vertices)
@@ -417,6 +454,7 @@ pub fn bake(
                 PadRegion { vertices: p.vertices.clone(), movable, falloff: params.falloff },
                 solver,
             ));
+            go_on(progress(BakeStage::Weights, hi, handles.len()))?;
         }
         let (surface, region, solver) = &surfaces[&h.pad];
         let map = match h.point.as_vertex() {
@@ -428,23 +466,28 @@ pub fn bake(
             map.vertices.iter().copied().zip(map.weights).filter(|&(_, w)| w > 0.0).collect();
         weights.push(kept.into_iter().unzip());
     }
-    progress(BakeStage::Weights, handles.len(), handles.len());
+    go_on(progress(BakeStage::Weights, handles.len(), handles.len()))?;
 
     // Green coordinates of every weighted vertex, once per cage.
     let mut coordinates = vec![HandleCoordinates::default(); handles.len()];
     for (ci, rc) in cages.iter().enumerate() {
         // A hundred steps per cage (the coordinates of a 20k-vertex head take seconds).
         let steps = 100 * cages.len();
-        progress(BakeStage::Coordinates, 100 * ci, steps);
+        go_on(progress(BakeStage::Coordinates, 100 * ci, steps))?;
         let members: Vec<usize> = (0..handles.len()).filter(|&h| handles[h].cage == ci as u32).collect();
         let mut points: Vec<u32> = members.iter().flat_map(|&h| weights[h].0.iter().copied()).collect();
         points.sort_unstable();
         points.dedup();
         let row: HashMap<u32, usize> = points.iter().enumerate().map(|(r, &v)| (v, r)).collect();
-        let table = rc.cage.coordinates_many_with_progress(
-            &points.iter().map(|&v| face.positions[v as usize]).collect::<Vec<_>>(),
-            &mut |f| progress(BakeStage::Coordinates, 100 * ci + (f.clamp(0.0, 1.0) * 100.0) as usize, steps),
-        )?;
+        // In chunks, a report before each (every point's coordinates are its own: the
+        // table is the same as in one call).
+        let at: Vec<DVec3> = points.iter().map(|&v| face.positions[v as usize]).collect();
+        let chunk = at.len().div_ceil(COORDINATE_CHUNKS).max(1);
+        let mut tables: Vec<CoordinateTable> = Vec::with_capacity(COORDINATE_CHUNKS);
+        for (k, part) in at.chunks(chunk).enumerate() {
+            go_on(progress(BakeStage::Coordinates, 100 * ci + 100 * k * chunk / at.len(), steps))?;
+            tables.push(rc.cage.coordinates_many(part)?);
+        }
         let around = faces_around(rc.cage.triangles(), rc.cage.vertex_count());
         for &h in &members {
             let k = handles[h].cage_vertex as usize;
@@ -460,6 +503,7 @@ pub fn bake(
             };
             for v in vertices {
                 let r = row[v];
+                let (table, r) = (&tables[r / chunk], r % chunk);
                 c.phi.push(table.phi(r)[k]);
                 c.psi.extend(faces.iter().map(|&f| table.psi(r)[f as usize]));
             }
@@ -467,7 +511,7 @@ pub fn bake(
             coordinates[h] = c;
         }
     }
-    progress(BakeStage::Coordinates, 100 * cages.len(), 100 * cages.len());
+    go_on(progress(BakeStage::Coordinates, 100 * cages.len(), 100 * cages.len()))?;
 
     Ok(Rig {
         rest: face.positions.clone(),

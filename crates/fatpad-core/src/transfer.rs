@@ -39,6 +39,7 @@
 //! template, or facing away from it, correspond to nothing: static, no unit offset.
 
 use std::collections::{HashMap, HashSet};
+use std::ops::ControlFlow;
 
 pub use glam::DMat3;
 use glam::DVec3;
@@ -85,6 +86,9 @@ pub enum TransferError {
     /// A pad has no interior vertex to put its handles on.
     #[error("pad `{0}` has no interior vertex for its handles (too coarse or too small there)")]
     NoHandleVertex(String),
+    /// The progress callback of [`transfer_with`] answered `Break`.
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// The template side of a transfer.
@@ -314,6 +318,34 @@ pub fn transfer(
     user: &TriMesh,
     params: &TransferParams,
 ) -> Result<Transfer, TransferError> {
+    transfer_with(template, deformed, user, params, &mut |_, _| ControlFlow::Continue(()))
+}
+
+/// Steps [`transfer_with`] reports for a template of `pads` pads: the correspondence,
+/// each pad's patch, the openings, each pad's movable border, each pad's handles, the
+/// units' rotations and the units.
+pub fn transfer_steps(pads: usize) -> usize {
+    4 + 3 * pads
+}
+
+/// [`transfer`], reporting `progress(done, total)` after each of its
+/// [`transfer_steps`] steps; answering `Break` stops it with [`TransferError::Cancelled`].
+pub fn transfer_with(
+    template: &TemplateFace<'_>,
+    deformed: &[DVec3],
+    user: &TriMesh,
+    params: &TransferParams,
+    progress: &mut dyn FnMut(usize, usize) -> ControlFlow<()>,
+) -> Result<Transfer, TransferError> {
+    let total = transfer_steps(template.pads.len());
+    let mut done = 0;
+    let mut step = || {
+        done += 1;
+        match progress(done.min(total), total) {
+            ControlFlow::Continue(()) => Ok(()),
+            ControlFlow::Break(()) => Err(TransferError::Cancelled),
+        }
+    };
     let tm = template.mesh;
     tm.validate().map_err(|source| TransferError::Mesh { which: "template", source })?;
     user.validate().map_err(|source| TransferError::Mesh { which: "user", source })?;
@@ -369,6 +401,7 @@ pub fn transfer(
             }
         })
         .collect();
+    step()?;
     let interpolate = |c: &Correspondence, f: &dyn Fn(u32) -> f64| -> f64 {
         let t = tm.triangles[c.triangle as usize];
         (0..3).map(|k| c.bary[k] * f(t[k])).sum()
@@ -382,6 +415,7 @@ pub fn transfer(
     let mut pads: Vec<PadSpec> = Vec::with_capacity(template.pads.len());
     let mut pad_report = Vec::with_capacity(template.pads.len());
     for p in template.pads {
+        step()?;
         let members: HashSet<u32> = p.vertices.iter().copied().collect();
         let chosen: Vec<bool> = correspondence
             .iter()
@@ -450,8 +484,11 @@ pub fn transfer(
         });
     }
 
+    step()?;
+
     // Movable borders.
     for (pi, p) in template.pads.iter().enumerate() {
+        step()?;
         if p.movable_border.is_empty() {
             continue;
         }
@@ -529,6 +566,7 @@ pub fn transfer(
     let mut taken: Vec<(u8, DVec3)> = Vec::new();
     let mut handle_report = Vec::new();
     for (pi, p) in template.pads.iter().enumerate() {
+        step()?;
         let surface =
             PadSurface::new(user, &pads[pi].vertices).map_err(|_| TransferError::EmptyPad(p.name.clone()))?;
         let border = surface.border_vertices();
@@ -584,6 +622,7 @@ pub fn transfer(
     } else {
         vec![DMat3::IDENTITY; nt]
     };
+    step()?;
     let units = template
         .units
         .iter()
@@ -608,6 +647,7 @@ pub fn transfer(
         })
         .collect();
 
+    step()?;
     let border_edge_ratio = match (
         movable_edge_length(tm, deformed, template.pads),
         movable_edge_length(user, &user.positions, &pads),

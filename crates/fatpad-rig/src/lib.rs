@@ -7,8 +7,13 @@
 //! worker (which receives bytes and posts progress). No file I/O, no clock, no
 //! threads: builds for wasm32. Errors are typed ([`RigError`]), one readable line each.
 //! Progress goes through a callback that names the stage ([`RigStage`]) and may answer
-//! [`Flow::Cancel`]; the pipeline stops at its next check (between the core's steps:
-//! the registration's stiffness levels and the bake's pads are not interrupted inside).
+//! [`Flow::Cancel`]. The core reports inside its long steps (every ICP step of the frame
+//! fit and of the non-rigid fit, each pad of the transfer, each round of a cage's
+//! construction, each handle's weights, each hundredth of a cage's coordinates), so
+//! reports come at least every ~50 ms of native CPU time on any head (the longest
+//! stretch is one sparse factorisation of the non-rigid fit, whose size is the
+//! template's; `tests/progress.rs` holds it under 100 ms); a cancel stops the core at
+//! the step it was answered from, with [`RigError::Cancelled`], and no report follows.
 
 pub mod face;
 pub mod frame;

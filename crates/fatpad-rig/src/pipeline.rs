@@ -8,9 +8,13 @@
 //! back ([`fatpad_core::transfer::map_rig`]): rest positions are the file's own, bit for
 //! bit; cages, Green coordinates and units are moved by the similarity.
 
-use fatpad_core::register::{register, vertices_near_boundary, Landmark, RegisterParams};
-use fatpad_core::rig::{bake, BakeParams, PadSpec, Rig};
-use fatpad_core::transfer::{map_rig, transfer, Similarity, TemplateFace, Transfer, TransferParams};
+use std::ops::ControlFlow;
+
+use fatpad_core::register::{register_with, vertices_near_boundary, Landmark, RegisterError, RegisterParams};
+use fatpad_core::rig::{bake_with, BakeParams, PadSpec, Rig};
+use fatpad_core::transfer::{
+    map_rig, transfer_with, Similarity, TemplateFace, Transfer, TransferError, TransferParams,
+};
 use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::rig::RiggedFace;
 use fatpad_gltf::{ImportedMesh, MeshEdit, TargetEdit, Written};
@@ -155,16 +159,23 @@ pub fn parse_landmarks(text: &str) -> Result<Vec<(String, DVec3)>, LandmarksProb
         .collect()
 }
 
-/// Forwards the core's progress to the caller's callback, remembering a cancel.
+/// Forwards the core's progress to the caller's callback, remembering a cancel. The
+/// core hears `Break` from then on, and stops at that step with its own `Cancelled`
+/// (made [`RigError::Cancelled`] here).
 struct Reporter<'a> {
     callback: &'a mut dyn FnMut(Progress) -> Flow,
     cancelled: bool,
 }
 
 impl Reporter<'_> {
-    fn report(&mut self, stage: RigStage, done: usize, total: usize) {
-        if (self.callback)(Progress { stage, done, total: total.max(1) }) == Flow::Cancel {
+    fn report(&mut self, stage: RigStage, done: usize, total: usize) -> ControlFlow<()> {
+        if !self.cancelled && (self.callback)(Progress { stage, done, total: total.max(1) }) == Flow::Cancel {
             self.cancelled = true;
+        }
+        if self.cancelled {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
         }
     }
 
@@ -190,7 +201,7 @@ fn register_head(
     let given: Option<Vec<Landmark>> = landmarks.map(|l| {
         l.iter().map(|(name, position)| Landmark { name: name.clone(), position: *position }).collect()
     });
-    let r = register(
+    let r = register_with(
         template.mesh(),
         &template.landmarks,
         &free,
@@ -198,7 +209,11 @@ fn register_head(
         given.as_deref(),
         &RegisterParams::default(),
         &mut |stage, f| reporter.report(RigStage::Register(stage), (f.clamp(0.0, 1.0) * 100.0) as usize, 100),
-    )?;
+    )
+    .map_err(|e| match e {
+        RegisterError::Cancelled => RigError::Cancelled,
+        e => e.into(),
+    })?;
     Ok(Fit {
         deformed: r.deformed,
         to_template: r.frame.to_template,
@@ -244,26 +259,36 @@ pub fn rig_head(
 ) -> Result<RigResult, RigError> {
     let mut reporter = Reporter { callback: progress, cancelled: false };
     let user = &head.welded.mesh;
-    reporter.report(RigStage::Register(fatpad_core::register::RegisterStage::Frame), 0, 1);
+    let _ = reporter.report(RigStage::Register(fatpad_core::register::RegisterStage::Frame), 0, 1);
     reporter.check()?;
     let fit = register_head(template, user, landmarks, &mut reporter)?;
     reporter.check()?;
-    reporter.report(RigStage::Transfer, 0, 1);
+    let _ = reporter.report(RigStage::Transfer, 0, 1);
     reporter.check()?;
     let to_t = fit.to_template;
     let user_t =
         TriMesh::new(user.positions.iter().map(|&p| to_t.apply(p)).collect(), user.triangles.clone());
     let deformed_t: Vec<DVec3> = fit.deformed.iter().map(|&p| to_t.apply(p)).collect();
     let t = TemplateFace { mesh: template.mesh(), pads: &template.pads, units: &template.units };
-    let tr = transfer(&t, &deformed_t, &user_t, &transfer_params())?;
-    reporter.report(RigStage::Transfer, 1, 1);
-    reporter.check()?;
-    let params = tr.bake_params(&BakeParams::default());
-    let rig_t = bake(&user_t, &tr.pads, &params, &mut |stage, done, total| {
-        reporter.report(RigStage::Bake(stage), done, total)
+    let tr = transfer_with(&t, &deformed_t, &user_t, &transfer_params(), &mut |done, total| {
+        reporter.report(RigStage::Transfer, done, total)
+    })
+    .map_err(|e| match e {
+        TransferError::Cancelled => RigError::Cancelled,
+        e => e.into(),
     })?;
     reporter.check()?;
-    reporter.report(RigStage::MapBack, 0, 1);
+    let params = tr.bake_params(&BakeParams::default());
+    let rig_t = bake_with(&user_t, &tr.pads, &params, &mut |stage, done, total| {
+        reporter.report(RigStage::Bake(stage), done, total)
+    })
+    .map_err(|e| match e {
+        fatpad_core::rig::RigError::Cancelled => RigError::Cancelled,
+        e => e.into(),
+    })?;
+    reporter.check()?;
+    let _ = reporter.report(RigStage::MapBack, 0, 1);
+    reporter.check()?;
     let back = to_t.inverse();
     let rig = map_rig(rig_t, &back, user.positions.clone())?;
     let welded_of_render: Vec<usize> = head
@@ -279,7 +304,7 @@ pub fn rig_head(
             (name.clone(), welded_of_render.iter().map(|&w| back.apply_vector(per_welded[w])).collect())
         })
         .collect();
-    reporter.report(RigStage::MapBack, 1, 1);
+    let _ = reporter.report(RigStage::MapBack, 1, 1);
     Ok(RigResult { rig, transfer: tr, fit, render_units })
 }
 

@@ -2,10 +2,12 @@
 //! similarity that maps it onto the template (multi-start, trimmed, two-way
 //! similarity ICP), or from landmarks.
 
+use std::ops::ControlFlow;
+
 use glam::DVec3;
 
 use super::similarity::{axis_rotations, fit_similarity, jacobi_eigen, Similarity};
-use super::{check_target, HeadFrame, RegisterError, RegisterParams, RegisterStage};
+use super::{check_target, go_on, HeadFrame, RegisterError, RegisterParams, RegisterStage};
 use crate::hausdorff::TriangleBvh;
 use crate::mesh::TriMesh;
 use crate::rng::SplitMix64;
@@ -214,14 +216,17 @@ impl FrameProblem<'_> {
 
     /// `iterations` steps of trimmed two-way similarity ICP from `s`, stopping once a
     /// step changes the scale and the rotation's entries by less than `tolerance`.
+    /// `tick` is called before every step; `Break` stops with [`RegisterError::Cancelled`].
     pub fn icp_until(
         &self,
         mut s: Similarity,
         iterations: usize,
         tolerance: f64,
         hints: &mut Hints,
-    ) -> Similarity {
+        tick: &mut dyn FnMut() -> ControlFlow<()>,
+    ) -> Result<Similarity, RegisterError> {
         for _ in 0..iterations {
+            go_on(tick())?;
             let (mut src, mut dst, dist, forward) = self.pairs(&s, hints);
             let lf = trim_limit(&dist[..forward]);
             let lb = trim_limit(&dist[forward..]);
@@ -250,17 +255,24 @@ impl FrameProblem<'_> {
                 None => break,
             }
         }
-        s
+        Ok(s)
     }
 
     /// `iterations` steps of trimmed two-way point-to-plane similarity ICP from `s`
     /// (template normals; a linearised 7-parameter step: scale, rotation, translation
     /// about the moving points' centroid). Converges quadratically on surfaces that
-    /// match, where point-to-point ICP creeps.
-    pub fn icp_point_to_plane(&self, mut s: Similarity, iterations: usize, hints: &mut Hints) -> Similarity {
+    /// match, where point-to-point ICP creeps. `tick` as in [`FrameProblem::icp_until`].
+    pub fn icp_point_to_plane(
+        &self,
+        mut s: Similarity,
+        iterations: usize,
+        hints: &mut Hints,
+        tick: &mut dyn FnMut() -> ControlFlow<()>,
+    ) -> Result<Similarity, RegisterError> {
         hints.resize(self.template_samples.len() + self.target_samples.len());
         let forward_hints = self.template_samples.len();
         for _ in 0..iterations {
+            go_on(tick())?;
             let inv = s.inverse();
             // (moving point y in the template frame, fixed point d, normal n at d)
             let mut rows: Vec<(DVec3, DVec3, DVec3)> =
@@ -337,7 +349,7 @@ impl FrameProblem<'_> {
                 break;
             }
         }
-        s
+        Ok(s)
     }
 }
 
@@ -402,7 +414,7 @@ pub fn detect_head_frame(
 ) -> Result<HeadFrame, RegisterError> {
     check_target(target)?;
     let target_bvh = TriangleBvh::new(target)?;
-    frame_with_landmarks(target, &target_bvh, template, &[], params, &mut |_, _| {})
+    frame_with_landmarks(target, &target_bvh, template, &[], params, &mut |_, _| ControlFlow::Continue(()))
 }
 
 /// The frame from landmark pairs `(target point, template point)` when three or more
@@ -414,7 +426,7 @@ pub(crate) fn frame_with_landmarks(
     template: &TriMesh,
     landmarks: &[(DVec3, DVec3)],
     params: &RegisterParams,
-    progress: &mut dyn FnMut(RegisterStage, f64),
+    progress: &mut dyn FnMut(RegisterStage, f64) -> ControlFlow<()>,
 ) -> Result<HeadFrame, RegisterError> {
     let template_bvh = TriangleBvh::new(template).map_err(|e| RegisterError::Template(e.to_string()))?;
     let (tc, tr) = area_moments(template);
@@ -457,21 +469,26 @@ pub(crate) fn frame_with_landmarks(
         for (k, r) in starts.iter().enumerate() {
             let start = Similarity { scale: s0, rotation: *r, translation: tc - s0 * (*r * gc) };
             let mut hints = Hints::default();
-            let s = problem.icp_until(start, early, 1e-13, &mut hints);
+            let at = 0.4 * k as f64 / starts.len() as f64;
+            let s = problem
+                .icp_until(start, early, 1e-13, &mut hints, &mut || progress(RegisterStage::Frame, at))?;
             scored.push((problem.residual_hinted(&s, &mut hints), s, hints));
-            progress(RegisterStage::Frame, 0.4 * (k + 1) as f64 / starts.len() as f64);
+            go_on(progress(RegisterStage::Frame, 0.4 * (k + 1) as f64 / starts.len() as f64))?;
         }
         scored.sort_by(|a, b| a.0.total_cmp(&b.0));
         scored.truncate(FRAME_SURVIVORS);
         let mut best: Option<(f64, Similarity)> = None;
         let survivors = scored.len();
         for (k, (_, s, mut hints)) in scored.into_iter().enumerate() {
-            let s = problem.icp_until(s, params.frame_iterations - early, 1e-13, &mut hints);
+            let at = 0.4 + 0.4 * k as f64 / survivors as f64;
+            let s = problem.icp_until(s, params.frame_iterations - early, 1e-13, &mut hints, &mut || {
+                progress(RegisterStage::Frame, at)
+            })?;
             let e = problem.selection_residual(&s, &mut hints);
             if best.is_none_or(|(b, _)| e < b) {
                 best = Some((e, s));
             }
-            progress(RegisterStage::Frame, 0.4 + 0.4 * (k + 1) as f64 / survivors as f64);
+            go_on(progress(RegisterStage::Frame, 0.4 + 0.4 * (k + 1) as f64 / survivors as f64))?;
         }
         match best {
             Some((_, s)) => s,
@@ -486,8 +503,16 @@ pub(crate) fn frame_with_landmarks(
         surface_samples_on(template, 4 * n, 0x9e37).into_iter().unzip();
     problem.landmark_weight = (8 * n) as f64 / landmarks.len().max(1) as f64;
     let mut hints = Hints::default();
-    let refined = problem.icp_until(best, params.frame_refine_iterations / 2, REFINE_TOLERANCE, &mut hints);
-    let refined = problem.icp_point_to_plane(refined, params.frame_refine_iterations / 2, &mut hints);
+    // One report per refinement step (the steps on the denser samples are the longest
+    // of the search), the fraction counting steps toward the most both may take.
+    let half = params.frame_refine_iterations / 2;
+    let mut step = 0usize;
+    let mut tick = || {
+        step += 1;
+        progress(RegisterStage::Frame, 0.8 + 0.2 * (step - 1) as f64 / (2 * half).max(1) as f64)
+    };
+    let refined = problem.icp_until(best, half, REFINE_TOLERANCE, &mut hints, &mut tick)?;
+    let refined = problem.icp_point_to_plane(refined, half, &mut hints, &mut tick)?;
     // With three or more landmarks the user has placed the head; the target may then be
     // part of one (a face mask, no back of the head), so only the target's side is
     // judged: how far its samples are from the template (the other direction measures

@@ -33,6 +33,8 @@ pub mod similarity;
 #[cfg(test)]
 mod tests;
 
+use std::ops::ControlFlow;
+
 use glam::DVec3;
 
 pub use frame::detect_head_frame;
@@ -182,14 +184,26 @@ pub enum RegisterError {
     /// The sparse solver failed.
     #[error("the sparse solver failed: {0}")]
     Solver(String),
+    /// The progress callback of [`register_with`] answered `Break`.
+    #[error("cancelled")]
+    Cancelled,
+}
+
+/// `Err(Cancelled)` where a progress callback answered `Break`.
+pub(crate) fn go_on(flow: ControlFlow<()>) -> Result<(), RegisterError> {
+    match flow {
+        ControlFlow::Continue(()) => Ok(()),
+        ControlFlow::Break(()) => Err(RegisterError::Cancelled),
+    }
 }
 
 /// The stage a progress report is about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RegisterStage {
-    /// Detecting units and orientation (multi-start similarity ICP).
+    /// Detecting units and orientation (multi-start similarity ICP; the fraction counts
+    /// starts, survivors and refinement steps).
     Frame,
-    /// Non-rigid ICP (the fraction counts stiffness levels).
+    /// Non-rigid ICP (the fraction counts stiffness levels and their ICP steps).
     NonRigid,
     /// Placing the landmarks and measuring the residual.
     Finish,
@@ -428,6 +442,25 @@ pub fn register(
     params: &RegisterParams,
     progress: &mut dyn FnMut(RegisterStage, f64),
 ) -> Result<Registration, RegisterError> {
+    register_with(template, template_landmarks, free, target, target_landmarks, params, &mut |s, f| {
+        progress(s, f);
+        ControlFlow::Continue(())
+    })
+}
+
+/// [`register`] with a progress callback that may stop it: it hears every ICP step of
+/// the frame search and of the non-rigid fit (tens of milliseconds apart natively: the
+/// template's size sets the cost of a step), and answering `Break` ends the
+/// registration there with [`RegisterError::Cancelled`].
+pub fn register_with(
+    template: &TriMesh,
+    template_landmarks: &[(String, u32)],
+    free: &[bool],
+    target: &TriMesh,
+    target_landmarks: Option<&[Landmark]>,
+    params: &RegisterParams,
+    progress: &mut dyn FnMut(RegisterStage, f64) -> ControlFlow<()>,
+) -> Result<Registration, RegisterError> {
     check_template(template, template_landmarks, free)?;
     check_target(target)?;
     let given = match target_landmarks {
@@ -444,18 +477,18 @@ pub fn register(
         .collect();
     let given: Vec<Option<DVec3>> =
         given.iter().map(|p| p.map(|p| target_bvh.closest_point(p).point)).collect();
-    progress(RegisterStage::Frame, 0.0);
+    go_on(progress(RegisterStage::Frame, 0.0))?;
     let frame = frame::frame_with_landmarks(target, &target_bvh, template, &pairs, params, progress)?;
-    progress(RegisterStage::Frame, 1.0);
+    go_on(progress(RegisterStage::Frame, 1.0))?;
 
     let landmark_targets: Vec<(u32, DVec3)> = template_landmarks
         .iter()
         .zip(&given)
         .filter_map(|((_, v), g)| g.map(|g| (*v, frame.to_template.apply(g))))
         .collect();
-    progress(RegisterStage::NonRigid, 0.0);
+    go_on(progress(RegisterStage::NonRigid, 0.0))?;
     let fit = nicp::fit(template, free, target, &frame.to_template, &landmark_targets, params, progress)?;
-    progress(RegisterStage::Finish, 0.0);
+    go_on(progress(RegisterStage::Finish, 0.0))?;
 
     let back = frame.to_template.inverse();
     let deformed: Vec<DVec3> = fit.positions.iter().map(|&p| back.apply(p)).collect();
@@ -472,7 +505,7 @@ pub fn register(
         landmarks.push(Landmark { name: name.clone(), position });
         landmarks_given.push(g.is_some());
     }
-    progress(RegisterStage::Finish, 1.0);
+    go_on(progress(RegisterStage::Finish, 1.0))?;
     Ok(Registration {
         deformed,
         landmarks,

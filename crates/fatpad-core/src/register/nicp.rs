@@ -15,6 +15,8 @@
 //! numeric factorisation and a solve. λ = 10⁻⁶ keeps vertices with neither data nor
 //! landmark in a component of their own well-posed (they stay where they are).
 
+use std::ops::ControlFlow;
+
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
@@ -23,7 +25,7 @@ use glam::DVec3;
 
 use super::frame::area_moments;
 use super::similarity::Similarity;
-use super::{vertex_neighbours, RegisterError, RegisterParams, RegisterStage};
+use super::{go_on, vertex_neighbours, RegisterError, RegisterParams, RegisterStage};
 use crate::hausdorff::{closest_point_on_triangle, TriangleBvh};
 use crate::mesh::{Topology, TriMesh};
 
@@ -138,6 +140,8 @@ impl Pattern {
 
 /// Runs the non-rigid ICP of the template (its own frame) onto `target` (mapped by
 /// `to_template`), with landmark targets `(template vertex, template-frame point)`.
+/// `progress` hears the setup and each ICP step twice (before its correspondences and
+/// before its factorisation); `Break` stops with [`RegisterError::Cancelled`].
 pub(crate) fn fit(
     template: &TriMesh,
     free: &[bool],
@@ -145,7 +149,7 @@ pub(crate) fn fit(
     to_template: &Similarity,
     landmarks: &[(u32, DVec3)],
     params: &RegisterParams,
-    progress: &mut dyn FnMut(RegisterStage, f64),
+    progress: &mut dyn FnMut(RegisterStage, f64) -> ControlFlow<()>,
 ) -> Result<Fit, RegisterError> {
     let (centre, radius) = area_moments(template);
     if !(radius > 0.0) {
@@ -153,6 +157,7 @@ pub(crate) fn fit(
     }
     let norm = |p: DVec3| (p - centre) / radius;
     let target = Target::new(target, |p| norm(to_template.apply(p)))?;
+    go_on(progress(RegisterStage::NonRigid, 0.0))?;
     let x: Vec<DVec3> = template.positions.iter().map(|&p| norm(p)).collect();
     let n = x.len();
     let neighbours = vertex_neighbours(template);
@@ -166,6 +171,7 @@ pub(crate) fn fit(
     );
     let llt_symbolic = SymbolicLlt::try_new(symbolic.as_ref(), Side::Lower)
         .map_err(|e| RegisterError::Solver(format!("{e:?}")))?;
+    go_on(progress(RegisterStage::NonRigid, 0.0))?;
     let mut landmark_at: Vec<Option<DVec3>> = vec![None; n];
     for &(v, p) in landmarks {
         if let Some(slot) = landmark_at.get_mut(v as usize) {
@@ -203,9 +209,12 @@ pub(crate) fn fit(
         let beta = if beta.is_finite() { beta } else { params.landmark_weight };
         let alpha2 = alpha * alpha;
         for iteration in 0..params.iterations_per_level {
-            // Progress once per ICP step (a level takes seconds on a 20k-vertex head in wasm).
-            let within = iteration as f64 / params.iterations_per_level.max(1) as f64;
-            progress(RegisterStage::NonRigid, (level as f64 + within) / levels as f64);
+            // Progress twice per ICP step (a level takes seconds on a 20k-vertex head in wasm).
+            let at = |half: f64| {
+                let within = (iteration as f64 + half) / params.iterations_per_level.max(1) as f64;
+                (level as f64 + within) / levels as f64
+            };
+            go_on(progress(RegisterStage::NonRigid, at(0.0)))?;
             let matched = matches.update(&u);
             if matched < 3 && landmarks.len() < 3 {
                 return Err(RegisterError::FitFailed(format!(
@@ -243,6 +252,7 @@ pub(crate) fn fit(
                     }
                 }
             }
+            go_on(progress(RegisterStage::NonRigid, at(0.5)))?;
             let matrix = SparseColMatRef::<usize, f64>::new(symbolic.as_ref(), &values);
             let llt = Llt::try_new_with_symbolic(llt_symbolic.clone(), matrix, Side::Lower)
                 .map_err(|e| RegisterError::Solver(format!("{e:?}")))?;
@@ -263,7 +273,7 @@ pub(crate) fn fit(
                 break;
             }
         }
-        progress(RegisterStage::NonRigid, (level + 1) as f64 / levels as f64);
+        go_on(progress(RegisterStage::NonRigid, (level + 1) as f64 / levels as f64))?;
     }
     // Final correspondences and residual.
     let matched = matches.update(&u);
