@@ -9,7 +9,8 @@
 // next opening computes nothing.
 //
 // `window.fatpad.rigging` (for tests and people): { state, lastRun, runs, landmarks(), pin(name),
-// movePin(name, x, y), rig(), cancel() }.
+// movePin(name, x, y), rig(), cancel() }; `lastRun.maxProgressGapMs` is the longest wait for a
+// progress report (Rig click to result) and `lastRun.maxProgressGapAt` the reports around it.
 
 /** Short labels of the template's landmarks (docs/landmarks.md): where each belongs. */
 const WHERE = {
@@ -333,6 +334,9 @@ export function installRigging(api) {
     const started = performance.now();
     let last = started;
     let gap = 0;
+    // Where the longest gap was: the reports before and after it (percent of the whole run).
+    let at = "start";
+    let gapAt = "";
     const stages = [];
     try {
       const result = await client.request(
@@ -340,17 +344,18 @@ export function installRigging(api) {
         [positions.buffer],
         (stage, fraction) => {
           const now = performance.now();
-          gap = Math.max(gap, now - last);
-          last = now;
+          const here = `${stage} ${(100 * fraction).toFixed(1)} %`;
+          if (now - last > gap) [gap, gapAt] = [now - last, `${at} → ${here}`];
+          [last, at] = [now, here];
           if (stages.at(-1) !== stage) stages.push(stage);
           setLine(`Rigging: ${stage} · ${Math.round(100 * fraction)} %`);
         },
       );
       if (state.client !== client) return;
-      gap = Math.max(gap, performance.now() - last);
+      if (performance.now() - last > gap) [gap, gapAt] = [performance.now() - last, `${at} → the rig file`];
       const report = JSON.parse(result.report);
       state.runs += 1;
-      state.lastRun = { workerMs: result.ms, wallMs: performance.now() - started, maxProgressGapMs: gap, stages, report };
+      state.lastRun = { workerMs: result.ms, wallMs: performance.now() - started, maxProgressGapMs: gap, maxProgressGapAt: gapAt, stages, report };
       const label = `${state.name.replace(/\.(glb|gltf|obj)$/i, "")}.rig.glb`;
       const opened = openRig(result.glb, label);
       if (!opened) throw new Error("the rig file did not open");

@@ -3,9 +3,10 @@
 // remesh.rs: the default face remeshed to ~5k vertices, in centimetres and Z-up; no rig): open it,
 // drag a landmark pin with a finger, rig in the worker (the open face stays until the rig is
 // ready), drag a handle of the new rig and see its skin point follow the finger, save the rig
-// and reopen it with no computation. Cancelling keeps the open face. Prints (does not assert)
-// the worker's rig time and the longest gap between progress reports.
-// RIG_20K=1 also rigs a 20k-vertex head once (WebGL2 run) and prints its time.
+// and reopen it with no computation. Cancelling keeps the open face. Prints the worker's rig
+// time and asserts the longest gap between progress reports (issue #9: at most 0.5 s).
+// RIG_20K=1 also rigs a "20k" head once (WebGL2 run; the remesher gives 12,910 vertices: it
+// subdivides the default face once) and prints and asserts its time and gap.
 import { after, before, describe, test } from "node:test";
 import assert from "node:assert/strict";
 import { execFileSync } from "node:child_process";
@@ -20,6 +21,18 @@ import { serve } from "./server.mjs";
 const FOLLOW_PX = 3;
 /** Rigging under a loaded 2-core machine's software rendering: generous. */
 const RIG_TIMEOUT_MS = 600_000;
+/**
+ * The longest the page may go without a progress report while rigging, from the Rig click to
+ * the result: 0.5 s (issue #9: a 20k head in 15 s, a report at least every 0.5 s, i.e. every
+ * 1/30 of the run), or 1/25 of the worker's rig time where the machine is so loaded that the
+ * rig takes longer than 12.5 s (every step stretches alike). The longest stretch is one sparse
+ * factorisation of the non-rigid fit (about 45 ms natively, crates/fatpad-rig/tests/progress.rs;
+ * the wasm has no SIMD). Measured on the 2-core machine shared by four (5k head, WebGPU /
+ * WebGL2): 372 / 402 ms in 16.3 / 15.3 s; at load 10, 591 / 764 ms in 22.7 / 22.7 s. Before the
+ * core reported inside its long steps: 1417 / 825 ms in 33.3 / 21.4 s, and 1269 ms in 16.1 s on
+ * the 12.9k head (RIG_20K), now 336–550 ms in 8.7–14.7 s.
+ */
+const maxProgressGapMs = (workerMs) => Math.max(500, workerMs / 25);
 
 let server;
 let dir;
@@ -112,8 +125,9 @@ for (const run of BACKENDS) {
 
         const result = await rig(page);
         console.log(`# ${run.name}: rigged the 5k-vertex head in the worker in ${(result.workerMs / 1000).toFixed(2)} s ` +
-          `(wall ${(result.wallMs / 1000).toFixed(2)} s), longest gap between progress reports ${result.maxProgressGapMs.toFixed(0)} ms; ` +
+          `(wall ${(result.wallMs / 1000).toFixed(2)} s), longest gap between progress reports ${result.maxProgressGapMs.toFixed(0)} ms (${result.maxProgressGapAt}); ` +
           `stages: ${result.stages.join(" → ")}; fit ${result.report.residual_rms_mm.toFixed(2)} mm RMS`);
+        assert.ok(result.maxProgressGapMs <= maxProgressGapMs(result.workerMs), `progress at least every ${maxProgressGapMs(result.workerMs).toFixed(0)} ms: the longest gap was ${result.maxProgressGapMs.toFixed(0)} ms (${result.maxProgressGapAt})`);
         const stats = await page.evaluate(() => window.fatpad.stats());
         assert.notEqual(stats.model, model0, "the rigged head is the open model");
         assert.equal(stats.handles, 55);
@@ -211,7 +225,7 @@ describe("rigging a head in the page: cancel and failure", () => {
   });
 
   if (process.env.RIG_20K === "1") {
-    test("a 20k-vertex head, once (figure only)", { timeout: 2 * RIG_TIMEOUT_MS }, async () => {
+    test("a 20k-vertex head, once (time and progress gap)", { timeout: 2 * RIG_TIMEOUT_MS }, async () => {
       const run = BACKENDS[1];
       const { page, close } = await openBrowser(run.flags);
       try {
@@ -220,8 +234,9 @@ describe("rigging a head in the page: cancel and failure", () => {
         await openHead(page, "head-20k.glb");
         const result = await rig(page);
         console.log(`# 20k-vertex head (${result.report.welded_vertices} vertices): rigged in the worker in ${(result.workerMs / 1000).toFixed(2)} s ` +
-          `(wall ${(result.wallMs / 1000).toFixed(2)} s), longest gap between progress reports ${result.maxProgressGapMs.toFixed(0)} ms`);
+          `(wall ${(result.wallMs / 1000).toFixed(2)} s), longest gap between progress reports ${result.maxProgressGapMs.toFixed(0)} ms (${result.maxProgressGapAt})`);
         assert.equal((await page.evaluate(() => window.fatpad.stats())).handles, 55);
+        assert.ok(result.maxProgressGapMs <= maxProgressGapMs(result.workerMs), `progress at least every ${maxProgressGapMs(result.workerMs).toFixed(0)} ms: the longest gap was ${result.maxProgressGapMs.toFixed(0)} ms (${result.maxProgressGapAt})`);
       } finally {
         await close();
       }
