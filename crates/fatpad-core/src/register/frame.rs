@@ -469,18 +469,19 @@ pub(crate) fn frame_with_landmarks(
         for (k, r) in starts.iter().enumerate() {
             let start = Similarity { scale: s0, rotation: *r, translation: tc - s0 * (*r * gc) };
             let mut hints = Hints::default();
-            let at = 0.4 * k as f64 / starts.len() as f64;
+            // `0.4 · (k / n)`: exactly 0.4 after the last start, where the survivors begin.
+            let at = 0.4 * (k as f64 / starts.len() as f64);
             let s = problem
                 .icp_until(start, early, 1e-13, &mut hints, &mut || progress(RegisterStage::Frame, at))?;
             scored.push((problem.residual_hinted(&s, &mut hints), s, hints));
-            go_on(progress(RegisterStage::Frame, 0.4 * (k + 1) as f64 / starts.len() as f64))?;
+            go_on(progress(RegisterStage::Frame, 0.4 * ((k + 1) as f64 / starts.len() as f64)))?;
         }
         scored.sort_by(|a, b| a.0.total_cmp(&b.0));
         scored.truncate(FRAME_SURVIVORS);
         let mut best: Option<(f64, Similarity)> = None;
         let survivors = scored.len();
         for (k, (_, s, mut hints)) in scored.into_iter().enumerate() {
-            let at = 0.4 + 0.4 * k as f64 / survivors as f64;
+            let at = 0.4 + 0.4 * (k as f64 / survivors as f64);
             let s = problem.icp_until(s, params.frame_iterations - early, 1e-13, &mut hints, &mut || {
                 progress(RegisterStage::Frame, at)
             })?;
@@ -488,7 +489,7 @@ pub(crate) fn frame_with_landmarks(
             if best.is_none_or(|(b, _)| e < b) {
                 best = Some((e, s));
             }
-            go_on(progress(RegisterStage::Frame, 0.4 + 0.4 * (k + 1) as f64 / survivors as f64))?;
+            go_on(progress(RegisterStage::Frame, 0.4 + 0.4 * ((k + 1) as f64 / survivors as f64)))?;
         }
         match best {
             Some((_, s)) => s,
