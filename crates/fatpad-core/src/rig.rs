@@ -837,6 +837,8 @@ mod reach;
 pub use reach::{ReachError, ReachParams};
 mod jaw;
 pub use jaw::{Jaw, JawError, JawSpec, JAW_HANDLE};
+mod moving;
+pub use moving::MovingDeform;
 
 #[cfg(test)]
 mod tests;

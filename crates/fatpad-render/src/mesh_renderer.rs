@@ -141,6 +141,8 @@ impl std::error::Error for RenderError {}
 struct GpuMesh {
     buffers: MeshBuffers,
     normal_solver: SmoothNormals,
+    /// The normals last uploaded (what [`MeshRenderer::update_moved_positions`] brings up to date).
+    normals: Vec<[f32; 3]>,
     /// The ghost shares this mesh's triangles, so it lives and dies with it.
     ghost: Option<GpuGhost>,
 }
@@ -430,6 +432,7 @@ impl MeshRenderer {
                 triangles,
             ),
             normal_solver,
+            normals,
             ghost: None,
         });
         Ok(())
@@ -467,10 +470,53 @@ impl MeshRenderer {
     /// order as [`MeshRenderer::set_mesh`]) and recomputes the normals. This is the per-frame
     /// path of deformation: no allocation on the GPU, two buffer writes.
     pub fn update_positions(&mut self, queue: &wgpu::Queue, positions: &[f32]) -> Result<(), RenderError> {
-        let mesh = self.mesh.as_ref().ok_or(RenderError::NoMesh)?;
+        let mesh = self.mesh.as_mut().ok_or(RenderError::NoMesh)?;
         let (points, normals) = mesh.checked_points(positions)?;
         queue.write_buffer(&mesh.buffers.positions, 0, bytemuck::cast_slice(points));
         queue.write_buffer(&mesh.buffers.normals, 0, bytemuck::cast_slice(&normals));
+        mesh.normals = normals;
+        Ok(())
+    }
+
+    /// [`MeshRenderer::update_positions`] after a local move: `positions` (all of them, as
+    /// there) differ from the last ones uploaded at the vertices `moved` only. Checks those,
+    /// recomputes the normals of the triangles around them (bit for bit what a whole update
+    /// gives: [`SmoothNormals::update`]) and writes the span of the buffers they cover. The
+    /// drag's path: work in the moved region, not the mesh.
+    pub fn update_moved_positions(
+        &mut self,
+        queue: &wgpu::Queue,
+        positions: &[f32],
+        moved: &[u32],
+    ) -> Result<(), RenderError> {
+        let mesh = self.mesh.as_mut().ok_or(RenderError::NoMesh)?;
+        let vertex_count = mesh.normal_solver.vertex_count();
+        if positions.len() != vertex_count * 3 {
+            return Err(RenderError::PositionCountMismatch {
+                expected: vertex_count * 3,
+                actual: positions.len(),
+            });
+        }
+        let points: &[[f32; 3]] = bytemuck::cast_slice(positions);
+        for &v in moved {
+            match points.get(v as usize) {
+                None => return Err(RenderError::IndexOutOfRange { index: v, vertex_count }),
+                Some(p) if !p.iter().all(|c| c.is_finite()) => {
+                    return Err(RenderError::NonFinitePosition { vertex: v as usize })
+                }
+                Some(_) => {}
+            }
+        }
+        let touched = mesh.normal_solver.update(points, moved, &mut mesh.normals);
+        let span = moved.iter().chain(&touched).fold(None, |span: Option<(u32, u32)>, &v| {
+            Some(span.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))
+        });
+        if let Some((lo, hi)) = span {
+            let (lo, hi) = (lo as usize, hi as usize + 1);
+            let offset = (lo * std::mem::size_of::<[f32; 3]>()) as u64;
+            queue.write_buffer(&mesh.buffers.positions, offset, bytemuck::cast_slice(&points[lo..hi]));
+            queue.write_buffer(&mesh.buffers.normals, offset, bytemuck::cast_slice(&mesh.normals[lo..hi]));
+        }
         Ok(())
     }
 

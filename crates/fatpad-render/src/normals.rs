@@ -32,6 +32,31 @@ pub struct SmoothNormals {
     group_of: Vec<u32>,
     /// Number of welded groups.
     group_count: usize,
+    /// The triangles around each group, ascending (one entry per corner in the group):
+    /// `around[around_start[g]..around_start[g + 1]]`.
+    around_start: Vec<u32>,
+    around: Vec<u32>,
+    /// The render vertices of each group: `members[members_start[g]..members_start[g + 1]]`.
+    members_start: Vec<u32>,
+    members: Vec<u32>,
+}
+
+/// Compressed rows: for each of `rows` keys, the values paired with it, in the pairs' order.
+fn rows_of(rows: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; rows + 1];
+    for (k, _) in pairs.clone() {
+        start[k as usize + 1] += 1;
+    }
+    for k in 0..rows {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut values = vec![0u32; start[rows] as usize];
+    for (k, v) in pairs {
+        values[fill[k as usize] as usize] = v;
+        fill[k as usize] += 1;
+    }
+    (start, values)
 }
 
 impl SmoothNormals {
@@ -47,8 +72,13 @@ impl SmoothNormals {
             })
             .collect();
         let n = positions.len() as u64;
-        let triangles = triangles.iter().copied().filter(|t| t.iter().all(|&i| u64::from(i) < n)).collect();
-        Self { triangles, group_of, group_count: groups.len() }
+        let triangles: Vec<[u32; 3]> =
+            triangles.iter().copied().filter(|t| t.iter().all(|&i| u64::from(i) < n)).collect();
+        let group_count = groups.len();
+        let corners = triangles.iter().zip(0u32..).flat_map(|(t, f)| t.map(|i| (group_of[i as usize], f)));
+        let (around_start, around) = rows_of(group_count, corners);
+        let (members_start, members) = rows_of(group_count, group_of.iter().copied().zip(0u32..));
+        Self { triangles, group_of, group_count, around_start, around, members_start, members }
     }
 
     /// Number of render vertices this was built for.
@@ -61,16 +91,7 @@ impl SmoothNormals {
     pub fn compute(&self, positions: &[[f32; 3]]) -> Vec<[f32; 3]> {
         let mut sums = vec![[0.0f64; 3]; self.group_count];
         for t in &self.triangles {
-            let (Some(a), Some(b), Some(c)) =
-                (positions.get(t[0] as usize), positions.get(t[1] as usize), positions.get(t[2] as usize))
-            else {
-                continue;
-            };
-            // f64 accumulation: a vertex of a dense face mesh sums a dozen tiny cross products.
-            let e1 = [f64::from(b[0] - a[0]), f64::from(b[1] - a[1]), f64::from(b[2] - a[2])];
-            let e2 = [f64::from(c[0] - a[0]), f64::from(c[1] - a[1]), f64::from(c[2] - a[2])];
-            let n =
-                [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+            let Some(n) = cross(positions, t) else { continue };
             for &i in t {
                 let s = &mut sums[self.group_of[i as usize] as usize];
                 s[0] += n[0];
@@ -78,20 +99,90 @@ impl SmoothNormals {
                 s[2] += n[2];
             }
         }
-        let unit: Vec<[f32; 3]> = sums
-            .iter()
-            .map(|s| {
-                let len = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
-                if len > 0.0 && len.is_finite() {
-                    [(s[0] / len) as f32, (s[1] / len) as f32, (s[2] / len) as f32]
-                } else {
-                    FALLBACK_NORMAL
-                }
-            })
-            .collect();
+        let unit: Vec<[f32; 3]> = sums.iter().map(unit).collect();
         (0..positions.len())
             .map(|i| self.group_of.get(i).map_or(FALLBACK_NORMAL, |&g| unit[g as usize]))
             .collect()
+    }
+
+    /// Brings `normals` (those of [`SmoothNormals::compute`] or of this for the previous
+    /// positions) up to date after the render vertices `moved` (and no other) moved to their
+    /// place in `positions`: only the groups of the triangles touching a moved vertex are
+    /// summed again, each over its own triangles in the order `compute` adds them, so the
+    /// result is bit for bit `compute(positions)`. Returns the render vertices whose normal
+    /// was rewritten, ascending. Positions or normals not one per vertex: `compute` over all.
+    pub fn update(&self, positions: &[[f32; 3]], moved: &[u32], normals: &mut Vec<[f32; 3]>) -> Vec<u32> {
+        let n = self.vertex_count();
+        if positions.len() != n || normals.len() != n {
+            *normals = self.compute(positions);
+            return (0..n as u32).collect();
+        }
+        let mut seen = vec![false; self.group_count];
+        let mut moved_groups = Vec::new();
+        for &v in moved {
+            if let Some(&g) = self.group_of.get(v as usize) {
+                if !std::mem::replace(&mut seen[g as usize], true) {
+                    moved_groups.push(g);
+                }
+            }
+        }
+        // The groups sharing a triangle with a moved group (the moved ones among them).
+        let mut groups = moved_groups.clone();
+        for g in moved_groups {
+            for &f in self.around_of(g) {
+                for i in self.triangles[f as usize] {
+                    let h = self.group_of[i as usize];
+                    if !std::mem::replace(&mut seen[h as usize], true) {
+                        groups.push(h);
+                    }
+                }
+            }
+        }
+        let mut touched = Vec::new();
+        for g in groups {
+            let mut s = [0.0f64; 3];
+            for &f in self.around_of(g) {
+                if let Some(c) = cross(positions, &self.triangles[f as usize]) {
+                    s[0] += c[0];
+                    s[1] += c[1];
+                    s[2] += c[2];
+                }
+            }
+            let normal = unit(&s);
+            let (a, b) =
+                (self.members_start[g as usize] as usize, self.members_start[g as usize + 1] as usize);
+            for &v in &self.members[a..b] {
+                normals[v as usize] = normal;
+                touched.push(v);
+            }
+        }
+        touched.sort_unstable();
+        touched
+    }
+
+    /// The triangles around group `g`, ascending, once per corner in the group.
+    fn around_of(&self, g: u32) -> &[u32] {
+        &self.around[self.around_start[g as usize] as usize..self.around_start[g as usize + 1] as usize]
+    }
+}
+
+/// The unnormalised normal (edge cross product) of triangle `t`, in f64 (a vertex of a dense
+/// face mesh sums a dozen tiny ones); `None` when a corner has no position.
+fn cross(positions: &[[f32; 3]], t: &[u32; 3]) -> Option<[f64; 3]> {
+    let (a, b, c) =
+        (positions.get(t[0] as usize)?, positions.get(t[1] as usize)?, positions.get(t[2] as usize)?);
+    let e1 = [f64::from(b[0] - a[0]), f64::from(b[1] - a[1]), f64::from(b[2] - a[2])];
+    let e2 = [f64::from(c[0] - a[0]), f64::from(c[1] - a[1]), f64::from(c[2] - a[2])];
+    Some([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]])
+}
+
+/// The unit vector of a normal sum, or the fallback normal for a zero or non-finite one.
+fn unit(s: &[f64; 3]) -> [f32; 3] {
+    let len = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+    if len > 0.0 && len.is_finite() {
+        [(s[0] / len) as f32, (s[1] / len) as f32, (s[2] / len) as f32]
+    } else {
+        FALLBACK_NORMAL
     }
 }
 
@@ -171,6 +262,72 @@ mod tests {
         assert_eq!(n.len(), 4);
         for v in n {
             assert_eq!(v, FALLBACK_NORMAL);
+        }
+    }
+
+    /// Property: after random moves of random vertex sets of a jittered grid with seam
+    /// duplicates, `update` gives bit for bit what `compute` gives, and rewrites every normal
+    /// that changed.
+    #[test]
+    fn update_after_a_local_move_equals_compute_bit_for_bit() {
+        let k = 12usize;
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f32 / (1u64 << 53) as f32
+        };
+        let mut positions: Vec<[f32; 3]> =
+            (0..k * k).map(|i| [(i % k) as f32 * 0.01, (i / k) as f32 * 0.01, 0.002 * next()]).collect();
+        // A seam: the middle column duplicated, the right half's triangles on the copies.
+        let seam: Vec<u32> = (0..k).map(|r| (r * k + k / 2) as u32).collect();
+        let copy_of =
+            |v: u32| (k * k) as u32 + seam.iter().position(|&s| s == v).expect("on the seam") as u32;
+        let copies: Vec<[f32; 3]> = seam.iter().map(|&v| positions[v as usize]).collect();
+        positions.extend(copies);
+        let mut triangles = Vec::new();
+        for r in 0..k - 1 {
+            for c in 0..k - 1 {
+                let v = |r: usize, cc: usize| {
+                    let v = (r * k + cc) as u32;
+                    if cc == k / 2 && c >= k / 2 {
+                        copy_of(v)
+                    } else {
+                        v
+                    }
+                };
+                triangles.push([v(r, c), v(r, c + 1), v(r + 1, c + 1)]);
+                triangles.push([v(r, c), v(r + 1, c + 1), v(r + 1, c)]);
+            }
+        }
+        let solver = SmoothNormals::new(&positions, &triangles);
+        let mut normals = solver.compute(&positions);
+        for _ in 0..50 {
+            let count = 1 + (next() * 10.0) as usize;
+            let mut moved: Vec<u32> =
+                (0..count).map(|_| ((next() * (k * k) as f32) as u32).min((k * k - 1) as u32)).collect();
+            // A moved seam vertex moves its copy too (the deform moves welded duplicates together).
+            let copies: Vec<u32> = moved.iter().filter(|v| seam.contains(v)).map(|&v| copy_of(v)).collect();
+            moved.extend(copies);
+            let lift = 0.004 * (next() - 0.5);
+            for &v in moved.iter().filter(|&&v| (v as usize) < k * k) {
+                positions[v as usize][2] += lift;
+                positions[v as usize][0] += 0.3 * lift;
+            }
+            for (i, &s) in seam.iter().enumerate() {
+                positions[k * k + i] = positions[s as usize];
+            }
+            let before = normals.clone();
+            let touched = solver.update(&positions, &moved, &mut normals);
+            let full = solver.compute(&positions);
+            let bits = |n: &[[f32; 3]]| n.iter().map(|p| p.map(f32::to_bits)).collect::<Vec<_>>();
+            assert_eq!(bits(&normals), bits(&full), "update equals compute bit for bit");
+            for (v, (b, f)) in before.iter().zip(&full).enumerate() {
+                if b != f {
+                    assert!(touched.binary_search(&(v as u32)).is_ok(), "normal {v} changed untouched");
+                }
+            }
         }
     }
 

@@ -4,7 +4,14 @@
 //! The rig works on welded vertices; the file's render vertices are split at UV seams.
 //! `render_to_welded` maps one to the other, so a pose is drawn by copying each render
 //! vertex's welded position.
+//!
+//! During a drag under Fat Pad cages the face is posed incrementally ([`MovingDeform`]: the
+//! still handles summed once, the held ones and their twins added at each step over their
+//! pads), and only their pads' render vertices are copied ([`OpenFace::moved`]); the first
+//! refresh outside a gesture is the whole [`fatpad_core::rig::Rig::deform`] again, bit for bit.
 
+use fatpad_core::deformer::Mode;
+use fatpad_core::rig::MovingDeform;
 use fatpad_editor::Document;
 use fatpad_gltf::rig::{read_rig_glb, RigFileError, RiggedFace};
 use fatpad_gltf::{PosedAs, SourceDocument};
@@ -19,6 +26,12 @@ pub struct OpenFace {
     pub triangles: Vec<[u32; 3]>,
     /// Welded vertex of each render vertex.
     render_to_welded: Vec<u32>,
+    /// Render vertices of each welded vertex.
+    welded_to_render: Vec<Vec<u32>>,
+    /// The drag under way: its incremental deform and the render vertices it can move.
+    gesture: Option<(MovingDeform, Vec<u32>)>,
+    /// Whether the last refresh changed only the gesture's render vertices.
+    moved_only: bool,
     /// Rest positions of the render vertices, flat `x, y, z`.
     rest: Vec<f32>,
     /// Posed positions of the render vertices, flat `x, y, z`.
@@ -94,6 +107,9 @@ impl OpenFace {
             doc: Document::new(rig),
             triangles,
             render_to_welded,
+            welded_to_render,
+            gesture: None,
+            moved_only: false,
             positions: rest.clone(),
             rest,
             welded,
@@ -118,7 +134,16 @@ impl OpenFace {
     /// Re-deforms the mesh from the document's pose, with the deformation in use
     /// (`Document::deform_shown`: when plain GC cannot deform the pose, the document goes back
     /// to Fat Pad cages, the face is drawn with them, and the error says why).
+    ///
+    /// Inside a gesture under Fat Pad cages, the held handles' (and with symmetry their twins')
+    /// terms alone are summed again, over their pads: within rounding (≤ 10⁻¹² m) of the whole
+    /// deform, which the first refresh after the gesture gives bit for bit.
     pub fn refresh(&mut self) -> Result<(), String> {
+        if self.refresh_moving() {
+            return Ok(());
+        }
+        self.gesture = None;
+        self.moved_only = false;
         let (welded, failed) = self.doc.deform_shown();
         self.welded = welded;
         for (r, &w) in self.render_to_welded.iter().enumerate() {
@@ -126,6 +151,67 @@ impl OpenFace {
             self.positions[3 * r..3 * r + 3].copy_from_slice(&p.to_array());
         }
         failed.map_or(Ok(()), |e| Err(e.to_string()))
+    }
+
+    /// The incremental refresh of a gesture; `false` (nothing done) outside one, under plain
+    /// GC, or when the held set changed (the whole face is deformed and uploaded then, and the
+    /// gesture's sum of the still handles made for the next steps).
+    fn refresh_moving(&mut self) -> bool {
+        let rig = self.doc.rig();
+        let mut moving: Vec<usize> = self.doc.dragged().collect();
+        if self.doc.mode() != Mode::FatPad || moving.is_empty() {
+            return false;
+        }
+        if self.doc.symmetry() {
+            let twins: Vec<usize> =
+                moving.iter().filter_map(|&h| rig.handles.get(h)?.twin).map(|t| t as usize).collect();
+            moving.extend(twins);
+        }
+        moving.sort_unstable();
+        moving.dedup();
+        let pose = self.doc.pose();
+        let stepped = match &mut self.gesture {
+            Some((deform, _)) if deform.moving() == moving => deform.update(rig, pose).unwrap_or(false),
+            _ => false,
+        };
+        if !stepped {
+            let Ok(deform) = MovingDeform::new(rig, pose, &moving) else { return false };
+            let mut render: Vec<u32> = deform
+                .support()
+                .iter()
+                .flat_map(|&w| self.welded_to_render[w as usize].iter().copied())
+                .collect();
+            render.sort_unstable();
+            self.welded.copy_from_slice(deform.posed());
+            for (r, &w) in self.render_to_welded.iter().enumerate() {
+                let p = self.welded[w as usize].as_vec3();
+                self.positions[3 * r..3 * r + 3].copy_from_slice(&p.to_array());
+            }
+            self.gesture = Some((deform, render));
+            self.moved_only = false;
+            return true;
+        }
+        let Some((deform, render)) = &self.gesture else { return false };
+        let posed = deform.posed();
+        for &w in deform.support() {
+            self.welded[w as usize] = posed[w as usize];
+        }
+        for &r in render {
+            let p = self.welded[self.render_to_welded[r as usize] as usize].as_vec3();
+            self.positions[3 * r as usize..3 * r as usize + 3].copy_from_slice(&p.to_array());
+        }
+        self.moved_only = true;
+        true
+    }
+
+    /// The render vertices the last refresh moved when it moved only those (a step of a
+    /// drag: the renderer updates them and the normals around them); `None` when it may have
+    /// changed any.
+    pub fn moved(&self) -> Option<&[u32]> {
+        match &self.gesture {
+            Some((_, render)) if self.moved_only => Some(render),
+            _ => None,
+        }
     }
 
     /// Posed render-vertex positions, flat `x, y, z` (what the renderer draws).
@@ -304,7 +390,6 @@ impl OpenFace {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use fatpad_core::deformer::Mode;
     use fatpad_core::rig::GcBaseline;
 
     fn face() -> OpenFace {
@@ -344,6 +429,54 @@ mod tests {
         face.doc.undo();
         face.refresh().expect("deforms");
         assert_eq!(face.positions(), face.rest_positions(), "undo gives back the rest mesh bit for bit");
+    }
+
+    /// A symmetric two-handle gesture on the default face after an earlier pose: every step
+    /// is the whole deform within 10⁻¹² m, moves render vertices listed by `moved` only, and
+    /// the refresh after the gesture is the whole deform bit for bit.
+    #[test]
+    fn the_steps_of_a_drag_follow_the_whole_deform_and_its_end_is_exact() {
+        let mut face = face();
+        drag(&mut face, "brow.L.inner", DVec3::new(0.0, 0.004, 0.002));
+        face.refresh().expect("deforms");
+        face.doc.set_symmetry(true);
+        let rig = face.doc.rig();
+        let held = [rig.handle_index("upperLip.L.corner").expect("handle"), rig.grab_count() - 1];
+        let starts: Vec<DVec3> = held.iter().map(|&h| face.handle_point(h).as_dvec3()).collect();
+        for &h in &held {
+            face.doc.begin_drag(h).expect("handle");
+        }
+        for step in 1..=6 {
+            let before = face.positions.clone();
+            for (&h, &start) in held.iter().zip(&starts) {
+                let by = DVec3::new(0.001, -0.002, 0.0005) * f64::from(step);
+                face.doc.drag_to(h, start + by).expect("finite");
+            }
+            face.refresh().expect("deforms");
+            let full = face.doc.deform();
+            let diff =
+                face.welded.iter().zip(&full).map(|(a, b)| (*a - *b).abs().max_element()).fold(0.0, f64::max);
+            assert!(diff <= 1e-12, "step {step}: {diff} m from the whole deform");
+            if step > 1 {
+                let moved = face.moved().expect("a step moves the held pads only").to_vec();
+                for r in (0..before.len() / 3)
+                    .filter(|&r| before[3 * r..3 * r + 3] != face.positions[3 * r..3 * r + 3])
+                {
+                    assert!(
+                        moved.binary_search(&(r as u32)).is_ok(),
+                        "step {step}: render vertex {r} moved unlisted"
+                    );
+                }
+            }
+        }
+        for &h in &held {
+            face.doc.end_drag(h);
+        }
+        face.refresh().expect("deforms");
+        assert!(face.moved().is_none());
+        assert_eq!(face.welded, face.doc.deform(), "after the gesture: the whole deform bit for bit");
+        let render: Vec<f32> = face.to_render(&face.doc.deform());
+        assert_eq!(face.positions, render);
     }
 
     #[test]

@@ -342,7 +342,11 @@ impl App {
         self.autosave.changed(face, t0, !self.grip.is_empty());
         if !self.health.lost {
             let queue = &self.stage.gpu.queue;
-            let mut uploaded = self.stage.renderer.update_positions(queue, face.positions());
+            // A step of a drag moved the held pads only: those vertices and the normals around them.
+            let mut uploaded = match face.moved() {
+                Some(moved) => self.stage.renderer.update_moved_positions(queue, face.positions(), moved),
+                None => self.stage.renderer.update_positions(queue, face.positions()),
+            };
             if self.cage_visible {
                 let positions = face.cage_positions();
                 uploaded = uploaded.and(self.stage.renderer.update_line_positions(queue, &positions));

@@ -44,8 +44,15 @@ impl Embed {
     fn upload(&mut self) {
         // The embed deforms with Fat Pad cages only: the plain-GC fallback error cannot arise.
         let _ = self.face.refresh();
-        let positions = self.shape.as_deref().unwrap_or(self.face.positions());
-        let _ = self.stage.renderer.update_positions(&self.stage.gpu.queue, positions);
+        let queue = &self.stage.gpu.queue;
+        let _ = match (&self.shape, self.face.moved()) {
+            (None, Some(moved)) => {
+                self.stage.renderer.update_moved_positions(queue, self.face.positions(), moved)
+            }
+            (shape, _) => {
+                self.stage.renderer.update_positions(queue, shape.as_deref().unwrap_or(self.face.positions()))
+            }
+        };
     }
 
     fn grab(&mut self, e: &PointerEvent) -> bool {
@@ -72,7 +79,10 @@ impl Embed {
     /// gesture ended.
     fn release(&mut self, pointer: i32) -> Option<bool> {
         let held = self.grip.release(pointer)?;
-        Some(self.face.doc.end_drag(held.handle))
+        let changed = self.face.doc.end_drag(held.handle);
+        // Out of the gesture: the whole deform again, bit for bit (the drag's steps were incremental).
+        self.upload();
+        Some(changed)
     }
 
     /// Moves the camera (a double tap: back to `camera-orbit`); returns whether it moved.
