@@ -175,6 +175,24 @@ fn check_upload(
     Ok(())
 }
 
+/// Untouched vertices between two touched ones below which [`MeshRenderer::update_moved_positions`]
+/// writes one span over both rather than two (3 KB of positions: cheaper than another write).
+const WRITE_GAP: usize = 256;
+
+/// The index ranges `lo..hi` covering the ascending `indices`, a new one where `gap` or more
+/// indices lie between two.
+fn runs(indices: &[u32], gap: usize) -> Vec<(usize, usize)> {
+    let mut out: Vec<(usize, usize)> = Vec::new();
+    for &i in indices {
+        let i = i as usize;
+        match out.last_mut() {
+            Some((_, hi)) if i < *hi + gap => *hi = (i + 1).max(*hi),
+            _ => out.push((i, i + 1)),
+        }
+    }
+    out
+}
+
 /// Points of a mesh (borrowed from flat floats) and their smooth normals.
 type PointsAndNormals<'a> = (&'a [[f32; 3]], Vec<[f32; 3]>);
 
@@ -507,12 +525,9 @@ impl MeshRenderer {
                 Some(_) => {}
             }
         }
+        // The moved vertices are among the touched ones (a moved vertex's own normal is redone).
         let touched = mesh.normal_solver.update(points, moved, &mut mesh.normals);
-        let span = moved.iter().chain(&touched).fold(None, |span: Option<(u32, u32)>, &v| {
-            Some(span.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))
-        });
-        if let Some((lo, hi)) = span {
-            let (lo, hi) = (lo as usize, hi as usize + 1);
+        for (lo, hi) in runs(&touched, WRITE_GAP) {
             let offset = (lo * std::mem::size_of::<[f32; 3]>()) as u64;
             queue.write_buffer(&mesh.buffers.positions, offset, bytemuck::cast_slice(&points[lo..hi]));
             queue.write_buffer(&mesh.buffers.normals, offset, bytemuck::cast_slice(&mesh.normals[lo..hi]));

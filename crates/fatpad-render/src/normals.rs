@@ -138,15 +138,26 @@ impl SmoothNormals {
                 }
             }
         }
+        // Each triangle around those groups once (a triangle's three corners share it).
+        let mut slot = vec![u32::MAX; self.triangles.len()];
+        let mut crosses: Vec<[f64; 3]> = Vec::new();
+        for &g in &groups {
+            for &f in self.around_of(g) {
+                if slot[f as usize] == u32::MAX {
+                    slot[f as usize] = crosses.len() as u32;
+                    // Every corner has a position (one per vertex, checked above).
+                    crosses.push(cross(positions, &self.triangles[f as usize]).unwrap_or([0.0; 3]));
+                }
+            }
+        }
         let mut touched = Vec::new();
         for g in groups {
             let mut s = [0.0f64; 3];
             for &f in self.around_of(g) {
-                if let Some(c) = cross(positions, &self.triangles[f as usize]) {
-                    s[0] += c[0];
-                    s[1] += c[1];
-                    s[2] += c[2];
-                }
+                let c = crosses[slot[f as usize] as usize];
+                s[0] += c[0];
+                s[1] += c[1];
+                s[2] += c[2];
             }
             let normal = unit(&s);
             let (a, b) =

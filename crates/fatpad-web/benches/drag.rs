@@ -66,7 +66,7 @@ fn bench(name: &str, bytes: &[u8], steps: usize) {
         .expect("a handle");
     let start = face.handle_point(h).as_dvec3();
     face.doc.begin_drag(h).expect("a handle");
-    let (mut whole, mut step, mut moved) = (Vec::new(), Vec::new(), 0);
+    let (mut whole, mut step, mut refresh, mut moved) = (Vec::new(), Vec::new(), Vec::new(), 0);
     for i in 1..=steps {
         let a = 4.0 * std::f64::consts::PI * i as f64 / steps as f64;
         let target = start + DVec3::new(0.003 * a.sin(), 0.003 * (1.0 - a.cos()), 0.0);
@@ -82,6 +82,7 @@ fn bench(name: &str, bytes: &[u8], steps: usize) {
 
         let t = Instant::now();
         face.refresh().expect("deforms");
+        refresh.push(t.elapsed().as_secs_f64() * 1e3);
         let positions = points(face.positions());
         match face.moved() {
             Some(render) => {
@@ -98,12 +99,14 @@ fn bench(name: &str, bytes: &[u8], steps: usize) {
     assert_eq!(face.welded(), face.doc.deform().as_slice(), "the gesture ends on the whole deform");
     // The first step builds the gesture's sum of the still handles (a whole deform and more).
     let first = step[0];
-    let (whole, step) = (median(whole), median(step[1..].to_vec()));
+    let (whole, step, refresh) = (median(whole), median(step[1..].to_vec()), median(refresh[1..].to_vec()));
     println!(
-        "| {name} | {} | {} | {} | {moved} | {whole:.3} | {step:.3} | {first:.3} | {:.1}× |",
+        "| {name} | {} | {} | {} | `{}` | {moved} | {whole:.3} | {step:.3} ({refresh:.3} + {:.3}) | {first:.3} | {:.1}× |",
         rig_vertices(&face),
         face.triangles.len(),
         face.doc.rig().handles.len(),
+        face.doc.rig().grab_name(h),
+        step - refresh,
         whole / step
     );
 }
@@ -124,8 +127,8 @@ fn main() {
         }
     }
     println!("# one drag of {steps} steps, every handle offset, symmetry on; medians (the first step apart)");
-    println!("| rig | welded vertices | triangles | handles | render vertices a step moves | whole ms | step ms | first step ms | whole / step |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("| rig | welded vertices | triangles | handles | dragged | render vertices a step moves | whole ms | step ms (deform + normals) | first step ms | whole / step |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for (name, path) in rigs {
         match std::fs::read(&path) {
             Ok(bytes) => bench(&name, &bytes, steps),
