@@ -23,6 +23,7 @@ import { chromium } from "playwright-core";
 import { BASE_FLAGS, CHROMIUM, WEBGPU_FLAGS } from "../chromium.mjs";
 import { coverage, decodePng } from "../png.mjs";
 import { serve } from "../server.mjs";
+import { everyHandlePose, median, quantile, summary } from "./common.mjs";
 
 const HERE = dirname(fileURLToPath(import.meta.url));
 const ROOT = join(HERE, "..", "..", "..");
@@ -60,16 +61,6 @@ const VIEWPORT = { width: 960, height: 600 };
 const ISOLATED = { "cross-origin-opener-policy": "same-origin", "cross-origin-embedder-policy": "require-corp" };
 
 // ---- statistics ----
-const sorted = (xs) => [...xs].sort((a, b) => a - b);
-const quantile = (xs, q) => {
-  const s = sorted(xs);
-  if (!s.length) return NaN;
-  const pos = (s.length - 1) * q, lo = Math.floor(pos), hi = Math.ceil(pos);
-  return s[lo] + (s[hi] - s[lo]) * (pos - lo);
-};
-const median = (xs) => quantile(xs, 0.5);
-const mean = (xs) => xs.reduce((a, b) => a + b, 0) / xs.length;
-const summary = (xs) => ({ n: xs.length, median: median(xs), p95: quantile(xs, 0.95), mean: mean(xs), min: Math.min(...xs), max: Math.max(...xs) });
 
 // ---- browser sessions ----
 const messages = {}; // kind → { text → count }
@@ -201,16 +192,6 @@ async function loadModelViewer(model, { shot } = {}) {
   } finally {
     await close();
   }
-}
-
-/** A few mm on every handle, varied in sign and size, never zero. */
-function everyHandlePose(names) {
-  const handles = {};
-  names.forEach((name, i) => {
-    const mm = (k) => (((i * 7 + k * 3) % 5) + 1) * 0.001 * ((i + k) % 2 ? -1 : 1);
-    handles[name] = [mm(0) * 0.6, mm(1), mm(2) * 0.5];
-  });
-  return { handles };
 }
 
 /** Drags one handle with every handle offset; samples stats() after every pointermove. */

@@ -25,6 +25,7 @@ import { chromium } from "playwright-core";
 
 import { BASE_FLAGS, CHROMIUM, WEBGPU_FLAGS } from "../chromium.mjs";
 import { serve } from "../server.mjs";
+import { median, quantile } from "./common.mjs";
 
 const HERE = dirname(fileURLToPath(import.meta.url));
 const ROOT = join(HERE, "..", "..", "..");
@@ -41,14 +42,6 @@ for (let i = 0; i < args.length; i++) {
   else throw new Error(`usage: embed.mjs [--runs N] [--moves N] (got ${args[i]})`);
 }
 
-const sorted = (xs) => [...xs].sort((a, b) => a - b);
-const quantile = (xs, q) => {
-  const s = sorted(xs);
-  if (!s.length) return NaN;
-  const p = (s.length - 1) * q, lo = Math.floor(p), hi = Math.ceil(p);
-  return s[lo] + (s[hi] - s[lo]) * (p - lo);
-};
-const median = (xs) => quantile(xs, 0.5);
 
 // ---- pages ----
 const fixtures = mkdtempSync(join(tmpdir(), "fatpad-bench-embed-"));

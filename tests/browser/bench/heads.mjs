@@ -22,6 +22,7 @@ import { chromium } from "playwright-core";
 
 import { BASE_FLAGS, CHROMIUM, WEBGL_FLAGS, WEBGPU_FLAGS } from "../chromium.mjs";
 import { serve } from "../server.mjs";
+import { everyHandlePose, median, quantile } from "./common.mjs";
 
 const HERE = dirname(fileURLToPath(import.meta.url));
 const ROOT = join(HERE, "..", "..", "..");
@@ -45,14 +46,6 @@ if (!["webgpu", "webgl2"].includes(opt.backend)) throw new Error(`--backend: web
 
 const FLAGS = [...BASE_FLAGS, ...(opt.backend === "webgpu" ? WEBGPU_FLAGS : WEBGL_FLAGS)];
 const VIEWPORT = { width: 960, height: 600 };
-const sorted = (xs) => [...xs].sort((a, b) => a - b);
-const quantile = (xs, q) => {
-  const s = sorted(xs);
-  if (!s.length) return NaN;
-  const pos = (s.length - 1) * q, lo = Math.floor(pos), hi = Math.ceil(pos);
-  return s[lo] + (s[hi] - s[lo]) * (pos - lo);
-};
-const median = (xs) => quantile(xs, 0.5);
 
 const heads = readdirSync(opt.dir).filter((n) => /^rig-.*\.glb$/.test(n)).sort((a, b) => statSync(join(opt.dir, a)).size - statSync(join(opt.dir, b)).size);
 if (!heads.length) throw new Error(`${opt.dir}: no rig-*.glb`);
@@ -61,16 +54,6 @@ const models = [{ name: "default face (public/rig.glb)", url: "public/rig.glb", 
 
 const server = await serve({ "/": DIST, "/public/": join(ROOT, "public"), "/heads/": opt.dir });
 const problems = [];
-
-/** A few mm on every handle, varied in sign and size (as bench.mjs). */
-function everyHandlePose(names) {
-  const handles = {};
-  names.forEach((name, i) => {
-    const mm = (k) => (((i * 7 + k * 3) % 5) + 1) * 0.001 * ((i + k) % 2 ? -1 : 1);
-    handles[name] = [mm(0) * 0.6, mm(1), mm(2) * 0.5];
-  });
-  return { handles };
-}
 
 async function once(model) {
   const profile = mkdtempSync(join(tmpdir(), "fatpad-bench-heads-"));
