@@ -90,7 +90,8 @@ fn main() {
 
     let heads: Vec<(&str, TriMesh)> = vec![
         ("3k (default face itself)", surface.clone()),
-        ("20k (remeshed)", remesh(&subdivide(&surface), 20_000).expect("remesh")),
+        // Subdivided twice first: one subdivision (12.9k vertices) is too coarse to remesh to 20k.
+        ("20k (remeshed)", remesh(&subdivide(&subdivide(&surface)), 20_000).expect("remesh")),
         ("50k (subdivided twice)", subdivide(&subdivide(&surface))),
     ];
     let keep = std::env::var_os("FATPAD_BENCH_KEEP").map(std::path::PathBuf::from);
