@@ -39,6 +39,10 @@ pub struct SmoothNormals {
     /// The render vertices of each group: `members[members_start[g]..members_start[g + 1]]`.
     members_start: Vec<u32>,
     members: Vec<u32>,
+    /// Scratch of [`SmoothNormals::update`], all `false` / `u32::MAX` between calls (each call
+    /// resets only what it set), so a drag step costs its region, not the mesh.
+    seen: Vec<bool>,
+    slot: Vec<u32>,
 }
 
 /// Compressed rows: for each of `rows` keys, the values paired with it, in the pairs' order.
@@ -78,7 +82,8 @@ impl SmoothNormals {
         let corners = triangles.iter().zip(0u32..).flat_map(|(t, f)| t.map(|i| (group_of[i as usize], f)));
         let (around_start, around) = rows_of(group_count, corners);
         let (members_start, members) = rows_of(group_count, group_of.iter().copied().zip(0u32..));
-        Self { triangles, group_of, group_count, around_start, around, members_start, members }
+        let (seen, slot) = (vec![false; group_count], vec![u32::MAX; triangles.len()]);
+        Self { triangles, group_of, group_count, around_start, around, members_start, members, seen, slot }
     }
 
     /// Number of render vertices this was built for.
@@ -111,13 +116,14 @@ impl SmoothNormals {
     /// summed again, each over its own triangles in the order `compute` adds them, so the
     /// result is bit for bit `compute(positions)`. Returns the render vertices whose normal
     /// was rewritten, ascending. Positions or normals not one per vertex: `compute` over all.
-    pub fn update(&self, positions: &[[f32; 3]], moved: &[u32], normals: &mut Vec<[f32; 3]>) -> Vec<u32> {
+    pub fn update(&mut self, positions: &[[f32; 3]], moved: &[u32], normals: &mut Vec<[f32; 3]>) -> Vec<u32> {
         let n = self.vertex_count();
         if positions.len() != n || normals.len() != n {
             *normals = self.compute(positions);
             return (0..n as u32).collect();
         }
-        let mut seen = vec![false; self.group_count];
+        let mut seen = std::mem::take(&mut self.seen);
+        let mut slot = std::mem::take(&mut self.slot);
         let mut moved_groups = Vec::new();
         for &v in moved {
             if let Some(&g) = self.group_of.get(v as usize) {
@@ -139,19 +145,20 @@ impl SmoothNormals {
             }
         }
         // Each triangle around those groups once (a triangle's three corners share it).
-        let mut slot = vec![u32::MAX; self.triangles.len()];
         let mut crosses: Vec<[f64; 3]> = Vec::new();
+        let mut faces = Vec::new();
         for &g in &groups {
             for &f in self.around_of(g) {
                 if slot[f as usize] == u32::MAX {
                     slot[f as usize] = crosses.len() as u32;
+                    faces.push(f);
                     // Every corner has a position (one per vertex, checked above).
                     crosses.push(cross(positions, &self.triangles[f as usize]).unwrap_or([0.0; 3]));
                 }
             }
         }
         let mut touched = Vec::new();
-        for g in groups {
+        for &g in &groups {
             let mut s = [0.0f64; 3];
             for &f in self.around_of(g) {
                 let c = crosses[slot[f as usize] as usize];
@@ -167,6 +174,13 @@ impl SmoothNormals {
                 touched.push(v);
             }
         }
+        for g in groups {
+            seen[g as usize] = false;
+        }
+        for f in faces {
+            slot[f as usize] = u32::MAX;
+        }
+        (self.seen, self.slot) = (seen, slot);
         touched.sort_unstable();
         touched
     }
@@ -312,7 +326,7 @@ mod tests {
                 triangles.push([v(r, c), v(r + 1, c + 1), v(r + 1, c)]);
             }
         }
-        let solver = SmoothNormals::new(&positions, &triangles);
+        let mut solver = SmoothNormals::new(&positions, &triangles);
         let mut normals = solver.compute(&positions);
         for _ in 0..50 {
             let count = 1 + (next() * 10.0) as usize;

@@ -52,7 +52,7 @@ fn bench(name: &str, bytes: &[u8], steps: usize) {
     face.doc.set_pose(pose).expect("a pose of the rig's handles");
     face.doc.set_symmetry(true);
     face.refresh().expect("deforms");
-    let solver = SmoothNormals::new(points(face.rest_positions()), &face.triangles);
+    let mut solver = SmoothNormals::new(points(face.rest_positions()), &face.triangles);
     let mut normals = solver.compute(points(face.positions()));
     // The handle nearest the middle of the face's bounds, in x and y.
     let rig = face.doc.rig();

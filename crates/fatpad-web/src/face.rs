@@ -146,11 +146,16 @@ impl OpenFace {
         self.moved_only = false;
         let (welded, failed) = self.doc.deform_shown();
         self.welded = welded;
+        self.copy_to_render();
+        failed.map_or(Ok(()), |e| Err(e.to_string()))
+    }
+
+    /// Every render vertex's position from its welded vertex.
+    fn copy_to_render(&mut self) {
         for (r, &w) in self.render_to_welded.iter().enumerate() {
             let p = self.welded[w as usize].as_vec3();
             self.positions[3 * r..3 * r + 3].copy_from_slice(&p.to_array());
         }
-        failed.map_or(Ok(()), |e| Err(e.to_string()))
     }
 
     /// The incremental refresh of a gesture; `false` (nothing done) outside one, under plain
@@ -183,10 +188,7 @@ impl OpenFace {
                 .collect();
             render.sort_unstable();
             self.welded.copy_from_slice(deform.posed());
-            for (r, &w) in self.render_to_welded.iter().enumerate() {
-                let p = self.welded[w as usize].as_vec3();
-                self.positions[3 * r..3 * r + 3].copy_from_slice(&p.to_array());
-            }
+            self.copy_to_render();
             self.gesture = Some((deform, render));
             self.moved_only = false;
             return true;

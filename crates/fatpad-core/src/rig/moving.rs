@@ -38,7 +38,8 @@ impl MovingDeform {
         if let Some(&g) = moving.iter().find(|&&g| g >= rig.grab_count()) {
             return Err(RigError::UnknownHandle(format!("#{g}")));
         }
-        let mut still = rig.resolve(pose)?;
+        let deltas = rig.resolve(pose)?;
+        let mut still = deltas.clone();
         for &g in &moving {
             if let Some(d) = still.get_mut(g) {
                 *d = DVec3::ZERO;
@@ -67,7 +68,7 @@ impl MovingDeform {
         support.dedup();
         let posed = base.clone();
         let mut out = Self { moving, still, still_jaw, base, support, posed };
-        out.add_moving(rig, pose)?;
+        out.add_moving(rig, pose, &deltas)?;
         Ok(out)
     }
 
@@ -90,30 +91,30 @@ impl MovingDeform {
     /// grabs only: returns `Ok(false)` and changes nothing when a still grab moved (build a
     /// new one then). Work in the moving grabs' support only.
     pub fn update(&mut self, rig: &Rig, pose: &Pose) -> Result<bool, RigError> {
-        let mut deltas = rig.resolve(pose)?;
+        let deltas = rig.resolve(pose)?;
         if deltas.len() != self.still.len() {
             return Ok(false);
         }
-        for &g in &self.moving {
-            if let Some(d) = deltas.get_mut(g) {
-                *d = DVec3::ZERO;
-            }
-        }
+        // `still` holds zero at the moving grabs; every other offset must be unchanged.
+        let still_changed = deltas
+            .iter()
+            .zip(&self.still)
+            .enumerate()
+            .any(|(g, (d, s))| d != s && self.moving.binary_search(&g).is_err());
         let jaw_moves = self.moving.iter().any(|&g| rig.is_jaw(g));
         let jaw = if jaw_moves { DVec3::ZERO } else { rig.jaw_value(pose)? };
-        if deltas != self.still || jaw != self.still_jaw {
+        if still_changed || jaw != self.still_jaw {
             return Ok(false);
         }
-        self.add_moving(rig, pose)?;
+        self.add_moving(rig, pose, &deltas)?;
         Ok(true)
     }
 
     /// `posed` = base on the support, plus the moving grabs' terms under `pose`.
-    fn add_moving(&mut self, rig: &Rig, pose: &Pose) -> Result<(), RigError> {
+    fn add_moving(&mut self, rig: &Rig, pose: &Pose, deltas: &[DVec3]) -> Result<(), RigError> {
         for &v in &self.support {
             self.posed[v as usize] = self.base[v as usize];
         }
-        let deltas = rig.resolve(pose)?;
         for &g in &self.moving {
             if rig.is_jaw(g) {
                 rig.add_jaw(pose, &mut self.posed)?;
