@@ -527,7 +527,7 @@ impl MeshRenderer {
         }
         // The moved vertices are among the touched ones (a moved vertex's own normal is redone).
         let touched = mesh.normal_solver.update(points, moved, &mut mesh.normals);
-        for (lo, hi) in runs(&touched, WRITE_GAP) {
+        for (lo, hi) in runs(touched, WRITE_GAP) {
             let offset = (lo * std::mem::size_of::<[f32; 3]>()) as u64;
             queue.write_buffer(&mesh.buffers.positions, offset, bytemuck::cast_slice(&points[lo..hi]));
             queue.write_buffer(&mesh.buffers.normals, offset, bytemuck::cast_slice(&mesh.normals[lo..hi]));

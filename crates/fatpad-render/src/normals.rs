@@ -39,10 +39,34 @@ pub struct SmoothNormals {
     /// The render vertices of each group: `members[members_start[g]..members_start[g + 1]]`.
     members_start: Vec<u32>,
     members: Vec<u32>,
-    /// Scratch of [`SmoothNormals::update`], all `false` / `u32::MAX` between calls (each call
-    /// resets only what it set), so a drag step costs its region, not the mesh.
+    /// Scratch of [`SmoothNormals::update`] building a [`Patch`], all `false` / `u32::MAX`
+    /// between calls (each build resets only what it set), so a drag step costs its region,
+    /// not the mesh.
     seen: Vec<bool>,
     slot: Vec<u32>,
+    /// What [`SmoothNormals::update`] redoes for the last moved set it was given: a drag's
+    /// steps move the same vertices each event, so the region is found once per gesture.
+    patch: Patch,
+}
+
+/// The region of the normals a set of moved vertices changes, as flat lists: the triangles
+/// whose cross products are needed, and for each group around them the slots of its own
+/// triangles in the order [`SmoothNormals::compute`] adds them.
+#[derive(Clone, Debug, Default)]
+struct Patch {
+    /// The moved render vertices this is for (the key); `None` after a whole compute.
+    moved: Option<Vec<u32>>,
+    /// Triangles around the groups, each once.
+    faces: Vec<u32>,
+    /// The groups whose normal can change.
+    groups: Vec<u32>,
+    /// Per group, its triangles as indices into `faces`: `slots[slots_start[i]..slots_start[i + 1]]`.
+    slots_start: Vec<u32>,
+    slots: Vec<u32>,
+    /// The render vertices of those groups, ascending.
+    touched: Vec<u32>,
+    /// The cross product of each of `faces` (scratch).
+    crosses: Vec<[f64; 3]>,
 }
 
 /// Compressed rows: for each of `rows` keys, the values paired with it, in the pairs' order.
@@ -83,7 +107,18 @@ impl SmoothNormals {
         let (around_start, around) = rows_of(group_count, corners);
         let (members_start, members) = rows_of(group_count, group_of.iter().copied().zip(0u32..));
         let (seen, slot) = (vec![false; group_count], vec![u32::MAX; triangles.len()]);
-        Self { triangles, group_of, group_count, around_start, around, members_start, members, seen, slot }
+        Self {
+            triangles,
+            group_of,
+            group_count,
+            around_start,
+            around,
+            members_start,
+            members,
+            seen,
+            slot,
+            patch: Patch::default(),
+        }
     }
 
     /// Number of render vertices this was built for.
@@ -116,12 +151,45 @@ impl SmoothNormals {
     /// summed again, each over its own triangles in the order `compute` adds them, so the
     /// result is bit for bit `compute(positions)`. Returns the render vertices whose normal
     /// was rewritten, ascending. Positions or normals not one per vertex: `compute` over all.
-    pub fn update(&mut self, positions: &[[f32; 3]], moved: &[u32], normals: &mut Vec<[f32; 3]>) -> Vec<u32> {
+    ///
+    /// The region is found again only when `moved` differs from the last call's: the steps of
+    /// a drag then cost the cross products and sums of the region, nothing else.
+    pub fn update(&mut self, positions: &[[f32; 3]], moved: &[u32], normals: &mut Vec<[f32; 3]>) -> &[u32] {
         let n = self.vertex_count();
         if positions.len() != n || normals.len() != n {
             *normals = self.compute(positions);
-            return (0..n as u32).collect();
+            self.patch = Patch { touched: (0..n as u32).collect(), ..Patch::default() };
+            return &self.patch.touched;
         }
+        if self.patch.moved.as_deref() != Some(moved) {
+            self.patch = self.patch_of(moved);
+        }
+        let patch = &mut self.patch;
+        for (c, &f) in patch.crosses.iter_mut().zip(&patch.faces) {
+            // Every corner has a position (one per vertex, checked above).
+            *c = cross(positions, &self.triangles[f as usize]).unwrap_or([0.0; 3]);
+        }
+        for (i, &g) in patch.groups.iter().enumerate() {
+            let (a, b) = (patch.slots_start[i] as usize, patch.slots_start[i + 1] as usize);
+            let mut s = [0.0f64; 3];
+            for &slot in &patch.slots[a..b] {
+                let c = patch.crosses[slot as usize];
+                s[0] += c[0];
+                s[1] += c[1];
+                s[2] += c[2];
+            }
+            let normal = unit(&s);
+            let (a, b) =
+                (self.members_start[g as usize] as usize, self.members_start[g as usize + 1] as usize);
+            for &v in &self.members[a..b] {
+                normals[v as usize] = normal;
+            }
+        }
+        &patch.touched
+    }
+
+    /// The region [`SmoothNormals::update`] redoes when the render vertices `moved` move.
+    fn patch_of(&mut self, moved: &[u32]) -> Patch {
         let mut seen = std::mem::take(&mut self.seen);
         let mut slot = std::mem::take(&mut self.slot);
         let mut moved_groups = Vec::new();
@@ -145,44 +213,32 @@ impl SmoothNormals {
             }
         }
         // Each triangle around those groups once (a triangle's three corners share it).
-        let mut crosses: Vec<[f64; 3]> = Vec::new();
         let mut faces = Vec::new();
+        let (mut slots_start, mut slots) = (vec![0u32], Vec::new());
+        let mut touched = Vec::new();
         for &g in &groups {
             for &f in self.around_of(g) {
                 if slot[f as usize] == u32::MAX {
-                    slot[f as usize] = crosses.len() as u32;
+                    slot[f as usize] = faces.len() as u32;
                     faces.push(f);
-                    // Every corner has a position (one per vertex, checked above).
-                    crosses.push(cross(positions, &self.triangles[f as usize]).unwrap_or([0.0; 3]));
                 }
+                slots.push(slot[f as usize]);
             }
-        }
-        let mut touched = Vec::new();
-        for &g in &groups {
-            let mut s = [0.0f64; 3];
-            for &f in self.around_of(g) {
-                let c = crosses[slot[f as usize] as usize];
-                s[0] += c[0];
-                s[1] += c[1];
-                s[2] += c[2];
-            }
-            let normal = unit(&s);
+            slots_start.push(slots.len() as u32);
             let (a, b) =
                 (self.members_start[g as usize] as usize, self.members_start[g as usize + 1] as usize);
-            for &v in &self.members[a..b] {
-                normals[v as usize] = normal;
-                touched.push(v);
-            }
+            touched.extend_from_slice(&self.members[a..b]);
         }
-        for g in groups {
+        for &g in &groups {
             seen[g as usize] = false;
         }
-        for f in faces {
+        for &f in &faces {
             slot[f as usize] = u32::MAX;
         }
         (self.seen, self.slot) = (seen, slot);
         touched.sort_unstable();
-        touched
+        let crosses = vec![[0.0; 3]; faces.len()];
+        Patch { moved: Some(moved.to_vec()), faces, groups, slots_start, slots, touched, crosses }
     }
 
     /// The triangles around group `g`, ascending, once per corner in the group.
@@ -335,22 +391,26 @@ mod tests {
             // A moved seam vertex moves its copy too (the deform moves welded duplicates together).
             let copies: Vec<u32> = moved.iter().filter(|v| seam.contains(v)).map(|&v| copy_of(v)).collect();
             moved.extend(copies);
-            let lift = 0.004 * (next() - 0.5);
-            for &v in moved.iter().filter(|&&v| (v as usize) < k * k) {
-                positions[v as usize][2] += lift;
-                positions[v as usize][0] += 0.3 * lift;
-            }
-            for (i, &s) in seam.iter().enumerate() {
-                positions[k * k + i] = positions[s as usize];
-            }
-            let before = normals.clone();
-            let touched = solver.update(&positions, &moved, &mut normals);
-            let full = solver.compute(&positions);
-            let bits = |n: &[[f32; 3]]| n.iter().map(|p| p.map(f32::to_bits)).collect::<Vec<_>>();
-            assert_eq!(bits(&normals), bits(&full), "update equals compute bit for bit");
-            for (v, (b, f)) in before.iter().zip(&full).enumerate() {
-                if b != f {
-                    assert!(touched.binary_search(&(v as u32)).is_ok(), "normal {v} changed untouched");
+            // Several steps of the same moved set (a drag: the region is reused), then another set.
+            for _ in 0..3 {
+                let lift = 0.004 * (next() - 0.5);
+                for &v in moved.iter().filter(|&&v| (v as usize) < k * k) {
+                    positions[v as usize][2] += lift;
+                    positions[v as usize][0] += 0.3 * lift;
+                }
+                for (i, &s) in seam.iter().enumerate() {
+                    positions[k * k + i] = positions[s as usize];
+                }
+                let before = normals.clone();
+                let touched = solver.update(&positions, &moved, &mut normals).to_vec();
+                let full = solver.compute(&positions);
+                let bits = |n: &[[f32; 3]]| n.iter().map(|p| p.map(f32::to_bits)).collect::<Vec<_>>();
+                assert_eq!(bits(&normals), bits(&full), "update equals compute bit for bit");
+                assert!(touched.windows(2).all(|w| w[0] < w[1]), "touched ascending, each once");
+                for (v, (b, f)) in before.iter().zip(&full).enumerate() {
+                    if b != f {
+                        assert!(touched.binary_search(&(v as u32)).is_ok(), "normal {v} changed untouched");
+                    }
                 }
             }
         }

@@ -2,6 +2,7 @@
 // asserted). Run through scripts/bench-heads, or:
 //
 //   node tests/browser/bench/heads.mjs DIR [--runs N (5)] [--moves N (60)] [--backend webgpu|webgl2]
+//                                           [--baseline DIST]
 //
 // DIR holds rig files (`rig-*.glb`, e.g. the 3k / 20k / 50k heads scripts/bench-heads makes).
 // For the default rig (public/rig.glb) and each of them, in a fresh Chromium with an empty
@@ -13,6 +14,8 @@
 //    loadModel time in the same runs.
 // 2. drag: every handle offset a few mm, then one handle dragged with the mouse for N moves;
 //    fatpad's deform ms per pointermove (`stats().deformMs`, the wasm deform of every pad).
+// With --baseline DIST (another build's dist/, e.g. main's copied aside), every run of a model is
+// made on both builds, alternated, and each row is printed for both: a comparison in one run.
 // Prints a table (medians over the runs) and writes target/bench-heads.json.
 import { mkdtempSync, readdirSync, rmSync, statSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
@@ -29,14 +32,15 @@ const ROOT = join(HERE, "..", "..", "..");
 const DIST = join(ROOT, "dist");
 
 const args = process.argv.slice(2);
-const opt = { runs: 5, moves: 60, backend: "webgpu", dir: null };
+const opt = { runs: 5, moves: 60, backend: "webgpu", dir: null, baseline: null };
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
   if (a === "--runs") opt.runs = Math.max(1, Number(args[++i]) | 0);
   else if (a === "--moves") opt.moves = Math.max(1, Number(args[++i]) | 0);
   else if (a === "--backend") opt.backend = args[++i];
+  else if (a === "--baseline") opt.baseline = resolve(args[++i]);
   else if (a === "-h" || a === "--help") {
-    console.log("usage: node tests/browser/bench/heads.mjs DIR [--runs N] [--moves N] [--backend webgpu|webgl2]");
+    console.log("usage: node tests/browser/bench/heads.mjs DIR [--runs N] [--moves N] [--backend webgpu|webgl2] [--baseline DIST]");
     process.exit(0);
   } else if (!opt.dir) opt.dir = resolve(a);
   else throw new Error(`unknown argument ${a}`);
@@ -52,10 +56,11 @@ if (!heads.length) throw new Error(`${opt.dir}: no rig-*.glb`);
 const models = [{ name: "default face (public/rig.glb)", url: "public/rig.glb", bytes: statSync(join(ROOT, "public", "rig.glb")).size }]
   .concat(heads.map((n) => ({ name: basename(n, ".glb"), url: `heads/${n}`, bytes: statSync(join(opt.dir, n)).size })));
 
-const server = await serve({ "/": DIST, "/public/": join(ROOT, "public"), "/heads/": opt.dir });
+const builds = [{ label: "this build", dist: DIST }].concat(opt.baseline ? [{ label: "baseline", dist: opt.baseline }] : []);
+for (const b of builds) b.server = await serve({ "/": b.dist, "/public/": join(ROOT, "public"), "/heads/": opt.dir });
 const problems = [];
 
-async function once(model) {
+async function once(model, server) {
   const profile = mkdtempSync(join(tmpdir(), "fatpad-bench-heads-"));
   const context = await chromium.launchPersistentContext(profile, { executablePath: CHROMIUM, headless: true, args: FLAGS, viewport: VIEWPORT, deviceScaleFactor: 1 });
   const page = context.pages()[0] ?? (await context.newPage());
@@ -98,40 +103,46 @@ async function once(model) {
   }
 }
 
-const results = models.map((m) => ({ ...m, runs: [] }));
+const results = builds.map((b) => models.map((m) => ({ ...m, build: b.label, runs: [] })));
 for (let r = 0; r < opt.runs; r++) {
-  for (const m of results) {
-    const out = await once(m);
-    m.runs.push(out);
-    console.error(`run ${r + 1}/${opt.runs} ${m.name}: navigation ${out.navigationMs} ms, loadModel ${out.loadMs.toFixed(0)} ms, deform median ${median(out.deform).toFixed(3)} ms (${out.deform.length} moves)`);
+  for (let k = 0; k < models.length; k++) {
+    for (let b = 0; b < builds.length; b++) {
+      const m = results[b][k];
+      const out = await once(m, builds[b].server);
+      m.runs.push(out);
+      console.error(`run ${r + 1}/${opt.runs} ${m.name} (${m.build}): navigation ${out.navigationMs} ms, loadModel ${out.loadMs.toFixed(0)} ms, deform median ${median(out.deform).toFixed(3)} ms (${out.deform.length} moves)`);
+    }
   }
 }
-await server.close();
+for (const b of builds) await b.server.close();
 
-const base = results[0];
-const baseOpen = median(base.runs.map((x) => x.navigationMs + x.loadMs));
-const rows = results.map((m) => {
-  const deform = m.runs.flatMap((x) => x.deform);
-  const open = median(m.runs.map((x) => x.navigationMs + x.loadMs));
-  return {
-    name: m.name,
-    bytes: m.bytes,
-    triangles: m.runs[0].triangles,
-    handles: m.runs[0].handles,
-    navigationMs: median(m.runs.map((x) => x.navigationMs)),
-    loadModelMs: median(m.runs.map((x) => x.loadMs)),
-    openToInteractiveMs: open,
-    openRatio: open / baseOpen,
-    deformMedianMs: median(deform),
-    deformP95Ms: quantile(deform, 0.95),
-    moves: deform.length,
-  };
+const rows = results.flatMap((build) => {
+  const base = build[0];
+  const baseOpen = median(base.runs.map((x) => x.navigationMs + x.loadMs));
+  return build.map((m) => {
+    const deform = m.runs.flatMap((x) => x.deform);
+    const open = median(m.runs.map((x) => x.navigationMs + x.loadMs));
+    return {
+      name: m.name,
+      build: m.build,
+      bytes: m.bytes,
+      triangles: m.runs[0].triangles,
+      handles: m.runs[0].handles,
+      navigationMs: median(m.runs.map((x) => x.navigationMs)),
+      loadModelMs: median(m.runs.map((x) => x.loadMs)),
+      openToInteractiveMs: open,
+      openRatio: open / baseOpen,
+      deformMedianMs: median(deform),
+      deformP95Ms: quantile(deform, 0.95),
+      moves: deform.length,
+    };
+  });
 });
 console.log(`# ${opt.backend}, ${opt.runs} runs each (fresh Chromium each), ${opt.moves} moves per drag with every handle offset; medians`);
-console.log("| rig | file MB | triangles | loadModel ms | navigation + loadModel ms | ratio to the default face | deform ms per move, median (p95) |");
-console.log("|---|---:|---:|---:|---:|---:|---:|");
+console.log("| rig | build | file MB | triangles | loadModel ms | navigation + loadModel ms | ratio to the default face | deform ms per move, median (p95) |");
+console.log("|---|---|---:|---:|---:|---:|---:|---:|");
 for (const r of rows) {
-  console.log(`| ${r.name} | ${(r.bytes / 1e6).toFixed(2)} | ${r.triangles} | ${r.loadModelMs.toFixed(0)} | ${r.openToInteractiveMs.toFixed(0)} | ${r.openRatio.toFixed(2)} | ${r.deformMedianMs.toFixed(3)} (${r.deformP95Ms.toFixed(3)}) |`);
+  console.log(`| ${r.name} | ${r.build} | ${(r.bytes / 1e6).toFixed(2)} | ${r.triangles} | ${r.loadModelMs.toFixed(0)} | ${r.openToInteractiveMs.toFixed(0)} | ${r.openRatio.toFixed(2)} | ${r.deformMedianMs.toFixed(3)} (${r.deformP95Ms.toFixed(3)}) |`);
 }
 if (problems.length) console.log(`console errors: ${problems.length}\n${[...new Set(problems)].join("\n")}`);
 writeFileSync(join(ROOT, "target", "bench-heads.json"), JSON.stringify({ backend: opt.backend, runs: opt.runs, moves: opt.moves, rows, problems }, null, 2));
