@@ -262,6 +262,55 @@ fn is_triangles(prim: &Value) -> bool {
     matches!(prim.get("mode").and_then(Value::as_u64), None | Some(4..=6))
 }
 
+/// Replaces every meshopt-compressed buffer view by its decoded bytes (a buffer of its own,
+/// the view's extension removed) and drops the compression from `extensionsUsed` /
+/// `extensionsRequired`: what is written is plain glTF, readable by any client.
+fn decompress_views(
+    asset: &GltfAsset<'_>,
+    json: &mut Value,
+    buffers: &mut Vec<Vec<u8>>,
+) -> Result<(), DocumentError> {
+    let count = json.get("bufferViews").and_then(Value::as_array).map_or(0, Vec::len);
+    let mut any = false;
+    for v in 0..count {
+        let Some(data) = asset.decoded_view(v)? else { continue };
+        any = true;
+        let index = buffers.len();
+        buffers.push(data.to_vec());
+        if let Some(Value::Array(list)) = json.get_mut("buffers") {
+            list.push(json!({"byteLength": data.len()}));
+        }
+        if let Some(Value::Object(view)) = json.pointer_mut(&format!("/bufferViews/{v}")) {
+            view.insert("buffer".into(), json!(index));
+            view.insert("byteLength".into(), json!(data.len()));
+            view.remove("byteOffset");
+            if let Some(Value::Object(ext)) = view.get_mut("extensions") {
+                for name in crate::meshopt::EXTENSIONS {
+                    ext.remove(name);
+                }
+                if ext.is_empty() {
+                    view.remove("extensions");
+                }
+            }
+        }
+    }
+    if any {
+        for buffer in json.get_mut("buffers").and_then(Value::as_array_mut).into_iter().flatten() {
+            if let Some(Value::Object(ext)) = buffer.get_mut("extensions") {
+                for name in crate::meshopt::EXTENSIONS {
+                    ext.remove(name);
+                }
+            }
+        }
+        for key in ["extensionsUsed", "extensionsRequired"] {
+            if let Some(list) = json.get_mut(key).and_then(Value::as_array_mut) {
+                list.retain(|e| !e.as_str().is_some_and(|n| crate::meshopt::EXTENSIONS.contains(&n)));
+            }
+        }
+    }
+    Ok(())
+}
+
 impl SourceDocument {
     /// Parses a `.glb` or `.gltf` and loads every buffer (`external` resolves URIs
     /// of external buffer files, as in [`GltfAsset::parse`]).
@@ -270,13 +319,19 @@ impl SourceDocument {
         let json_bytes = if bytes.starts_with(glb::MAGIC) { glb::split(bytes)?.json } else { bytes };
         let json_bytes = json_bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(json_bytes);
         let end = json_bytes.iter().rposition(|&b| b != 0 && !b.is_ascii_whitespace()).map_or(0, |i| i + 1);
-        let json: Value = serde_json::from_slice(&json_bytes[..end])
+        let mut json: Value = serde_json::from_slice(&json_bytes[..end])
             .map_err(|source| DocumentError::Import(ImportError::InvalidJson { source }))?;
         let count = asset.root().buffers.len();
         let mut buffers = Vec::with_capacity(count);
         for b in 0..count {
+            // A meshopt fallback buffer has no data; only compressed views name it.
+            if json.pointer(&format!("/buffers/{b}")).is_some_and(crate::meshopt::is_fallback) {
+                buffers.push(Vec::new());
+                continue;
+            }
             buffers.push(asset.buffer(b, &format!("buffer {b}"))?.to_vec());
         }
+        decompress_views(&asset, &mut json, &mut buffers)?;
         // Images named by a URI beside the file: read through the same resolver (the
         // resource policy), to be embedded; one that cannot be read stays a URI
         // ([`SourceDocument::unresolved_images`] names it).

@@ -10,6 +10,7 @@ use gltf::json::validation::Checked;
 use gltf::json::Root;
 
 use crate::accessor::{self, type_name, AccessorData};
+use crate::meshopt;
 use crate::policy::{Budget, OverBudget, ResourceError};
 use crate::{finish, glb, FileMesh, Group, ImportError, ImportWarning, ImportedMesh, MeshFormat};
 use crate::{ImportError as E, RenderVertices};
@@ -33,8 +34,8 @@ pub enum MeshSelector {
 
 /// Required extensions that change how geometry is stored: refused with
 /// [`ImportError::Unsupported`] because the accessors alone would read wrong data.
-const GEOMETRY_EXTENSIONS: &[&str] =
-    &["KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_meshopt_compression"];
+/// (`EXT_meshopt_compression` is decoded: [`crate::meshopt`].)
+const GEOMETRY_EXTENSIONS: &[&str] = &["KHR_draco_mesh_compression"];
 
 /// A parsed glTF document with lazily resolved buffers: the JSON is parsed once,
 /// and buffers are loaded (glb BIN chunk, data URI or the external resolver) the
@@ -45,6 +46,10 @@ pub struct GltfAsset<'a> {
     bin: Option<&'a [u8]>,
     external: &'a External<'a>,
     buffers: Vec<OnceCell<Cow<'a, [u8]>>>,
+    /// Per buffer view, its meshopt compression (empty when the file uses none).
+    compressed: Vec<Option<meshopt::Compressed>>,
+    /// The decoded bytes of compressed views, once read.
+    decoded: Vec<OnceCell<Vec<u8>>>,
     budget: Budget,
 }
 
@@ -100,7 +105,26 @@ impl<'a> GltfAsset<'a> {
             });
         }
         let buffers = root.buffers.iter().map(|_| OnceCell::new()).collect();
-        Ok(Self { root, format, bin, external, buffers, budget: Budget::new(bytes.len()) })
+        // The `gltf` crate drops unknown view extensions: read them from the JSON again, only
+        // for files that declare meshopt compression.
+        let compressed = if root.extensions_used.iter().any(|e| meshopt::EXTENSIONS.contains(&e.as_str())) {
+            let doc: serde_json::Value =
+                serde_json::from_slice(&json[..end]).map_err(|source| E::InvalidJson { source })?;
+            meshopt::views_of(&doc)?
+        } else {
+            Vec::new()
+        };
+        let decoded = compressed.iter().map(|_| OnceCell::new()).collect();
+        Ok(Self {
+            root,
+            format,
+            bin,
+            external,
+            buffers,
+            compressed,
+            decoded,
+            budget: Budget::new(bytes.len()),
+        })
     }
 
     /// The glTF document (the `gltf` crate's JSON model), for readers of extras.
@@ -152,6 +176,37 @@ impl<'a> GltfAsset<'a> {
             }
         };
         Ok(cell.get_or_init(|| data))
+    }
+
+    /// The decoded bytes of buffer view `view` when it is meshopt-compressed (decoded once,
+    /// charged to the decode budget first), `None` for a plain view.
+    pub(crate) fn decoded_view(&self, view: usize) -> Result<Option<&[u8]>, ImportError> {
+        let (Some(Some(c)), Some(cell)) = (self.compressed.get(view), self.decoded.get(view)) else {
+            return Ok(None);
+        };
+        if let Some(data) = cell.get() {
+            return Ok(Some(data));
+        }
+        let cost = c
+            .decode_cost()
+            .ok_or_else(|| E::Compressed { view, reason: "count × byteStride overflows".into() })?;
+        self.charge(cost as u64, || format!("buffer view {view} (decoded)"))?;
+        let buffer = self.buffer(c.buffer, &format!("buffer view {view}'s compressed data"))?;
+        let data =
+            c.offset.checked_add(c.length).and_then(|end| buffer.get(c.offset..end)).ok_or_else(|| {
+                E::Compressed {
+                    view,
+                    reason: format!(
+                    "its compressed bytes (offset {}, length {}) run past the end of buffer {} ({} bytes)",
+                    c.offset,
+                    c.length,
+                    c.buffer,
+                    buffer.len()
+                ),
+                }
+            })?;
+        let out = meshopt::decode(view, c, data)?;
+        Ok(Some(cell.get_or_init(|| out)))
     }
 
     /// Reads accessor `index` as f64 values. `from` names the referring element
@@ -430,6 +485,9 @@ impl accessor::Source for GltfAsset<'_> {
             index: view,
             count: root.buffer_views.len(),
         })?;
+        if let Some(data) = self.decoded_view(view)? {
+            return Ok((data, v.byte_stride.map(|s| s.0)));
+        }
         let buffer_index = v.buffer.value();
         let buffer = self.buffer(buffer_index, &format!("buffer view {view}"))?;
         let start = v.byte_offset.map_or(Some(0), |o| usize::try_from(o.0).ok());

@@ -46,13 +46,15 @@
 //!   12 and its accessor iterators panic or debug-assert on counts of zero, bad
 //!   strides and short sparse data, so this crate parses the glb container and reads
 //!   accessors itself with checked arithmetic.
-//! - **Required extensions** that change how geometry is stored
-//!   (`KHR_draco_mesh_compression`, `EXT_meshopt_compression`) are
+//! - **Compressed geometry**: `EXT_meshopt_compression` (and `KHR_meshopt_compression`
+//!   with version-0 streams) is decoded with `meshopt-rs`, a pure-Rust port of
+//!   meshoptimizer's decoders that builds for wasm32 (`gltf-transform meshopt` output opens;
+//!   limits in the `meshopt` module). A required `KHR_draco_mesh_compression` is
 //!   [`ImportError::Unsupported`], whose message says how to decompress the file
-//!   (`npx @gltf-transform/cli copy IN.glb OUT.glb` decodes both: measured with
-//!   gltf-transform 4.5.1 on the default face; of the Rust Draco crates looked at,
-//!   `draco_decoder` binds the C++ library and `draco-oxide`'s decoder is unfinished);
-//!   other extensions do not affect geometry and are ignored.
+//!   (`npx @gltf-transform/cli copy IN.glb OUT.glb`: measured with gltf-transform 4.5.1 on
+//!   the default face; of the Rust Draco crates looked at, `draco_decoder` binds the C++
+//!   library and `draco-oxide`'s decoder is unfinished); other extensions do not affect
+//!   geometry and are ignored.
 //! - **OBJ**: `v x y z [w] [r g b]` (extra numbers ignored), `vt`, `vn`, `f` with
 //!   `v`, `v/vt`, `v//vn`, `v/vt/vn` corners, negative (relative) indices, positive
 //!   indices may refer forward. Polygons are fan-triangulated from their first
@@ -101,6 +103,7 @@ mod glb;
 pub mod identity;
 mod import;
 pub mod library;
+mod meshopt;
 mod obj;
 pub mod policy;
 pub mod pose;
@@ -485,6 +488,14 @@ pub enum ImportError {
         index: usize,
         /// Number of meshes.
         count: usize,
+    },
+    /// A compressed buffer view (`EXT_meshopt_compression`) that is malformed or does not decode.
+    #[error("buffer view {view}: EXT_meshopt_compression: {reason}")]
+    Compressed {
+        /// Buffer view index.
+        view: usize,
+        /// What is wrong.
+        reason: String,
     },
     /// Valid input this crate does not read.
     #[error("unsupported: {what}")]
