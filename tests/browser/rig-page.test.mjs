@@ -10,7 +10,8 @@
 // file puts them relative to the face, drag a handle of the new rig and see its skin point
 // follow the finger, save the rig (its other meshes, nodes and their data as they were) and
 // reopen it with no computation. Then a one-mesh head (~5k vertices, centimetres, Z-up): no
-// mesh choice; cancelling keeps the open face. Prints the worker's rig time and asserts the
+// mesh choice; cancelling keeps the open face. A ~3k head through `gltf-transform meshopt` (the
+// real client, as heads ship on the web) opens, rigs with 55 handles and poses (WebGPU). Prints the worker's rig time and asserts the
 // longest gap between progress reports (issue #9: at most 0.5 s; on a loaded machine the worker's
 // time / 25, the issue's 15 s with a report every 0.5 s).
 // RIG_20K=1 also rigs a 20k-vertex head once (WebGL2 run) and prints and asserts its time and gap.
@@ -69,6 +70,14 @@ before(async () => {
   makeHead("head-5k.glb", 5000);
   makeHead("head-props.glb", 3000, "--with-props");
   if (process.env.RIG_20K === "1") makeHead("head-20k.glb", 20000);
+  // The 3k head as the web often ships heads: `gltf-transform meshopt` (npm @gltf-transform/cli,
+  // the real client): quantised attributes on meshopt streams, octahedral normals.
+  makeHead("head-3k.glb", 3000);
+  execFileSync(process.execPath, [join(ROOT, "node_modules", "@gltf-transform", "cli", "bin", "cli.js"), "meshopt", join(dir, "head-3k.glb"), join(dir, "head-3k-meshopt.glb")], {
+    cwd: ROOT,
+    stdio: ["ignore", "ignore", "inherit"],
+  });
+  heads["head-3k-meshopt.glb"] = readFileSync(join(dir, "head-3k-meshopt.glb"));
   server = await serve({ "/": DIST });
 });
 
@@ -373,6 +382,33 @@ describe("rigging a head in the page: cancel and failure", () => {
       assert.equal(text.split("\n").length, 1);
       assert.deepEqual(await positions(page), posed);
       await shot(page, "rig-page-not-a-head");
+      assert.deepEqual(unexpected(messages), []);
+    } finally {
+      await close();
+    }
+  });
+
+  test("a meshopt-compressed head (gltf-transform meshopt) opens, rigs and poses", { timeout: 2 * RIG_TIMEOUT_MS }, async () => {
+    const run = BACKENDS[0];
+    const { page, messages, cdp, close } = await openBrowser(run.flags);
+    try {
+      const { json } = readGlb(heads["head-3k-meshopt.glb"]);
+      assert.ok(json.extensionsRequired.includes("EXT_meshopt_compression"), "the file is compressed");
+      await page.goto(server.url + run.query);
+      await page.evaluate(() => window.fatpad.ready);
+      await openHead(page, "head-3k-meshopt.glb");
+      const result = await rig(page);
+      console.log(`# ${run.name}: a meshopt head (${heads["head-3k-meshopt.glb"].length} bytes) rigged in the worker in ${(result.workerMs / 1000).toFixed(2)} s, fit ${result.report.residual_rms_mm.toFixed(3)} mm RMS`);
+      assert.equal((await page.evaluate(() => window.fatpad.stats())).handles, 55);
+      assert.equal(result.report.empty_pads.length, 0);
+      const handles = await page.evaluate(() => window.fatpad.handles());
+      const h0 = handles.find((h) => h.name === "brow.L.outer" && h.visible) ?? handles.find((h) => h.visible);
+      await touchDrag(page, cdp, [{ x: h0.x, y: h0.y, dx: 5, dy: -20 }], { hold: true });
+      const held = await handleNamed(page, h0.name);
+      const miss = Math.hypot(held.x - (h0.x + 5), held.y - (h0.y - 20));
+      assert.ok(miss < FOLLOW_PX, `skin point ${miss.toFixed(2)} px from the finger`);
+      await shot(page, "rig-page-meshopt-posed");
+      await release(cdp);
       assert.deepEqual(unexpected(messages), []);
     } finally {
       await close();
