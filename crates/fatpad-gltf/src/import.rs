@@ -34,8 +34,12 @@ pub enum MeshSelector {
 
 /// Required extensions that change how geometry is stored: refused with
 /// [`ImportError::Unsupported`] because the accessors alone would read wrong data.
-/// (`EXT_meshopt_compression` is decoded: [`crate::meshopt`].)
-const GEOMETRY_EXTENSIONS: &[&str] = &["KHR_draco_mesh_compression"];
+/// (`EXT_meshopt_compression` is decoded with the `meshopt` feature: [`crate::meshopt`].)
+const GEOMETRY_EXTENSIONS: &[&str] = if cfg!(feature = "meshopt") {
+    &["KHR_draco_mesh_compression"]
+} else {
+    &["KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_meshopt_compression"]
+};
 
 /// A parsed glTF document with lazily resolved buffers: the JSON is parsed once,
 /// and buffers are loaded (glb BIN chunk, data URI or the external resolver) the
@@ -107,7 +111,9 @@ impl<'a> GltfAsset<'a> {
         let buffers = root.buffers.iter().map(|_| OnceCell::new()).collect();
         // The `gltf` crate drops unknown view extensions: read them from the JSON again, only
         // for files that declare meshopt compression.
-        let compressed = if root.extensions_used.iter().any(|e| meshopt::EXTENSIONS.contains(&e.as_str())) {
+        let compressed = if cfg!(feature = "meshopt")
+            && root.extensions_used.iter().any(|e| meshopt::EXTENSIONS.contains(&e.as_str()))
+        {
             let doc: serde_json::Value =
                 serde_json::from_slice(&json[..end]).map_err(|source| E::InvalidJson { source })?;
             meshopt::views_of(&doc)?

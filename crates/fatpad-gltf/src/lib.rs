@@ -645,6 +645,25 @@ pub fn load_rig(path: &Path) -> Result<(RiggedFace, fatpad_core::rig::Rig), RigF
     read_rig(&bytes, &resolve)
 }
 
+/// Whether this build decodes `EXT_meshopt_compression` (the `meshopt` feature).
+pub const DECODES_MESHOPT: bool = cfg!(feature = "meshopt");
+
+/// Whether `bytes` (a `.glb` or `.gltf`) requires meshopt compression (`extensionsRequired`
+/// names `EXT_meshopt_compression` or `KHR_meshopt_compression`); `false` for anything
+/// unreadable. The page's own wasm, built without the `meshopt` feature, hands such a file to
+/// the rig worker, which decodes it.
+pub fn requires_meshopt(bytes: &[u8]) -> bool {
+    let json =
+        if bytes.starts_with(glb::MAGIC) { glb::split(bytes).map(|c| c.json).ok() } else { Some(bytes) };
+    let Some(json) = json else { return false };
+    let end = json.iter().rposition(|&b| b != 0 && !b.is_ascii_whitespace()).map_or(0, |i| i + 1);
+    let start = if json.starts_with(b"\xEF\xBB\xBF") { 3 } else { 0 };
+    serde_json::from_slice::<serde_json::Value>(json.get(start..end).unwrap_or_default())
+        .ok()
+        .and_then(|doc| doc.get("extensionsRequired").and_then(serde_json::Value::as_array).cloned())
+        .is_some_and(|r| r.iter().any(|e| e.as_str().is_some_and(|e| meshopt::EXTENSIONS.contains(&e))))
+}
+
 /// Whether a mesh file is glTF (`Some(true)`) or OBJ (`Some(false)`): by its extension
 /// (`gltf`/`glb`, `obj`; any case), else by content (glb magic or a JSON object is glTF);
 /// `None` when neither tells.

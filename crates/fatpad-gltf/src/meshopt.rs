@@ -159,8 +159,15 @@ fn parse(view: usize, e: &Value) -> Result<Compressed, ImportError> {
     Ok(c)
 }
 
+/// Without the `meshopt` feature nothing decodes (such files are refused at parsing).
+#[cfg(not(feature = "meshopt"))]
+pub(crate) fn decode(view: usize, _: &Compressed, _: &[u8]) -> Result<Vec<u8>, ImportError> {
+    Err(compressed_error(view, "this build does not decode meshopt streams"))
+}
+
 /// Decodes view `view` from its compressed bytes `data` (already cut to `byteOffset` /
 /// `byteLength`): `count` × `byteStride` bytes.
+#[cfg(feature = "meshopt")]
 pub(crate) fn decode(view: usize, c: &Compressed, data: &[u8]) -> Result<Vec<u8>, ImportError> {
     let len = c.decoded_len().ok_or_else(|| compressed_error(view, "count × byteStride overflows"))?;
     let failed =
@@ -194,6 +201,7 @@ pub(crate) fn decode(view: usize, c: &Compressed, data: &[u8]) -> Result<Vec<u8>
     Ok(out)
 }
 
+#[cfg(feature = "meshopt")]
 /// The vertex codec over `stride`-byte vertices (a multiple of 4, at most
 /// [`MAX_ATTRIBUTE_STRIDE`], checked by [`views_of`]).
 fn decode_attributes(
@@ -220,6 +228,7 @@ fn decode_attributes(
     strides!(4 8 12 16 20 24 28 32 36 40 44 48 52 56 60 64)
 }
 
+#[cfg(feature = "meshopt")]
 /// The filter after the vertex codec, in place (combinations checked by [`views_of`]).
 fn apply_filter(out: &mut [u8], stride: usize, filter: Filter) {
     match (filter, stride) {
@@ -254,7 +263,7 @@ fn apply_filter(out: &mut [u8], stride: usize, filter: Filter) {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "meshopt"))]
 mod tests {
     use super::*;
     use serde_json::json;

@@ -425,6 +425,18 @@ fn invalid_json_and_unsupported() {
 }
 
 #[test]
+fn requires_meshopt_reads_extensions_required_only() {
+    let mut doc = cube_json();
+    assert!(!fatpad_gltf::requires_meshopt(&bytes(&doc)));
+    doc["extensionsUsed"] = json!(["EXT_meshopt_compression"]);
+    assert!(!fatpad_gltf::requires_meshopt(&bytes(&doc)), "used, not required: a fallback is there");
+    doc["extensionsRequired"] = json!(["EXT_meshopt_compression"]);
+    assert!(fatpad_gltf::requires_meshopt(&bytes(&doc)));
+    assert!(!fatpad_gltf::requires_meshopt(b"glTF\x02\x00\x00\x00"), "a cut glb is not");
+    assert!(!fatpad_gltf::requires_meshopt(b"{not json"));
+}
+
+#[test]
 fn degenerate_non_manifold_and_collapsed_triangles_are_warnings() {
     let mut d = Doc::default();
     let p = d.positions(&[

@@ -8,7 +8,9 @@
 // 2. Per pointermove while dragging a handle with every handle offset: fatpad's deform ms and
 //    frame ms (`stats()` sampled after every event), and the whole synchronous pointermove
 //    handler (timed in the page around a dispatched PointerEvent).
-// 3. Gzipped size of the .wasm and .js in dist/ (public/ excluded) against 1.2 MB.
+// 3. Gzipped size of the .wasm and .js in dist/ (public/ excluded) the editor loads, against 1.2 MB
+//    (the rig worker's wasm, loaded only to rig a head, and the embed / portfolio pages' own files
+//    are listed apart).
 //
 // Prints the table and one PASS/MISS line per target, writes target/bench-web.json. Exits 0
 // when a target is missed; non-zero only when something fails to run.
@@ -314,7 +316,18 @@ function shippedSizes(dir) {
     }
   };
   walk(dir);
-  return { files, raw: files.reduce((a, f) => a + f.raw, 0), gzip: files.reduce((a, f) => a + f.gzip, 0) };
+  for (const f of files) f.loads = loadsWith(f.file);
+  const editor = files.filter((f) => f.loads === "editor");
+  return { files, raw: editor.reduce((a, f) => a + f.raw, 0), gzip: editor.reduce((a, f) => a + f.gzip, 0) };
+}
+
+/** Which page loads a file of dist/: the editor on opening (the budget's), the rig worker's own
+ * wasm only when a head is rigged (issue #9: "anything large needed only for rigging loads on
+ * demand"), or the embed and portfolio pages. */
+function loadsWith(file) {
+  if (/^fatpad-rig(_bg\.wasm|\.js)$/.test(file)) return "on demand: rigging a head";
+  if (["fatpad-face.js", "embed-frame.js", "portfolio.js"].includes(file)) return "embed / portfolio pages";
+  return "editor";
 }
 
 // ---- main ----
@@ -430,8 +443,8 @@ p(`   dragged: ${drags.webgpu.handle} (WebGPU), ${drags.webgl2.handle} (WebGL2);
   `${drags.webgpu.skipped}, ${drags.webgl2.skipped}`);
 p();
 p(`3. Shipped code, gzip -9 (dist/, public/ excluded)`);
-for (const file of sizes.files) p(`   ${pad(file.file, 40)}${lpad((file.raw / 1000).toFixed(1) + " kB", 12)} raw ${lpad((file.gzip / 1000).toFixed(1) + " kB", 10)} gzip`);
-p(`   ${pad("total", 40)}${lpad((sizes.raw / 1000).toFixed(1) + " kB", 12)} raw ${lpad((sizes.gzip / 1000).toFixed(1) + " kB", 10)} gzip (budget 1200 kB)`);
+for (const file of sizes.files) p(`   ${pad(file.file, 40)}${lpad((file.raw / 1000).toFixed(1) + " kB", 12)} raw ${lpad((file.gzip / 1000).toFixed(1) + " kB", 10)} gzip  ${file.loads}`);
+p(`   ${pad("total the editor loads", 40)}${lpad((sizes.raw / 1000).toFixed(1) + " kB", 12)} raw ${lpad((sizes.gzip / 1000).toFixed(1) + " kB", 10)} gzip (budget 1200 kB)`);
 p(`   for scale: model-viewer.min.js ${(mvBundle.length / 1000).toFixed(1)} kB raw, ${(mvGzip / 1000).toFixed(1)} kB gzip`);
 p();
 const verdict = (ok) => (ok ? "PASS" : "MISS");
@@ -440,7 +453,7 @@ const targets = [
   [ratio.webgl2 <= TARGETS.firstFrameRatio, `first frame WebGL2: fatpad ${f(first["fatpad webgl2"].ms.median, 0)} ms vs model-viewer ${f(mvRig, 0)} ms, ratio ${f(ratio.webgl2, 2)} (target ≤ 1)`],
   [drags.webgpu.deformMs.median < TARGETS.deformMs, `deform WebGPU: median ${f(drags.webgpu.deformMs.median, 3)} ms, p95 ${f(drags.webgpu.deformMs.p95, 3)} ms (target < 1.5 ms)`],
   [drags.webgl2.deformMs.median < TARGETS.deformMs, `deform WebGL2: median ${f(drags.webgl2.deformMs.median, 3)} ms, p95 ${f(drags.webgl2.deformMs.p95, 3)} ms (target < 1.5 ms)`],
-  [sizes.gzip <= TARGETS.gzipBytes, `size: ${(sizes.gzip / 1000).toFixed(1)} kB gzip of wasm + js (budget 1200 kB)`],
+  [sizes.gzip <= TARGETS.gzipBytes, `size: ${(sizes.gzip / 1000).toFixed(1)} kB gzip of the wasm + js the editor loads (budget 1200 kB)`],
 ];
 for (const [ok, text] of targets) p(`${verdict(ok)} ${text}`);
 const allMessages = Object.entries(messages).flatMap(([kind, m]) => Object.entries(m).map(([text, n]) => `${kind}: ${text}${n > 1 ? ` (×${n})` : ""}`));
