@@ -213,6 +213,7 @@ export function installRigging(api) {
     lastRun: null,
     opened: 0,
     rigName: null, // the file name Save rigged model gives the rig made here
+    stale: null, // why the open file's own rig is stale, when it is rigged again for that
   };
   let bindings = null;
 
@@ -375,7 +376,9 @@ export function installRigging(api) {
     state.state = "placing";
     rigButton.disabled = false;
     const of = state.meshes.length > 1 ? ` (mesh “${state.meshes.find((m) => m.index === state.mesh)?.name}”)` : "";
-    setLine(`${head.vertexCount} vertices${of}. Check the pins, then Rig.`);
+    // A stale rig is rigged again: say why its own rig is not used.
+    const stale = state.stale ? `Its rig no longer fits the file (an editor renumbered it), so it is rigged again. ` : "";
+    setLine(`${stale}${head.vertexCount} vertices${of}. Check the pins, then Rig.`);
   }
 
   /** Proposes mesh `index` of the open file instead; when it is no head, the panel says so in
@@ -543,6 +546,7 @@ export function installRigging(api) {
         state.rigName = name;
         return false;
       }
+      state.stale = bindings.stale_rig_reason(bytes) ?? null;
       start(bytes, name);
       return true;
     },

@@ -11,7 +11,9 @@
 // follow the finger, save the rig (its other meshes, nodes and their data as they were) and
 // reopen it with no computation. Then a one-mesh head (~5k vertices, centimetres, Z-up): no
 // mesh choice; cancelling keeps the open face. A ~3k head through `gltf-transform meshopt` (the
-// real client, as heads ship on the web) opens, rigs with 55 handles and poses (WebGPU). Prints the worker's rig time and asserts the
+// real client, as heads ship on the web) opens, rigs with 55 handles and poses (WebGPU); the
+// default rig through `gltf-transform dedup` (its rig stale) opens the rig panel, which says so,
+// and rigs again. Prints the worker's rig time and asserts the
 // longest gap between progress reports (issue #9: at most 0.5 s; on a loaded machine the worker's
 // time / 25, the issue's 15 s with a report every 0.5 s).
 // RIG_20K=1 also rigs a 20k-vertex head once (WebGL2 run) and prints and asserts its time and gap.
@@ -78,6 +80,12 @@ before(async () => {
     stdio: ["ignore", "ignore", "inherit"],
   });
   heads["head-3k-meshopt.glb"] = readFileSync(join(dir, "head-3k-meshopt.glb"));
+  // The default rig through `gltf-transform dedup`, which renumbers the accessors its extras name.
+  execFileSync(process.execPath, [join(ROOT, "node_modules", "@gltf-transform", "cli", "bin", "cli.js"), "dedup", join(ROOT, "public", "rig.glb"), join(dir, "rig-dedup.glb")], {
+    cwd: ROOT,
+    stdio: ["ignore", "ignore", "inherit"],
+  });
+  heads["rig-dedup.glb"] = readFileSync(join(dir, "rig-dedup.glb"));
   server = await serve({ "/": DIST });
 });
 
@@ -388,7 +396,7 @@ describe("rigging a head in the page: cancel and failure", () => {
     }
   });
 
-  test("a meshopt-compressed head (gltf-transform meshopt) opens, rigs and poses", { timeout: 2 * RIG_TIMEOUT_MS }, async () => {
+  test("a meshopt-compressed head (gltf-transform meshopt) opens, rigs and poses; a stale rig is rigged again", { timeout: 2 * RIG_TIMEOUT_MS }, async () => {
     const run = BACKENDS[0];
     const { page, messages, cdp, close } = await openBrowser(run.flags);
     try {
@@ -409,6 +417,14 @@ describe("rigging a head in the page: cancel and failure", () => {
       assert.ok(miss < FOLLOW_PX, `skin point ${miss.toFixed(2)} px from the finger`);
       await shot(page, "rig-page-meshopt-posed");
       await release(cdp);
+
+      // A rig an editor made stale (gltf-transform dedup): the page offers to rig it again.
+      await openHead(page, "rig-dedup.glb");
+      const line = await page.textContent("#rig-progress");
+      assert.match(line, /Its rig no longer fits the file \(an editor renumbered it\), so it is rigged again\./);
+      const again = await rig(page);
+      assert.equal((await page.evaluate(() => window.fatpad.stats())).handles, 55);
+      console.log(`# ${run.name}: a stale rig (gltf-transform dedup) rigged again in ${(again.workerMs / 1000).toFixed(2)} s`);
       assert.deepEqual(unexpected(messages), []);
     } finally {
       await close();

@@ -1,9 +1,13 @@
-//! Heads published compressed (issue 9: "`gltf-transform meshopt` outputs of our own face are
-//! refused today"): the default face run through the real client, `gltf-transform meshopt`
-//! (npm `@gltf-transform/cli`, installed by `npm ci`), reads as the same surface, rigs with
-//! every handle and no empty pad, and the rig file is plain glTF (no compression left, the
-//! Khronos validator clean) that reads back as a rig. Draco stays refused with a message that
-//! says how to decompress. Nothing here is committed: every file is generated.
+//! fatpad's files through the real gltf-transform (npm `@gltf-transform/cli` 4.5.1, installed
+//! by `npm ci`), issue 9's "rig survives editors" and "heads published compressed":
+//! - `gltf-transform meshopt` of the default face reads as the same surface, rigs with every
+//!   handle and no empty pad, and the rig file is plain glTF (no compression left, the Khronos
+//!   validator clean) that reads back as a rig; a cut stream is one line, exit 2;
+//! - `gltf-transform copy` of the default rig still poses as the original;
+//! - `gltf-transform dedup` renumbers the accessors the rig's extras name: `inspect` reports
+//!   the mesh and says the rig is stale (what the issue asks where a rig cannot survive).
+//!
+//! Nothing here is committed: every file is generated.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -13,18 +17,20 @@ use fatpad_gltf::{no_external, read_gltf, MeshSelector};
 mod common;
 use common::*;
 
-/// `gltf-transform meshopt IN OUT` (the CLI's defaults: quantised attributes, meshopt
-/// streams, octahedral normals). `None` when node or the package is missing outside CI.
-fn meshopt(input: &Path, output: &Path) -> Option<()> {
+/// `gltf-transform COMMAND IN OUT` (for `meshopt`, the CLI's defaults: quantised attributes,
+/// meshopt streams, octahedral normals). `None` when node or the package is missing outside CI.
+fn gltf_transform(command: &str, input: &Path, output: &Path) -> Option<()> {
     let cli = repo().join("node_modules/@gltf-transform/cli/bin/cli.js");
     let node = Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success());
     if !(cli.is_file() && node) {
         assert!(std::env::var_os("CI").is_none(), "CI: @gltf-transform/cli (npm ci) and node are required");
-        eprintln!("note: @gltf-transform/cli not installed (npm ci): the meshopt test did not run");
+        eprintln!(
+            "note: @gltf-transform/cli not installed (npm ci): the gltf-transform {command} test did not run"
+        );
         return None;
     }
-    let o = Command::new("node").arg(&cli).arg("meshopt").arg(input).arg(output).output().expect("node runs");
-    assert!(o.status.success(), "gltf-transform meshopt: {}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new("node").arg(&cli).arg(command).arg(input).arg(output).output().expect("node runs");
+    assert!(o.status.success(), "gltf-transform {command}: {}", String::from_utf8_lossy(&o.stderr));
     Some(())
 }
 
@@ -43,7 +49,7 @@ fn face_glb() -> PathBuf {
 fn compressed_face(name: &str) -> Option<(PathBuf, PathBuf, Vec<u8>, serde_json::Value)> {
     let dir = scratch(name);
     let compressed = dir.join("face-meshopt.glb");
-    meshopt(&face_glb(), &compressed)?;
+    gltf_transform("meshopt", &face_glb(), &compressed)?;
     let bytes = std::fs::read(&compressed).expect("compressed file");
     let doc = json_of(&bytes);
     Some((dir, compressed, bytes, doc))
@@ -143,4 +149,38 @@ fn a_truncated_meshopt_stream_is_an_error_naming_the_view() {
     assert_eq!(err.lines().count(), 1, "one line: {err}");
     assert!(err.contains("EXT_meshopt_compression: the stream does not decode"), "{err}");
     assert!(!dir.join("out.glb").exists(), "nothing written");
+}
+
+#[test]
+fn a_rig_through_gltf_transform_copy_poses_as_before_and_dedup_makes_it_stale() {
+    let dir = scratch("copy-dedup");
+    let rig = repo().join("public/rig.glb");
+    let copied = dir.join("copy.glb");
+    if gltf_transform("copy", &rig, &copied).is_none() {
+        return;
+    }
+    let inspect = inspect_with_valid_cages(&copied, "gltf-transform copy");
+    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(55), "{inspect}");
+    // The same pose on both files gives the same face.
+    let pose = serde_json::json!({"handles": {"upperLip.L.corner": [0.004, 0.006, 0.0], "brow.R.outer": [0.0, 0.005, 0.001]}});
+    let file = dir.join("pose.json");
+    std::fs::write(&file, pose.to_string()).expect("pose");
+    let (a, b) = (dir.join("a.obj"), dir.join("b.obj"));
+    ok(&fatpad(&["pose", &s(&rig), "--pose", &s(&file), "-o", &s(&a)]));
+    ok(&fatpad(&["pose", &s(&copied), "--pose", &s(&file), "-o", &s(&b)]));
+    assert_eq!(
+        std::fs::read(&a).expect("a"),
+        std::fs::read(&b).expect("b"),
+        "the copy poses byte for byte as the original"
+    );
+
+    let deduped = dir.join("dedup.glb");
+    gltf_transform("dedup", &rig, &deduped).expect("installed above");
+    let o = fatpad(&["inspect", &s(&deduped)]);
+    let text = ok(&o);
+    assert!(text.contains("triangles"), "the mesh is still reported: {text}");
+    assert!(text.contains("the rig is stale: re-rig with `fatpad rig`"), "{text}");
+    let o = fatpad(&["pose", &s(&deduped), "--pose", &s(&file), "-o", &s(&dir.join("c.obj"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("stale"), "{}", stderr(&o));
 }
