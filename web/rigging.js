@@ -187,7 +187,7 @@ class FrontView {
 
 /**
  * Installs the rig panel. `api`: { fatpad, fail, openRig(bytes, name), download, jsUrl } (jsUrl:
- * the page's wasm-bindgen glue, for `model_needs_rig`).
+ * the page's wasm-bindgen glue, for `model_rig_state`).
  * Returns { offer(bytes, name) }: true when the file is a plain head the panel takes.
  */
 export function installRigging(api) {
@@ -213,7 +213,7 @@ export function installRigging(api) {
     lastRun: null,
     opened: 0,
     rigName: null, // the file name Save rigged model gives the rig made here
-    stale: null, // why the open file's own rig is stale, when it is rigged again for that
+    stale: false, // whether the open file's own rig was stale (it is rigged again for that)
   };
   let bindings = null;
 
@@ -542,11 +542,12 @@ export function installRigging(api) {
     /** Takes `bytes` when they are a plain head (no fatpad rig): opens the rig panel. */
     async offer(bytes, name) {
       bindings ??= await import(api.jsUrl);
-      if (!bindings.model_needs_rig(bytes, name)) {
+      const rig = bindings.model_rig_state(bytes, name);
+      if (rig === "working") {
         state.rigName = name;
         return false;
       }
-      state.stale = bindings.stale_rig_reason(bytes) ?? null;
+      state.stale = rig === "stale";
       start(bytes, name);
       return true;
     },

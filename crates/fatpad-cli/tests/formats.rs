@@ -11,16 +11,8 @@ use serde_json::{json, Value};
 mod common;
 use common::*;
 
-/// The JSON chunk and BIN chunk of a glb.
-fn split(glb: &[u8]) -> (Value, Vec<u8>) {
-    let len = u32::from_le_bytes([glb[12], glb[13], glb[14], glb[15]]) as usize;
-    let doc: Value = serde_json::from_slice(&glb[20..20 + len]).expect("json chunk");
-    let bin = glb.get(20 + len + 8..).map(<[u8]>::to_vec).unwrap_or_default();
-    (doc, bin)
-}
-
 fn json_of(path: &Path) -> Value {
-    split(&std::fs::read(path).expect("read")).0
+    glb_chunks(&std::fs::read(path).expect("read")).0
 }
 
 fn rig() -> PathBuf {
@@ -223,7 +215,7 @@ fn arkit_weights_of_known_mixes_are_recovered() {
 #[test]
 fn a_rig_renumbered_by_an_editor_is_reported_stale_and_its_face_still_bakes() {
     let dir = scratch("stale");
-    let (mut doc, bin) = split(&std::fs::read(rig()).expect("rig"));
+    let (mut doc, bin) = glb_chunks(&std::fs::read(rig()).expect("rig"));
     // What an editor does: the accessors in another order, references in the glTF
     // itself followed, indices in extras not.
     let n = doc["accessors"].as_array().expect("accessors").len();

@@ -34,12 +34,6 @@ fn gltf_transform(command: &str, input: &Path, output: &Path) -> Option<()> {
     Some(())
 }
 
-/// The JSON chunk of a glb.
-fn json_of(glb: &[u8]) -> serde_json::Value {
-    let n = u32::from_le_bytes(glb[12..16].try_into().expect("header")) as usize;
-    serde_json::from_slice(&glb[20..20 + n]).expect("JSON chunk")
-}
-
 fn face_glb() -> PathBuf {
     repo().join("public/face.glb")
 }
@@ -51,7 +45,7 @@ fn compressed_face(name: &str) -> Option<(PathBuf, PathBuf, Vec<u8>, serde_json:
     let compressed = dir.join("face-meshopt.glb");
     gltf_transform("meshopt", &face_glb(), &compressed)?;
     let bytes = std::fs::read(&compressed).expect("compressed file");
-    let doc = json_of(&bytes);
+    let doc = glb_chunks(&bytes).0;
     Some((dir, compressed, bytes, doc))
 }
 
@@ -103,7 +97,7 @@ fn a_meshopt_compressed_face_reads_as_the_same_surface_and_rigs() {
 
     // The rig file is plain glTF: no compression left, validator clean, reads back as a rig.
     let out = std::fs::read(&rig).expect("rig");
-    let out_doc = json_of(&out);
+    let out_doc = glb_chunks(&out).0;
     for key in ["extensionsUsed", "extensionsRequired"] {
         let list = out_doc[key].as_array().cloned().unwrap_or_default();
         assert!(!list.iter().any(|e| e.as_str().is_some_and(|n| n.contains("meshopt"))), "{key}: {list:?}");
@@ -111,10 +105,7 @@ fn a_meshopt_compressed_face_reads_as_the_same_surface_and_rigs() {
     assert!(!String::from_utf8_lossy(&out[20..]).contains("meshopt_compression"), "no compressed view left");
     let inspect = inspect_with_valid_cages(&rig, "meshopt face");
     assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(55), "{inspect}");
-    let validator = repo().join("scripts/face/validate-gltf.mjs");
-    let o = Command::new("node").arg(&validator).arg(&rig).current_dir(repo()).output().expect("node runs");
-    let printed = String::from_utf8_lossy(&o.stdout).into_owned();
-    assert!(o.status.success() && printed.contains("0 errors, 0 warnings"), "validator: {printed}");
+    validate(&rig);
 }
 
 #[test]
@@ -127,20 +118,8 @@ fn a_truncated_meshopt_stream_is_an_error_naming_the_view() {
             e["byteLength"] = (n / 2).into();
         }
     }
-    let n = u32::from_le_bytes(bytes[12..16].try_into().expect("header")) as usize;
-    let mut json = doc.to_string().into_bytes();
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
-    }
-    let bin = &bytes[20 + n..];
-    let mut glb = Vec::new();
-    glb.extend_from_slice(b"glTF");
-    glb.extend_from_slice(&2u32.to_le_bytes());
-    glb.extend_from_slice(&((12 + 8 + json.len() + bin.len()) as u32).to_le_bytes());
-    glb.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    glb.extend_from_slice(b"JSON");
-    glb.extend_from_slice(&json);
-    glb.extend_from_slice(bin);
+    let bin = glb_chunks(&bytes).1;
+    let glb = fatpad_gltf::assemble_glb(doc.to_string().as_bytes(), Some(&bin)).expect("glb");
     let cut = dir.join("cut.glb");
     std::fs::write(&cut, &glb).expect("write");
     let o = fatpad(&["rig", &s(&cut), "-o", &s(&dir.join("out.glb"))]);

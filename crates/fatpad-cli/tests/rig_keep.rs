@@ -160,19 +160,9 @@ fn glb_of(doc: &Value, bin: &[u8]) -> Vec<u8> {
     fatpad_gltf::assemble_glb(doc.to_string().as_bytes(), Some(bin)).expect("glb")
 }
 
-/// A `.glb`'s JSON and BIN chunk.
-fn chunks(glb: &[u8]) -> (Value, Vec<u8>) {
-    let u32_at = |o: usize| u32::from_le_bytes(glb[o..o + 4].try_into().expect("4 bytes")) as usize;
-    let json_len = u32_at(12);
-    let doc: Value = serde_json::from_slice(&glb[20..20 + json_len]).expect("JSON chunk");
-    let at = 20 + json_len;
-    let bin = if glb.len() > at + 8 { glb[at + 8..at + 8 + u32_at(at)].to_vec() } else { Vec::new() };
-    (doc, bin)
-}
-
 /// The bytes of image `i` of a `.glb` (in a buffer view).
 fn image_bytes(glb: &[u8], i: usize) -> Vec<u8> {
-    let (doc, bin) = chunks(glb);
+    let (doc, bin) = glb_chunks(glb);
     let view =
         &doc["bufferViews"][doc["images"][i]["bufferView"].as_u64().expect("image in a view") as usize];
     let at = view["byteOffset"].as_u64().unwrap_or(0) as usize;
@@ -184,34 +174,11 @@ fn mesh_of(glb: &[u8], i: usize) -> fatpad_gltf::ImportedMesh {
     read_gltf(glb, &no_external, MeshSelector::Index(i)).expect("mesh")
 }
 
-/// The Khronos validator (`scripts/face/validate-gltf.mjs`, npm `gltf-validator`) on a
-/// file: no error, no warning. Without node or the package (`npm ci` not run) the check
-/// is skipped with a note, except under `CI` (scripts/test installs them first).
-fn validate(file: &Path) {
-    let script = repo().join("scripts/face/validate-gltf.mjs");
-    let installed = repo().join("node_modules/gltf-validator").is_dir();
-    let node = std::process::Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success());
-    if !(installed && node) {
-        assert!(std::env::var_os("CI").is_none(), "CI: the Khronos validator (npm ci) and node are required");
-        eprintln!("note: gltf-validator not installed (npm ci): {} not validated", file.display());
-        return;
-    }
-    let o = std::process::Command::new("node")
-        .arg(&script)
-        .arg(file)
-        .current_dir(repo())
-        .output()
-        .expect("node runs");
-    let printed = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-    eprintln!("{printed}");
-    assert!(o.status.success(), "the validator reports errors or warnings: {printed}");
-}
-
 /// Everything of the input besides the face's vertex data, targets and rig is in the
 /// rig file as it was.
 fn assert_kept(input: &[u8], output: &[u8], face: usize) {
-    let (a, _) = chunks(input);
-    let (b, _) = chunks(output);
+    let (a, _) = glb_chunks(input);
+    let (b, _) = glb_chunks(output);
     for key in ["nodes", "scenes", "scene", "materials", "textures", "samplers"] {
         assert_eq!(a[key], b[key], "{key} kept");
     }
@@ -264,7 +231,7 @@ fn assert_rig_on_face(rig: &Path, input: &[u8], face: usize) {
     assert!(r.rest == head.welded.mesh.positions, "the rest pose, bit for bit");
     assert_eq!(read.name.as_deref(), head.name.as_deref());
     assert_eq!(read.targets.len(), 52, "every unit");
-    let (doc, _) = chunks(&bytes);
+    let (doc, _) = glb_chunks(&bytes);
     assert!(doc["meshes"][face]["extras"]["fatpad"]["schema"].is_u64(), "the rig is on the face mesh");
     assert!(doc["meshes"][face]["extras"]["fatpadTransfer"]["frame"].is_object());
     assert_eq!(doc["extensionsRequired"], json!(["KHR_mesh_quantization"]), "units quantised");
@@ -303,7 +270,7 @@ fn a_gltf_with_its_buffer_and_image_beside_it_becomes_one_glb() {
     rig_report(&gltf, &rig, "external head");
     let output = std::fs::read(&rig).expect("rig");
     assert_kept(&input, &output, 0);
-    assert_eq!(chunks(&output).0["images"][0]["mimeType"], "image/png", "its type from its signature");
+    assert_eq!(glb_chunks(&output).0["images"][0]["mimeType"], "image/png", "its type from its signature");
     assert_rig_on_face(&rig, &input, 0);
     validate(&rig);
 

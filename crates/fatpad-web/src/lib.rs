@@ -32,6 +32,6 @@ mod web;
 #[cfg(target_arch = "wasm32")]
 pub use compute::Compute;
 #[cfg(target_arch = "wasm32")]
-pub use rigging::model_needs_rig;
+pub use rigging::model_rig_state;
 #[cfg(target_arch = "wasm32")]
 pub use web::{FaceView, WebHandle};

@@ -106,3 +106,31 @@ pub fn rig_report(input: &Path, output: &Path, name: &str) -> serde_json::Value 
     assert_eq!(report["empty_pads"].as_array().map(Vec::len), Some(0), "{name}: {report}");
     report
 }
+
+/// The JSON chunk and the BIN chunk's data (empty when there is none) of a `.glb`.
+pub fn glb_chunks(glb: &[u8]) -> (serde_json::Value, Vec<u8>) {
+    let u32_at = |o: usize| u32::from_le_bytes(glb[o..o + 4].try_into().expect("4 bytes")) as usize;
+    let json_len = u32_at(12);
+    let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).expect("JSON chunk");
+    let at = 20 + json_len;
+    let bin = if glb.len() > at + 8 { glb[at + 8..at + 8 + u32_at(at)].to_vec() } else { Vec::new() };
+    (doc, bin)
+}
+
+/// The Khronos validator (`scripts/face/validate-gltf.mjs`, npm `gltf-validator`) on a
+/// file: no error, no warning. Without node or the package (`npm ci` not run) the check
+/// is skipped with a note, except under `CI` (scripts/test installs them first).
+pub fn validate(file: &Path) {
+    let script = repo().join("scripts/face/validate-gltf.mjs");
+    let installed = repo().join("node_modules/gltf-validator").is_dir();
+    let node = Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success());
+    if !(installed && node) {
+        assert!(std::env::var_os("CI").is_none(), "CI: the Khronos validator (npm ci) and node are required");
+        eprintln!("note: gltf-validator not installed (npm ci): {} not validated", file.display());
+        return;
+    }
+    let o = Command::new("node").arg(&script).arg(file).current_dir(repo()).output().expect("node runs");
+    let printed = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    eprintln!("{printed}");
+    assert!(o.status.success(), "the validator reports errors or warnings: {printed}");
+}
