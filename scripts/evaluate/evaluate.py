@@ -61,10 +61,11 @@ def evaluate(args, key, units):
     for mode in ("fatpad", "gc"):
         fitted = os.path.join(args.work, f"{key}.{mode}.obj")
         out[mode] = json.loads(run([args.fatpad, "fit", args.rig, "--target", target, "--mode", mode, "--json", "-o", fitted]))
-    # The same face baked with the smooth fall-off (same pads, handles and cages): Fat Pad only.
-    fitted = os.path.join(args.work, f"{key}.smooth.obj")
-    out["smooth"] = json.loads(
-        run([args.fatpad, "fit", args.rig_smooth, "--target", target, "--mode", "fatpad", "--json", "-o", fitted])
+    # The paper's rig of the same face (same pads, handles and cages; eq. 1, full Green
+    # displacement, no jaw): Fat Pad only.
+    fitted = os.path.join(args.work, f"{key}.paper.obj")
+    out["paper"] = json.loads(
+        run([args.fatpad, "fit", args.rig_paper, "--target", target, "--mode", "fatpad", "--json", "-o", fitted])
     )
     return out
 
@@ -90,7 +91,6 @@ def picture(args, key, title, result):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
-    from matplotlib.collections import PolyCollection
 
     ref, tris = read_obj(os.path.join(args.work, f"{key}.obj"))
     fits = {m: read_obj(os.path.join(args.work, f"{key}.{m}.obj"))[0] for m in ("fatpad", "gc")}
@@ -98,7 +98,6 @@ def picture(args, key, title, result):
     centre = tris.mean(1)
     keep = np.array([ref[t][:, 2].mean() > 0.06 for t in tris])
     tris = tris[keep]
-    light = np.array([0.3, 0.5, 1.0]) / np.linalg.norm([0.3, 0.5, 1.0])
     dist = {m: np.linalg.norm(fits[m] - ref, axis=1) * 1000 for m in fits}
     top = max(1e-3, max(d.max() for d in dist.values()))
     panels = [
@@ -111,20 +110,7 @@ def picture(args, key, title, result):
     fig, axes = plt.subplots(1, 5, figsize=(12.5, 3.6))
     cmap = plt.get_cmap("turbo")
     for ax, (name, pos, heat) in zip(axes, panels):
-        tri = pos[tris]
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-30
-        shade = np.clip(np.abs(n @ light), 0, 1) * 0.8 + 0.15
-        if heat is None:
-            colors = np.clip(np.stack([shade, shade * 0.8, shade * 0.7], 1), 0, 1)
-        else:
-            c = cmap(np.clip(heat[tris].mean(1) / top, 0, 1))[:, :3]
-            colors = np.clip(c * (0.55 + 0.45 * shade[:, None]), 0, 1)
-        order = np.argsort(tri[:, :, 2].mean(1))
-        ax.add_collection(PolyCollection(tri[order][:, :, :2], facecolors=colors[order], edgecolors="none"))
-        ax.set_aspect("equal")
-        ax.autoscale()
-        ax.set_axis_off()
+        shade_face(ax, pos, tris, heat, top)
         ax.set_title(name, fontsize=9)
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, top))
     fig.colorbar(sm, ax=axes[3:], fraction=0.04, pad=0.02, label="vertex distance (mm)")
@@ -142,7 +128,7 @@ def picture(args, key, title, result):
 
 
 def row(name, r, note=""):
-    fp, gc, sm = r["fatpad"], r["gc"], r["smooth"]
+    fp, gc, sm = r["fatpad"], r["gc"], r["paper"]
     mm = lambda x: f"{x * 1000:.3f}"
     rest = fp["rest_rms_hausdorff"]
     ratio = fp["rms_hausdorff"] / gc["rms_hausdorff"] if gc["rms_hausdorff"] > 0 else float("nan")
@@ -157,7 +143,7 @@ def row(name, r, note=""):
 
 
 HEADER = (
-    "| expression | unposed | Fat Pad | GC | Fat Pad / GC | Fat Pad, smooth fall-off | Fat Pad max | GC max |"
+    "| expression | unposed | Fat Pad | GC | Fat Pad / GC | Fat Pad, paper's rig | Fat Pad max | GC max |"
     " Fat Pad out of reach (vertex RMS) | Fat Pad s | GC s | note |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
@@ -180,9 +166,9 @@ def study(args, key, units):
                               *(fp if mode == "fatpad" else [])]))
         for mode in ("fatpad", "gc")
     }
-    # The same face baked with the smooth fall-off (same pads, handles and cages).
-    out["smooth"] = json.loads(run([args.fatpad, "study", args.rig_smooth, "--target", target, "--mode", "fatpad",
-                                    *drags, *fp]))
+    # The paper's rig of the same face (same pads, handles and cages).
+    out["paper"] = json.loads(run([args.fatpad, "study", args.rig_paper, "--target", target, "--mode", "fatpad",
+                                   *drags, *fp]))
     return out
 
 
@@ -204,13 +190,13 @@ def study_row(name, r):
     f10, g10 = rms_after(fp, 10), rms_after(gc, 10)
     ratio = f"{f10 / g10:.2f}" if g10 > 0 else "nan"
     removed = f"{100 * (1 - f10 / rest):.0f} %" if rest > 0 else "–"
-    cells += [ratio, removed, mm(rms_after(r["smooth"], 10)), f"{fp['undos']}", f"{gc['undos']}"]
+    cells += [ratio, removed, mm(rms_after(r["paper"], 10)), f"{fp['undos']}", f"{gc['undos']}"]
     return f"| {name} | " + " | ".join(cells) + " |"
 
 
 STUDY_HEADER = (
     "| expression | unposed | Fat Pad 5 | Fat Pad 10 | Fat Pad 20 | GC 5 | GC 10 | GC 20 |"
-    " Fat Pad / GC at 10 | Fat Pad removed at 10 | Fat Pad smooth fall-off 10 | Fat Pad undos | GC undos |\n"
+    " Fat Pad / GC at 10 | Fat Pad removed at 10 | paper's rig 10 | Fat Pad undos | GC undos |\n"
     "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
@@ -230,16 +216,19 @@ def study_summary(headline, units):
         "median_removed_10": median([removed(r["fatpad"], 10) for r in moving.values()]),
         "median_removed_20": median([removed(r["fatpad"], 20) for r in moving.values()]),
         "gc_median_removed_10": median([removed(r["gc"], 10) for r in moving.values()]),
-        "smooth_median_removed_10": median([removed(r["smooth"], 10) for r in moving.values()]),
-        "smooth_median_removed_20": median([removed(r["smooth"], 20) for r in moving.values()]),
+        "paper_median_removed_10": median([removed(r["paper"], 10) for r in moving.values()]),
+        "paper_median_removed_20": median([removed(r["paper"], 20) for r in moving.values()]),
+        "paper_median_ratio_10": median([rms_after(r["paper"], 10) / rms_after(r["gc"], 10) for r in moving.values()]),
+        "paper_better_10": sum(rms_after(r["paper"], 10) < rms_after(r["gc"], 10) for r in moving.values()),
         "median_ratio_10": median([rms_after(r["fatpad"], 10) / rms_after(r["gc"], 10) for r in moving.values()]),
         "better_10": sum(rms_after(r["fatpad"], 10) < rms_after(r["gc"], 10) for r in moving.values()),
         "jaw_open_10": rms_after(units["jawOpen"]["fatpad"], 10) if "jawOpen" in units else float("nan"),
         "jaw_open_gc_10": rms_after(units["jawOpen"]["gc"], 10) if "jawOpen" in units else float("nan"),
-        "jaw_open_smooth_10": rms_after(units["jawOpen"]["smooth"], 10) if "jawOpen" in units else float("nan"),
+        "jaw_open_paper_10": rms_after(units["jawOpen"]["paper"], 10) if "jawOpen" in units else float("nan"),
         "headline": {
             key: {"removed_10": removed(r["fatpad"], 10), "removed_20": removed(r["fatpad"], 20),
-                  "gc_removed_10": removed(r["gc"], 10), "smooth_removed_10": removed(r["smooth"], 10)}
+                  "gc_removed_10": removed(r["gc"], 10), "paper_removed_10": removed(r["paper"], 10),
+                  "paper_removed_20": removed(r["paper"], 20)}
             for key, r in headline.items()
         },
     }
@@ -251,30 +240,32 @@ def study_summary_text(sm, titles):
     lines = [
         f"- Unposed RMS removed by Fat Pad on the median unit (of {sm['units']} that move the skin): "
         f"**{pct(sm['median_removed_10'])}** after 10 drags, **{pct(sm['median_removed_20'])}** after 20 "
-        f"(GC after 10: {pct(sm['gc_median_removed_10'])}; smooth fall-off: {pct(sm['smooth_median_removed_10'])} "
-        f"after 10, {pct(sm['smooth_median_removed_20'])} after 20).",
+        f"(GC after 10: {pct(sm['gc_median_removed_10'])}; the paper's rig: {pct(sm['paper_median_removed_10'])} "
+        f"after 10, {pct(sm['paper_median_removed_20'])} after 20).",
     ]
     for key, h in sm["headline"].items():
         lines.append(
             f"- {titles[key]}: Fat Pad removes **{pct(h['removed_10'])}** after 10 drags, "
-            f"**{pct(h['removed_20'])}** after 20 (GC after 10: {pct(h['gc_removed_10'])}; smooth fall-off after 10: "
-            f"{pct(h['smooth_removed_10'])})."
+            f"**{pct(h['removed_20'])}** after 20 (GC after 10: {pct(h['gc_removed_10'])}; the paper's rig: "
+            f"{pct(h['paper_removed_10'])} after 10, {pct(h['paper_removed_20'])} after 20)."
         )
     lines += [
         f"- Fat Pad / GC after 10 drags on the median unit: **{sm['median_ratio_10']:.2f}**; Fat Pad better on "
-        f"**{sm['better_10']} of {sm['units']}** units ({pct(sm['better_10'] / max(sm['units'], 1))}).",
+        f"**{sm['better_10']} of {sm['units']}** units ({pct(sm['better_10'] / max(sm['units'], 1))}); the paper's rig: "
+        f"{sm['paper_median_ratio_10']:.2f}, better on {sm['paper_better_10']}.",
         f"- `jawOpen` after 10 drags: Fat Pad **{sm['jaw_open_10'] * 1000:.2f} mm**, GC {sm['jaw_open_gc_10'] * 1000:.2f} mm "
-        f"(smooth fall-off {sm['jaw_open_smooth_10'] * 1000:.2f} mm).",
+        f"(the paper's rig {sm['jaw_open_paper_10'] * 1000:.2f} mm).",
     ]
     return "\n".join(lines)
 
 
 def curve_axes(ax, r, title, legend):
-    for mode, colour, label in (("fatpad", "tab:red", "Fat Pad"), ("gc", "tab:blue", "plain GC")):
+    for mode, colour, label, style in (("paper", "tab:gray", "Fat Pad, paper's rig", "--"),
+                                       ("fatpad", "tab:red", "Fat Pad", "-"), ("gc", "tab:blue", "plain GC", "-")):
         s = r[mode]
         xs = list(range(STUDY_DRAGS + 1))
         ys = [rms_after(s, k) * 1000 for k in xs]
-        ax.plot(xs, ys, color=colour, label=label, lw=1.5)
+        ax.plot(xs, ys, style, color=colour, label=label, lw=1.5 if style == "-" else 1.0)
         undone = [d["drag"] for d in s["curve"] if not d["kept"]]
         ax.plot(undone, [rms_after(s, k) * 1000 for k in undone], "x", color=colour, ms=4)
     ax.set_title(title, fontsize=8)
@@ -309,9 +300,73 @@ def study_pictures(args, headline, titles, units):
             curve_axes(ax, units[names[i]], names[i], i == 0)
         else:
             ax.set_axis_off()
-    fig.suptitle("Every unit: RMS Hausdorff (mm) against drags, Fat Pad red, plain GC blue", fontsize=9)
+    fig.suptitle("Every unit: RMS Hausdorff (mm) against drags, Fat Pad red, the paper's rig grey dashed, plain GC blue",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(os.path.join(args.pictures, "study-units.png"), dpi=60)
+    plt.close(fig)
+
+
+def shade_face(ax, pos, tris, heat=None, top=1.0):
+    """Flat-shaded front view of a face (numpy arrays), optionally coloured by `heat` (per vertex)."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.collections import PolyCollection
+
+    light = np.array([0.3, 0.5, 1.0]) / np.linalg.norm([0.3, 0.5, 1.0])
+    tri = pos[tris]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-30
+    shade = np.clip(np.abs(n @ light), 0, 1) * 0.8 + 0.15
+    if heat is None:
+        colors = np.clip(np.stack([shade, shade * 0.8, shade * 0.7], 1), 0, 1)
+    else:
+        c = plt.get_cmap("turbo")(np.clip(heat[tris].mean(1) / top, 0, 1))[:, :3]
+        colors = np.clip(c * (0.55 + 0.45 * shade[:, None]), 0, 1)
+    order = np.argsort(tri[:, :, 2].mean(1))
+    ax.add_collection(PolyCollection(tri[order][:, :, :2], facecolors=colors[order], edgecolors="none"))
+    ax.set_aspect("equal")
+    ax.autoscale()
+    ax.set_axis_off()
+
+
+def study_faces(args, titles):
+    """docs/evaluation/study-faces.png: per headline expression the reference, the default
+    rig's face after the scripted person's 10 drags and the paper's rig's, with the
+    per-vertex distance to the reference below each."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    rows = []
+    for title, key, units in HEADLINE:
+        target = os.path.join(args.work, f"{key}.obj")
+        ref, tris = read_obj(target)
+        faces = {}
+        for rig, name in ((args.rig, "default"), (args.rig_paper, "paper")):
+            out = os.path.join(args.work, f"{key}.study10.{name}.obj")
+            run([args.fatpad, "study", rig, "--target", target, "--drags", "10", "--json", "-o", out])
+            faces[name] = read_obj(out)[0]
+        rows.append((title, ref, tris, faces))
+    fig, axes = plt.subplots(len(rows), 5, figsize=(12.5, 3.1 * len(rows)))
+    for r, (title, ref, tris, faces) in enumerate(rows):
+        keep = np.array([ref[t][:, 2].mean() > 0.06 for t in tris])
+        t = tris[keep]
+        dist = {k: np.linalg.norm(v - ref, axis=1) * 1000 for k, v in faces.items()}
+        top = max(1e-3, max(d.max() for d in dist.values()))
+        panels = [(f"{title}: reference", ref, None), ("default rig, 10 drags", faces["default"], None),
+                  ("paper's rig, 10 drags", faces["paper"], None),
+                  ("default − ref (mm)", faces["default"], dist["default"]),
+                  ("paper's − ref (mm)", faces["paper"], dist["paper"])]
+        for ax, (name, pos, heat) in zip(axes[r], panels):
+            shade_face(ax, pos, t, heat, top)
+            ax.set_title(name, fontsize=9)
+        sm = plt.cm.ScalarMappable(cmap=plt.get_cmap("turbo"), norm=plt.Normalize(0, top))
+        fig.colorbar(sm, ax=axes[r][3:], fraction=0.04, pad=0.02, label="vertex distance (mm)")
+    fig.suptitle("The scripted person after 10 drags: the default rig and the paper's rig", fontsize=10)
+    fig.savefig(os.path.join(args.pictures, "study-faces.png"), dpi=64)
     plt.close(fig)
 
 
@@ -338,6 +393,7 @@ def study_section(args):
     }
     if args.no_pictures_if_zero != "0":
         study_pictures(args, headline, titles, units)
+        study_faces(args, titles)
     return text, {"headline": headline, "units": units, "summary": sm}
 
 
@@ -391,7 +447,8 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("--fatpad", required=True)
     p.add_argument("--rig", required=True)
-    p.add_argument("--rig-smooth", required=True, help="the same face baked with --falloff smooth")
+    p.add_argument("--rig-paper", required=True,
+                   help="the same face baked as the paper does: --falloff quadratic --field green --no-jaw")
     p.add_argument("--work", required=True)
     p.add_argument("--template")
     p.add_argument("--out")
@@ -429,7 +486,7 @@ def main():
         print(key, r["fatpad"]["rms_hausdorff"], r["gc"]["rms_hausdorff"], file=sys.stderr)
     headline = "\n".join(lines)
     lines = [HEADER]
-    stats = {"units": 0, "moving": 0, "half": 0, "better": 0, "below_1mm": 0, "smooth_better": 0, "smooth_half": 0}
+    stats = {"units": 0, "moving": 0, "half": 0, "better": 0, "below_1mm": 0, "paper_better": 0, "paper_half": 0}
     for name in unit_names(args.fatpad, args.rig):
         r = evaluate(args, name, {name: 1.0})
         results[name] = r
@@ -441,9 +498,9 @@ def main():
             stats["half"] += fp <= 0.5 * gc
             stats["better"] += fp < gc
             stats["below_1mm"] += fp < 1e-3
-            sm = r["smooth"]["rms_hausdorff"]
-            stats["smooth_better"] += sm < gc
-            stats["smooth_half"] += sm <= 0.5 * gc
+            sm = r["paper"]["rms_hausdorff"]
+            stats["paper_better"] += sm < gc
+            stats["paper_half"] += sm <= 0.5 * gc
         print(name, fp, gc, file=sys.stderr)
     units = "\n".join(lines)
     # The units table's rows only (not the headline expressions), as tests/evaluation/check_doc.py reads them.
@@ -453,8 +510,8 @@ def main():
     summary = (
         f"Of the {stats['units']} units, {stats['moving']} move the skin (unposed RMS ≥ {NO_MOTION * 1000:.2f} mm). "
         f"On those, Fat Pad's best fit is at most half of GC's on **{stats['half']}**, better than GC's on "
-        f"**{stats['better']}**, and below 1 mm on **{stats['below_1mm']}**; with the smooth fall-off, better "
-        f"than GC's on **{stats['smooth_better']}** and at most half on **{stats['smooth_half']}**. "
+        f"**{stats['better']}**, and below 1 mm on **{stats['below_1mm']}**; with the paper's rig, better "
+        f"than GC's on **{stats['paper_better']}** and at most half on **{stats['paper_half']}**. "
         f"Fit time: Fat Pad median {statistics.median(fp_t):.3f} s (max {max(fp_t):.3f} s), "
         f"GC median {statistics.median(gc_t):.3f} s (max {max(gc_t):.2f} s)."
     )

@@ -19,11 +19,11 @@ mkdir -p "$WORK"
 cargo build --release -p fatpad-cli
 FATPAD="$ROOT/target/release/fatpad"
 "$FATPAD" bake public/face.glb -o "$WORK/rig.glb"
-"$FATPAD" bake public/face.glb --falloff smooth -o "$WORK/rig-smooth.glb"
+"$FATPAD" bake public/face.glb --falloff quadratic --field green --no-jaw -o "$WORK/rig-paper.glb"
 if [ ! -x "$VENV/bin/python" ]; then
     python3 -m venv "$VENV"
 fi
 "$VENV/bin/pip" install --quiet "numpy==2.4.6" "matplotlib==3.11.2"
-"$VENV/bin/python" scripts/evaluate/evaluate.py --fatpad "$FATPAD" --rig "$WORK/rig.glb" --rig-smooth "$WORK/rig-smooth.glb" --work "$WORK" \
+"$VENV/bin/python" scripts/evaluate/evaluate.py --fatpad "$FATPAD" --rig "$WORK/rig.glb" --rig-paper "$WORK/rig-paper.glb" --work "$WORK" \
     --template scripts/evaluate/evaluation.md.in --out docs/evaluation.md --pictures docs/evaluation \
     ${PICTURES:+--no-pictures-if-zero "$PICTURES"} ${STUDY_ONLY:+--study-only} ${STUDY_ARGS:+--study-args "$STUDY_ARGS"}

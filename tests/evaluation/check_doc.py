@@ -169,7 +169,7 @@ def check_counts(prose, rows, columns, errors):
     k = {name: columns.index(name) for name in columns}
     moving = [c for c in units.values() if float(c[k["unposed"]]) >= 0.02]
     fp, gc, smooth = (lambda c: float(c[k["Fat Pad"]])), (lambda c: float(c[k["GC"]])), \
-        (lambda c: float(c[k["Fat Pad, smooth fall-off"]]))
+        (lambda c: float(c[k["Fat Pad, paper's rig"]]))
     # A unit whose two cells are equal at the table's precision may count either way
     # (the generated counts compare the unrounded figures): [strict, with ties].
     better = (sum(fp(c) < gc(c) for c in moving), sum(fp(c) <= gc(c) for c in moving))
@@ -186,7 +186,7 @@ def check_counts(prose, rows, columns, errors):
         if not (fits(int(m.group(1)), s_better) and fits(int(m.group(2)), better)):
             errors.append(f"'{m.group(0)}': the table says {says(s_better)} (paper kernel: {says(better)})")
     m = re.search(r"Of the (\d+) units, (\d+) move the skin.*?at most half of GC's on \*\*(\d+)\*\*, better than "
-                  r"GC's on \*\*(\d+)\*\*, and below 1 mm on \*\*(\d+)\*\*; with the smooth fall-off, better than "
+                  r"GC's on \*\*(\d+)\*\*, and below 1 mm on \*\*(\d+)\*\*; with the paper's rig, better than "
                   r"GC's on \*\*(\d+)\*\* and at most half on \*\*(\d+)\*\*", prose, re.S)
     if m:
         got = tuple(int(g) for g in m.groups())
@@ -227,7 +227,7 @@ def check(text):
 
 
 def self_test():
-    table = ("| expression | unposed | Fat Pad | GC | Fat Pad / GC | Fat Pad, smooth fall-off | Fat Pad s | GC s |\n"
+    table = ("| expression | unposed | Fat Pad | GC | Fat Pad / GC | Fat Pad, paper's rig | Fat Pad s | GC s |\n"
              "|---|---|---|---|---|---|---|---|\n"
              "| `jawOpen` | 3.220 | 1.603 | 1.773 | 0.90 | 1.374 | 0.074 | 1.96 |\n"
              "| `mouthClose` | 1.856 | 0.752 | 1.091 | 0.69 | 0.615 | 0.079 | 2.21 |\n"

@@ -130,19 +130,24 @@ enum Command {
         /// Output rig file (.glb).
         #[arg(short, long)]
         output: PathBuf,
-        /// Weight fall-off from handle to pad border: `quadratic` is the paper's eq. 1;
-        /// `smooth` (1 − 3r² + 2r³, flat at the handle) fits expressions better
-        /// (docs/evaluation.md).
-        #[arg(long, value_enum, default_value_t = FalloffArg::Quadratic)]
+        /// Weight fall-off from handle to pad border: `smooth` (1 − 3r² + 2r³, flat at the
+        /// handle) gets the scripted person closer to the references (docs/evaluation.md);
+        /// `quadratic` is the paper's eq. 1.
+        #[arg(long, value_enum, default_value_t = FalloffArg::Smooth)]
         falloff: FalloffArg,
+        /// What a handle's cage move does to its pad (docs/design.md, "The handle's field"):
+        /// `vertex` moves it by the Green coordinates' vertex term φ·δ alone; `green` adds
+        /// the face-normal term, the paper's full Green-coordinate displacement.
+        #[arg(long, value_enum, default_value_t = FieldArg::Vertex)]
+        field: FieldArg,
         /// Cage offset k in metres: how far upper-face handles sit off the skin (the lower
         /// face uses 2k).
         #[arg(long, value_name = "METRES", default_value_t = fatpad_core::cage::CageParams::default().offset)]
         cage_offset: f64,
-        /// Also bake a jaw (docs/design.md, "The jaw"; a candidate, docs/rig-candidates.md):
-        /// its pivot and weights from the template's landmarks, stored in the rig file.
+        /// Bake no jaw (docs/design.md, "The jaw"). By default the rig has one: its pivot
+        /// and weights from the template's landmarks, stored in the rig file.
         #[arg(long)]
-        jaw: bool,
+        no_jaw: bool,
     },
     /// Writes the face of a rig deformed by a pose.
     Pose {
@@ -255,13 +260,18 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Study(args) => study::run(&args, out),
         Command::Rig(args) => rig_cmd::run(&args, out),
         Command::Convert { input, output, weld } => convert(&input, &output, weld),
-        Command::Bake { face, template, output, falloff, cage_offset, jaw } => {
+        Command::Bake { face, template, output, falloff, field, cage_offset, no_jaw } => {
             if !(cage_offset.is_finite() && cage_offset > 0.0) {
                 bail!("--cage-offset must be a positive number of metres, got {cage_offset}");
             }
             let cage = fatpad_core::cage::CageParams { offset: cage_offset, ..Default::default() };
-            let params = fatpad_core::rig::BakeParams { falloff: falloff.into(), cage, ..Default::default() };
-            bake_command(&face, template.as_deref(), &output, &params, jaw, out)
+            let params = fatpad_core::rig::BakeParams {
+                falloff: falloff.into(),
+                field: field.into(),
+                cage,
+                ..Default::default()
+            };
+            bake_command(&face, template.as_deref(), &output, &params, !no_jaw, out)
         }
     }
 }
@@ -280,6 +290,24 @@ impl From<FalloffArg> for fatpad_core::attenuation::Falloff {
         match f {
             FalloffArg::Quadratic => Self::Quadratic,
             FalloffArg::Smooth => Self::Smooth,
+        }
+    }
+}
+
+/// `fatpad bake --field`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum FieldArg {
+    /// The Green coordinates' vertex term alone, `φ_h·δ`.
+    Vertex,
+    /// The paper's full Green-coordinate displacement (vertex and face-normal terms).
+    Green,
+}
+
+impl From<FieldArg> for fatpad_core::rig::HandleField {
+    fn from(f: FieldArg) -> Self {
+        match f {
+            FieldArg::Vertex => Self::Vertex,
+            FieldArg::Green => Self::Green,
         }
     }
 }

@@ -128,15 +128,15 @@ fn the_committed_default_rig_is_the_bake_of_the_committed_face() {
 }
 
 #[test]
-fn the_smooth_falloff_bakes_other_weights_on_the_same_pads() {
+fn the_papers_falloff_bakes_other_weights_on_the_same_pads() {
     let dir = scratch("falloff");
     let face = repo().join("public/face.glb");
-    let smooth = dir.join("smooth.glb");
+    let smooth = dir.join("quadratic.glb");
     ok(&fatpad(&[
         "bake",
         &face.display().to_string(),
         "--falloff",
-        "smooth",
+        "quadratic",
         "-o",
         &smooth.display().to_string(),
     ]));

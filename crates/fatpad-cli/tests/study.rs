@@ -87,29 +87,29 @@ fn study_errors_are_one_line() {
 }
 
 #[test]
-fn handles_with_reach_get_a_scripted_person_closer_to_a_smile() {
-    // docs/rig-candidates.md: `--reach 0.04` (each handle moves the cage vertices within
-    // 4 cm of its own) removes more of a one-sided smile than the paper's rig in 6 drags.
-    let dir = scratch("reach");
+fn the_default_handle_field_gets_a_scripted_person_closer_to_a_smile_than_the_papers() {
+    // docs/evaluation.md: the default bake moves a pad by the Green coordinates' vertex
+    // term alone (`--field vertex`); the paper's full Green displacement (`--field green`)
+    // swells the pad out of the skin on the long cage moves a drag needs, so the person
+    // undoes more and ends farther from a one-sided smile after 6 drags. Handles with
+    // reach (docs/rig-candidates.md) help the paper's field a little.
+    let dir = scratch("field");
     let rig = s(&bake_default_face(&dir));
+    let green = dir.join("green.glb");
+    let face = repo().join("public/face.glb");
+    ok(&fatpad(&["bake", &s(&face), "--field", "green", "-o", &s(&green)]));
     let target = dir.join("smile.obj");
     ok(&fatpad(&["expression", &rig, "--unit", "mouthSmileLeft=1", "-o", &s(&target)]));
-    let rms = |reach: &str| {
-        let out = ok(&fatpad(&[
-            "study",
-            &rig,
-            "--target",
-            &s(&target),
-            "--drags",
-            "6",
-            "--reach",
-            reach,
-            "--json",
-        ]));
+    let rms = |rig: &str, reach: &str| {
+        let out =
+            ok(&fatpad(&["study", rig, "--target", &s(&target), "--drags", "6", "--reach", reach, "--json"]));
         let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
         assert_eq!(v["reach"].as_f64(), reach.parse().ok(), "{v}");
         v["rms_hausdorff"].as_f64().expect("rms")
     };
-    let (paper, broad) = (rms("0"), rms("0.04"));
-    assert!(broad < 0.95 * paper, "reach 4 cm: {broad} m, the paper's rig {paper} m");
+    let (vertex, paper, broad) = (rms(&rig, "0"), rms(&s(&green), "0"), rms(&s(&green), "0.04"));
+    assert!(vertex < 0.9 * paper, "vertex field: {vertex} m, the paper's field {paper} m");
+    assert!(broad < 0.98 * paper, "reach 4 cm: {broad} m, the paper's rig {paper} m");
+    let bad = fatpad(&["bake", &s(&face), "--field", "normal", "-o", &s(&green)]);
+    assert_eq!(bad.status.code(), Some(2));
 }

@@ -191,9 +191,28 @@ pub struct BakeParams {
     pub normal_radius: f64,
     /// Border edges over which the movable-border scalar ramps from 1 to 0.
     pub movable_ramp_edges: usize,
-    /// The weights' fall-off from handle to pad border. Default [`Falloff::Quadratic`],
-    /// the paper's equation 1.
+    /// The weights' fall-off from handle to pad border. Default [`Falloff::Smooth`]
+    /// (docs/evaluation.md, the scripted person); [`Falloff::Quadratic`] is the paper's
+    /// equation 1.
     pub falloff: Falloff,
+    /// What a handle's cage move does to its pad (docs/design.md, "The handle's field").
+    /// Default [`HandleField::Vertex`]; [`HandleField::Green`] is the paper's.
+    pub field: HandleField,
+}
+
+/// The displacement `Δ_h` a handle's cage move gives its pad (docs/design.md, "The
+/// handle's field"): the paper's full Green-coordinate displacement, or its vertex term.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum HandleField {
+    /// `Δ_h = φ_h·δ`: the vertex term of the Green coordinates alone. The face-normal term
+    /// is left out: a drag moves the handle's cage vertex 5–10 times as far as its skin
+    /// point, the cage faces around it turn by tens of degrees, and that term then swells
+    /// the pad out of the surface (measured by the scripted person, docs/evaluation.md).
+    /// The rig stores no ψ.
+    #[default]
+    Vertex,
+    /// `Δ_h = φ_h·δ + Σ_{j∋h} ψ_j·(s'_j n'_j − n_j)`: the paper's Green coordinates.
+    Green,
 }
 
 impl Default for BakeParams {
@@ -202,7 +221,8 @@ impl Default for BakeParams {
             cage: CageParams::default(),
             normal_radius: 0.015,
             movable_ramp_edges: 3,
-            falloff: Falloff::Quadratic,
+            falloff: Falloff::Smooth,
+            field: HandleField::default(),
         }
     }
 }
@@ -491,7 +511,10 @@ pub fn bake_with(
         let around = faces_around(rc.cage.triangles(), rc.cage.vertex_count());
         for &h in &members {
             let k = handles[h].cage_vertex as usize;
-            let faces = around[k].clone();
+            let faces = match params.field {
+                HandleField::Green => around[k].clone(),
+                HandleField::Vertex => Vec::new(),
+            };
             let (vertices, w) = &weights[h];
             let mut c = HandleCoordinates {
                 vertices: vertices.clone(),
@@ -804,6 +827,14 @@ fn solve3(
 pub(crate) fn dome_rig(n: usize) -> Rig {
     let (face, pads) = dome_fixture(n);
     bake(&face, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("the dome bakes")
+}
+
+/// [`dome_fixture`]`(n)` baked with the paper's handle field ([`HandleField::Green`]).
+#[cfg(test)]
+pub(crate) fn dome_rig_green(n: usize) -> Rig {
+    let (face, pads) = dome_fixture(n);
+    let params = BakeParams { field: HandleField::Green, ..BakeParams::default() };
+    bake(&face, &pads, &params, &mut |_, _, _| {}).expect("the dome bakes")
 }
 
 /// A pose of `(handle, offset)` entries (the unit tests' poses).

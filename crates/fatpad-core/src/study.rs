@@ -313,7 +313,7 @@ mod tests {
         let target = rig.deform(&truth).expect("pose");
         let study = run_study(&rig, &target, Deformer::FatPad, &StudyParams::default()).expect("study");
         check_invariants(&rig, &target, Deformer::FatPad, &study);
-        assert!(study.rest.rms > 2e-4, "the target is a real change: {}", study.rest.rms);
+        assert!(study.rest.rms > 1e-4, "the target is a real change: {}", study.rest.rms);
         // The first grab is the handle whose skin point moved most in the target.
         let first = study.drags[0].handle;
         let far = (0..rig.handles.len())

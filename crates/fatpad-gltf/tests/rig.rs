@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::OnceLock;
 
-use fatpad_core::rig::{bake, BakeParams, PadSpec, Pose, Rig, SkinPoint};
+use fatpad_core::rig::{bake, BakeParams, HandleField, PadSpec, Pose, Rig, SkinPoint};
 use fatpad_core::rng::SplitMix64;
 use fatpad_core::{DVec3, TriMesh};
 use fatpad_gltf::rig::stored_rig;
@@ -86,7 +86,9 @@ fn fixture() -> &'static Fixture {
     static FIXTURE: OnceLock<Fixture> = OnceLock::new();
     FIXTURE.get_or_init(|| {
         let (mesh, pads) = dome();
-        let rig = bake(&mesh, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("the dome bakes");
+        // The paper's handle field, so that ψ is stored and read back too.
+        let params = BakeParams { field: HandleField::Green, ..BakeParams::default() };
+        let rig = bake(&mesh, &pads, &params, &mut |_, _, _| {}).expect("the dome bakes");
         let face = render_face(&mesh);
         let glb = write_rig_glb(&face, &rig).expect("rig glb");
         Fixture { rig, face, glb }
@@ -756,6 +758,34 @@ fn point_handle_rig() -> (TriMesh, Rig) {
     }
     let rig = bake(&mesh, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("bakes");
     (mesh, rig)
+}
+
+#[test]
+fn a_rig_without_the_normal_term_stores_no_psi_and_poses_the_same_after_reading() {
+    // HandleField::Vertex, the default bake: every handle's `faces` and `psi` are empty
+    // lists, and the rig read back poses bit for bit as its quantised self.
+    let (mesh, pads) = dome();
+    let rig = bake(&mesh, &pads, &BakeParams::default(), &mut |_, _, _| {}).expect("bakes");
+    assert!(rig.coordinates.iter().all(|c| c.faces.is_empty() && c.psi.is_empty()));
+    let face = render_face(&mesh);
+    let glb = write_rig_glb(&face, &rig).expect("rig glb");
+    let doc = json_of(&glb);
+    let coords = &doc["meshes"][0]["extras"]["fatpad"]["coordinates"];
+    for c in coords.as_array().expect("coordinates") {
+        assert_eq!((&c["faces"], &c["psi"]), (&json!([]), &json!([])));
+    }
+    let (_, back) = read_rig_glb(&glb).expect("reads back");
+    let stored = stored_rig(&rig).expect("quantised");
+    let name = &rig.handles[0].name;
+    let pose = Pose { offsets: [(name.clone(), DVec3::new(0.003, -0.002, 0.004))].into() };
+    let (a, b) = (back.deform(&pose).expect("pose"), stored.deform(&pose).expect("pose"));
+    let mut moved = 0;
+    for v in 0..a.len() {
+        let (da, db) = (a[v] - back.rest[v], b[v] - stored.rest[v]);
+        assert!((da - db).length() < 1e-9, "vertex {v}: {da} against {db}");
+        moved += usize::from(da.length() > 1e-6);
+    }
+    assert!(moved > 10, "the pose moves the face ({moved} vertices)");
 }
 
 #[test]

@@ -84,11 +84,15 @@ impl Rig {
                     .map(|(c, p)| (c as u32, params.share(p.distance(verts[k]))))
                     .filter(|&(_, s)| s > 0.0)
                     .collect();
-                let mut faces: Vec<u32> =
-                    moved.iter().flat_map(|&(c, _)| around[c as usize].iter().copied()).collect();
+                let old = &self.coordinates[h];
+                // A rig without the face-normal term (`HandleField::Vertex`) stays without it.
+                let mut faces: Vec<u32> = if old.faces.is_empty() {
+                    Vec::new()
+                } else {
+                    moved.iter().flat_map(|&(c, _)| around[c as usize].iter().copied()).collect()
+                };
                 faces.sort_unstable();
                 faces.dedup();
-                let old = &self.coordinates[h];
                 let mut c = HandleCoordinates {
                     vertices: old.vertices.clone(),
                     weights: old.weights.clone(),
@@ -114,11 +118,11 @@ impl Rig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rig::{dome_rig, pose_of};
+    use crate::rig::{dome_rig_green, pose_of};
 
     #[test]
     fn a_broad_handle_is_the_green_deformation_of_its_moved_neighbourhood() {
-        let rig = dome_rig(21);
+        let rig = dome_rig_green(21);
         let broad = rig.with_reach(&ReachParams { radius: 0.06 }).expect("reach");
         let h = broad.handle_index("u.L.a").expect("handle");
         let delta = DVec3::new(0.002, 0.006, 0.001);

@@ -62,8 +62,8 @@ fn handles_superpose_and_the_lower_lip_ignores_the_upper() {
 #[test]
 fn one_handle_equals_the_papers_formula() {
     // V' = V + (V_gc − V)·W_h with V_gc the dense GC deformation of the cage with
-    // only h's cage vertex moved.
-    let rig = rig();
+    // only h's cage vertex moved (the paper's handle field).
+    let rig = crate::rig::dome_rig_green(41);
     let h = rig.handle_index("u.R.b").expect("handle");
     let delta = DVec3::new(-0.004, 0.006, 0.002);
     let out = rig.deform(&pose(&[("u.R.b", delta)])).expect("pose");
@@ -79,6 +79,30 @@ fn one_handle_equals_the_papers_formula() {
         // GC reproduce p to ~1e-15; the sparse form drops exact zeros only.
         assert!((out[v as usize] - expect).length() < 1e-12, "vertex {v}");
     }
+}
+
+#[test]
+fn one_handle_of_the_vertex_field_moves_its_pad_by_w_phi_delta() {
+    // HandleField::Vertex (the default): V' = V + W_h·φ_h·δ, φ_h the Green coordinate of
+    // h's cage vertex; no face-normal term, so the same offset scaled moves the pad
+    // exactly as much more.
+    let rig = rig();
+    let h = rig.handle_index("u.R.b").expect("handle");
+    assert!(rig.coordinates[h].faces.is_empty() && rig.coordinates[h].psi.is_empty(), "no ψ is stored");
+    let delta = DVec3::new(-0.004, 0.006, 0.002);
+    let out = rig.deform(&pose(&[("u.R.b", delta)])).expect("pose");
+    let twice = rig.deform(&pose(&[("u.R.b", delta * 2.0)])).expect("pose");
+    let rc = &rig.cages[rig.handles[h].cage as usize];
+    let k = rig.handles[h].cage_vertex as usize;
+    let c = &rig.coordinates[h];
+    for (i, &v) in c.vertices.iter().enumerate() {
+        let p = rig.rest[v as usize];
+        let phi = rc.cage.coordinates(p).expect("coordinates").phi[k];
+        let expect = p + delta * (c.weights[i] * phi);
+        assert!((out[v as usize] - expect).length() < 1e-12, "vertex {v}");
+        assert!(((twice[v as usize] - p) - (out[v as usize] - p) * 2.0).length() < 1e-12, "linear at {v}");
+    }
+    assert!(c.vertices.iter().any(|&v| out[v as usize] != rig.rest[v as usize]), "the pad moves");
 }
 
 #[test]
