@@ -505,8 +505,9 @@ def main():
     units = "\n".join(lines)
     # The units table's rows only (not the headline expressions), as tests/evaluation/check_doc.py reads them.
     unit_results = [results[n] for n in unit_names(args.fatpad, args.rig)]
-    fp_t = [r["fatpad"]["seconds"] for r in unit_results]
-    gc_t = [r["gc"]["seconds"] for r in unit_results]
+    # Rounded as the tables print them, so that the summary is the table's own median.
+    fp_t = [round(r["fatpad"]["seconds"], 3) for r in unit_results]
+    gc_t = [round(r["gc"]["seconds"], 2) for r in unit_results]
     summary = (
         f"Of the {stats['units']} units, {stats['moving']} move the skin (unposed RMS ≥ {NO_MOTION * 1000:.2f} mm). "
         f"On those, Fat Pad's best fit is at most half of GC's on **{stats['half']}**, better than GC's on "

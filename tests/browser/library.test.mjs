@@ -53,7 +53,7 @@ async function open(query = "") {
 
 /** Poses of the default template: brows up, mouth corners up and out, jaw down. */
 const POSES = {
-  surprise: { handles: { "brow.L.outer": [0, 0.006, 0.001], "brow.R.outer": [0, 0.006, 0.001], "brow.L.inner": [0, 0.005, 0], "brow.R.inner": [0, 0.005, 0] } },
+  surprise: { handles: { "brow.L.outer": [0, 0.012, 0.002], "brow.R.outer": [0, 0.012, 0.002], "brow.L.inner": [0, 0.01, 0], "brow.R.inner": [0, 0.01, 0] } },
   frown: { handles: { "brow.L.inner": [-0.002, -0.004, 0], "brow.R.inner": [0.002, -0.004, 0], "chin.center": [0, -0.012, 0] } },
 };
 
@@ -340,7 +340,7 @@ describe("pose library panel", () => {
       const exported = await page.evaluate(() => window.fatpad.libraryJson());
       const file = JSON.parse(exported);
       assert.equal(file.fatpadLibrary, 1);
-      assert.equal(file.rig.handles.length, 55);
+      assert.equal(file.rig.handles.length, 59);
 
       const before = { pose: await poseOf(page), library: await page.evaluate(() => window.fatpad.library()) };
       const bad = [

@@ -50,7 +50,7 @@ fn the_committed_template_is_what_its_rules_generate() {
     assert!(o.status.success(), "{}", text(&o.stderr));
     let out = text(&o.stdout);
     assert!(out.starts_with("ok: "), "{out}");
-    assert!(out.contains("30 pads, 55 handles"), "{out}");
+    assert!(out.contains("30 pads, 59 handles"), "{out}");
     assert!(out.contains("mirror-symmetric, no static seam"), "{out}");
 }
 
@@ -111,8 +111,8 @@ fn bad_rules_are_one_line_errors() {
         (
             "both-at-and-peak",
             (
-                "{\"name\": \"inner\", \"at\": [2.45, 0.7]}",
-                "{\"name\": \"inner\", \"at\": [2.45, 0.7], \"peak\": \"eyeBlinkLeft\"}",
+                "{\"name\": \"inner\", \"at\": [2.0, 0.6]}",
+                "{\"name\": \"inner\", \"at\": [2.0, 0.6], \"peak\": \"eyeBlinkLeft\"}",
             ),
             "exactly one of",
         ),
