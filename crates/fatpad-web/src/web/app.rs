@@ -339,7 +339,9 @@ impl App {
         let Some(face) = &mut self.face else { return };
         let fell_back = face.refresh().map_err(|message| show_error(&message)).is_err();
         self.changes.extend(["pose", "figures"]);
-        self.autosave.changed(face, t0, !self.grip.is_empty());
+        // Timed after the deform, when the write happens: the writes themselves stay half a
+        // second apart even when one step's deform takes longer than the next one's.
+        self.autosave.changed(face, now_ms(), !self.grip.is_empty());
         if !self.health.lost {
             let queue = &self.stage.gpu.queue;
             // A step of a drag moved the held pads only: those vertices and the normals around them.
