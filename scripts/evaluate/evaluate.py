@@ -128,7 +128,7 @@ def picture(args, key, title, result):
 
 
 def row(name, r, note=""):
-    fp, gc, sm = r["fatpad"], r["gc"], r["paper"]
+    fp, gc, paper = r["fatpad"], r["gc"], r["paper"]
     mm = lambda x: f"{x * 1000:.3f}"
     rest = fp["rest_rms_hausdorff"]
     ratio = fp["rms_hausdorff"] / gc["rms_hausdorff"] if gc["rms_hausdorff"] > 0 else float("nan")
@@ -136,7 +136,7 @@ def row(name, r, note=""):
         note = note or "no skin motion"
     return (
         f"| {name} | {mm(rest)} | {mm(fp['rms_hausdorff'])} | {mm(gc['rms_hausdorff'])} | {ratio:.2f} |"
-        f" {mm(sm['rms_hausdorff'])} |"
+        f" {mm(paper['rms_hausdorff'])} |"
         f" {mm(fp['max_hausdorff'])} | {mm(gc['max_hausdorff'])} | {mm(fp['unreachable_vertex_rms'])} |"
         f" {fp['seconds']:.3f} | {gc['seconds']:.2f} | {note} |"
     )
@@ -330,7 +330,7 @@ def shade_face(ax, pos, tris, heat=None, top=1.0):
     ax.set_axis_off()
 
 
-def study_faces(args, titles):
+def study_faces(args):
     """docs/evaluation/study-faces.png: per headline expression the reference, the default
     rig's face after the scripted person's 10 drags and the paper's rig's, with the
     per-vertex distance to the reference below each."""
@@ -341,7 +341,7 @@ def study_faces(args, titles):
     import numpy as np
 
     rows = []
-    for title, key, units in HEADLINE:
+    for title, key, _ in HEADLINE:
         target = os.path.join(args.work, f"{key}.obj")
         ref, tris = read_obj(target)
         faces = {}
@@ -393,7 +393,7 @@ def study_section(args):
     }
     if args.no_pictures_if_zero != "0":
         study_pictures(args, headline, titles, units)
-        study_faces(args, titles)
+        study_faces(args)
     return text, {"headline": headline, "units": units, "summary": sm}
 
 

@@ -168,29 +168,26 @@ def check_counts(prose, rows, columns, errors):
     units = {r: c for r, c in rows.items() if r not in HEADLINE_ALIASES.values()}
     k = {name: columns.index(name) for name in columns}
     moving = [c for c in units.values() if float(c[k["unposed"]]) >= 0.02]
-    fp, gc, smooth = (lambda c: float(c[k["Fat Pad"]])), (lambda c: float(c[k["GC"]])), \
+    fp, gc, paper = (lambda c: float(c[k["Fat Pad"]])), (lambda c: float(c[k["GC"]])), \
         (lambda c: float(c[k["Fat Pad, paper's rig"]]))
     # A unit whose two cells are equal at the table's precision may count either way
     # (the generated counts compare the unrounded figures): [strict, with ties].
     better = (sum(fp(c) < gc(c) for c in moving), sum(fp(c) <= gc(c) for c in moving))
     half = (sum(fp(c) < 0.5 * gc(c) for c in moving), sum(fp(c) <= 0.5 * gc(c) for c in moving))
     below = (sum(fp(c) < 1.0 for c in moving), sum(fp(c) <= 1.0 for c in moving))
-    s_better = (sum(smooth(c) < gc(c) for c in moving), sum(smooth(c) <= gc(c) for c in moving))
-    s_half = (sum(smooth(c) < 0.5 * gc(c) for c in moving), sum(smooth(c) <= 0.5 * gc(c) for c in moving))
+    paper_better = (sum(paper(c) < gc(c) for c in moving), sum(paper(c) <= gc(c) for c in moving))
+    paper_half = (sum(paper(c) < 0.5 * gc(c) for c in moving), sum(paper(c) <= 0.5 * gc(c) for c in moving))
     fits = lambda n, r: r[0] <= n <= r[1]
     says = lambda r: f"{r[0]}" if r[0] == r[1] else f"{r[0]}–{r[1]}"
     for m in re.finditer(r"better than GC on (\d+) of the (\d+)", prose):
         if not (fits(int(m.group(1)), better) and int(m.group(2)) == len(moving)):
             errors.append(f"'{m.group(0)}': the table says {says(better)} of {len(moving)}")
-    for m in re.finditer(r"better than GC on \*\*(\d+)\*\* units \(paper kernel: (\d+)\)", prose):
-        if not (fits(int(m.group(1)), s_better) and fits(int(m.group(2)), better)):
-            errors.append(f"'{m.group(0)}': the table says {says(s_better)} (paper kernel: {says(better)})")
     m = re.search(r"Of the (\d+) units, (\d+) move the skin.*?at most half of GC's on \*\*(\d+)\*\*, better than "
                   r"GC's on \*\*(\d+)\*\*, and below 1 mm on \*\*(\d+)\*\*; with the paper's rig, better than "
                   r"GC's on \*\*(\d+)\*\* and at most half on \*\*(\d+)\*\*", prose, re.S)
     if m:
         got = tuple(int(g) for g in m.groups())
-        want = ((len(units),) * 2, (len(moving),) * 2, half, better, below, s_better, s_half)
+        want = ((len(units),) * 2, (len(moving),) * 2, half, better, below, paper_better, paper_half)
         if not all(fits(g, w) for g, w in zip(got, want)):
             errors.append(f"summary counts {got}, the table says {tuple(says(w) for w in want)}")
     for who, col in [("GC", "GC s"), ("Fat Pad", "Fat Pad s")]:

@@ -131,17 +131,17 @@ fn the_committed_default_rig_is_the_bake_of_the_committed_face() {
 fn the_papers_falloff_bakes_other_weights_on_the_same_pads() {
     let dir = scratch("falloff");
     let face = repo().join("public/face.glb");
-    let smooth = dir.join("quadratic.glb");
+    let quadratic = dir.join("quadratic.glb");
     ok(&fatpad(&[
         "bake",
         &face.display().to_string(),
         "--falloff",
         "quadratic",
         "-o",
-        &smooth.display().to_string(),
+        &quadratic.display().to_string(),
     ]));
     let report: serde_json::Value =
-        serde_json::from_str(&ok(&fatpad(&["inspect", &smooth.display().to_string(), "--json"])))
+        serde_json::from_str(&ok(&fatpad(&["inspect", &quadratic.display().to_string(), "--json"])))
             .expect("json");
     let committed = repo().join("public/rig.glb");
     let default: serde_json::Value =
@@ -151,7 +151,7 @@ fn the_papers_falloff_bakes_other_weights_on_the_same_pads() {
     assert_eq!(report["rig"]["pads"], default["rig"]["pads"], "same pads");
     assert_eq!(report["rig"]["cages"], default["rig"]["cages"], "the same cages");
     assert_ne!(
-        std::fs::read(&smooth).expect("rig"),
+        std::fs::read(&quadratic).expect("rig"),
         std::fs::read(&committed).expect("rig"),
         "other weights"
     );
@@ -161,7 +161,7 @@ fn the_papers_falloff_bakes_other_weights_on_the_same_pads() {
         "--falloff",
         "cubic",
         "-o",
-        &smooth.display().to_string(),
+        &quadratic.display().to_string(),
     ]);
     assert_eq!(bad.status.code(), Some(2));
 }
