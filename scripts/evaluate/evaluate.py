@@ -448,7 +448,7 @@ def main():
     p.add_argument("--fatpad", required=True)
     p.add_argument("--rig", required=True)
     p.add_argument("--rig-paper", required=True,
-                   help="the same face baked as the paper does: --falloff quadratic --field green --no-jaw")
+                   help="the same face baked as the paper does: --falloff quadratic --field green --movable-falloff 0 --no-jaw")
     p.add_argument("--work", required=True)
     p.add_argument("--template")
     p.add_argument("--out")

@@ -19,7 +19,7 @@ mkdir -p "$WORK"
 cargo build --release -p fatpad-cli
 FATPAD="$ROOT/target/release/fatpad"
 "$FATPAD" bake public/face.glb -o "$WORK/rig.glb"
-"$FATPAD" bake public/face.glb --falloff quadratic --field green --no-jaw -o "$WORK/rig-paper.glb"
+"$FATPAD" bake public/face.glb --falloff quadratic --field green --movable-falloff 0 --no-jaw -o "$WORK/rig-paper.glb"
 if [ ! -x "$VENV/bin/python" ]; then
     python3 -m venv "$VENV"
 fi

@@ -144,6 +144,12 @@ enum Command {
         /// face uses 2k).
         #[arg(long, value_name = "METRES", default_value_t = fatpad_core::cage::CageParams::default().offset)]
         cage_offset: f64,
+        /// How far along a movable border (lip, nostril, eyelid margin) each handle's own
+        /// share of it reaches, as a multiple of the distance from the handle to the
+        /// border's farthest vertex (docs/design.md, "Movable borders"); 0: the paper's
+        /// movable border, which every handle of the pad moves whole.
+        #[arg(long, value_name = "SCALE", default_value_t = fatpad_core::rig::BakeParams::MOVABLE_FALLOFF)]
+        movable_falloff: f64,
         /// Bake no jaw (docs/design.md, "The jaw"). By default the rig has one: its pivot
         /// and weights from the template's landmarks, stored in the rig file.
         #[arg(long)]
@@ -260,7 +266,7 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
         Command::Study(args) => study::run(&args, out),
         Command::Rig(args) => rig_cmd::run(&args, out),
         Command::Convert { input, output, weld } => convert(&input, &output, weld),
-        Command::Bake { face, template, output, falloff, field, cage_offset, no_jaw } => {
+        Command::Bake { face, template, output, falloff, field, cage_offset, movable_falloff, no_jaw } => {
             if !(cage_offset.is_finite() && cage_offset > 0.0) {
                 bail!("--cage-offset must be a positive number of metres, got {cage_offset}");
             }
@@ -268,6 +274,7 @@ fn run(command: Command, out: &mut impl Write) -> Result<()> {
             let params = fatpad_core::rig::BakeParams {
                 falloff: falloff.into(),
                 field: field.into(),
+                movable_falloff,
                 cage,
                 ..Default::default()
             };

@@ -22,6 +22,17 @@
 //! smooth step is flat at the handle (a round bump) and keeps half the weight half-way.
 //! With a movable border, `w = m(i) + (1 − m(i))·f(r)`.
 //!
+//! The paper's `m` is 1 along the whole movable border, so every handle of an eyelid or
+//! a lip moves that pad's whole margin by its full weight: the lid margin travels as a
+//! bar, its corners with it, and a second handle on the same lid moves the margin the
+//! first one placed. [`PadRegion::movable_falloff`] `s > 0` (what the bake uses, 1.5)
+//! makes the border's scalar the handle's own: `m_h(i) = m(i)·S(d(h,i) / (s·D_h))`, with
+//! `S` the smooth step above and `D_h` the geodesic distance from the handle to the
+//! farthest movable border vertex. The margin then moves most where the handle is and
+//! less toward the pad's corners, as a lid does in a blink (docs/design.md, "Movable
+//! borders"; measured by the scripted person, docs/rig-candidates.md). `s = 0` is the
+//! paper's `m`, bit for bit.
+//!
 //! Decisions where the paper is silent (all tested below):
 //! - Distances are geodesic on the pad's own surface (the triangles whose three
 //!   corners are pad vertices), so a concave pad's distances go around its notch
@@ -116,6 +127,11 @@ pub struct PadRegion {
     pub movable: HashMap<u32, f64>,
     /// The fall-off from handle to border ([`Falloff::Quadratic`], the paper's, by default).
     pub falloff: Falloff,
+    /// How far along the movable border the handle's own border scalar reaches, as a
+    /// multiple `s` of the geodesic distance from the handle to the farthest movable border
+    /// vertex: `m_h(i) = m(i)·S(d(h,i)/(s·D_h))` (module documentation). 0 (the default
+    /// here): the paper's `m`, the same for every handle of the pad.
+    pub movable_falloff: f64,
 }
 
 /// The weights of one handle over its pad.
@@ -293,7 +309,22 @@ fn weights_from(
     let dist = field.distances();
     let p = &surface.mesh.positions;
     let on_border = surface.border_vertices();
-    let m_of = |local: u32| pad.movable.get(&surface.to_face[local as usize]).copied().unwrap_or(0.0);
+    let m_shared = |local: u32| pad.movable.get(&surface.to_face[local as usize]).copied().unwrap_or(0.0);
+    // The handle's own share of the movable border (`movable_falloff`; 1 everywhere when 0).
+    let reach = pad.movable_falloff
+        * (0..p.len())
+            .filter(|&k| on_border[k] && m_shared(k as u32) > 0.0 && dist[k].is_finite())
+            .map(|k| dist[k])
+            .fold(0.0, f64::max);
+    let own = |d: f64| if reach > 0.0 { Falloff::Smooth.weight(d / reach) } else { 1.0 };
+    let m_of = |local: u32| {
+        let m = m_shared(local);
+        if m > 0.0 {
+            m * own(dist[local as usize])
+        } else {
+            m
+        }
+    };
 
     // Geodesic distance and movable scalar at every border crossing, computed lazily per edge.
     let weights = pad
@@ -334,7 +365,7 @@ fn weights_from(
                     }
                     let gap = (pi - pv).length();
                     if best.is_none_or(|(g, _, _)| gap < g) {
-                        let mi = m_of(a) * (1.0 - t) + m_of(b) * t;
+                        let mi = (m_shared(a) * (1.0 - t) + m_shared(b) * t) * own(di);
                         best = Some((gap, di, mi));
                     }
                 }
@@ -638,6 +669,51 @@ mod tests {
         assert_eq!(map.weights[10], 0.0);
         for j in 10..n {
             assert!(map.weights[j * n + 10] >= 0.999, "j {j}: {}", map.weights[j * n + 10]);
+        }
+    }
+
+    #[test]
+    fn each_handle_moves_its_own_part_of_a_movable_border() {
+        // The square pad above, its top edge movable from column 4 to 16 (ramping out over
+        // three edges); a handle on that edge at column 6, as a lid handle on the margin.
+        let n = 21;
+        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
+        let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+        let surface = PadSurface::new(&mesh, &pad).expect("surface");
+        let top: Vec<u32> = (4..=16).map(|i| ((n - 1) * n + i) as u32).collect();
+        let movable = movable_ramp(&surface, &top, 3);
+        let h = ((n - 1) * n + 6) as u32;
+        let weights = |movable_falloff: f64| {
+            let region = PadRegion {
+                vertices: pad.clone(),
+                movable: movable.clone(),
+                movable_falloff,
+                ..Default::default()
+            };
+            attenuation_on(&surface, &region, h, DVec3::Z).expect("weights").weights
+        };
+        let (own, paper) = (weights(1.5), weights(0.0));
+        let edge = |w: &[f64], i: usize| w[(n - 1) * n + i];
+        // The paper's m: the handle moves the whole movable edge by its full weight.
+        assert!((4..=16).all(|i| edge(&paper, i) == 1.0));
+        // Its own share: 1 at the handle, falling along the edge away from it, to under
+        // half at the far end of the movable part, and still 0 on the fixed border.
+        assert_eq!(edge(&own, 6), 1.0);
+        for i in 6..19 {
+            assert!(
+                edge(&own, i + 1) <= edge(&own, i),
+                "column {i}: {} then {}",
+                edge(&own, i),
+                edge(&own, i + 1)
+            );
+        }
+        assert!(edge(&own, 7) > 0.95, "beside the handle the margin follows: {}", edge(&own, 7));
+        assert!(edge(&own, 16) < 0.55 && edge(&own, 16) > 0.2, "far end: {}", edge(&own, 16));
+        assert_eq!(edge(&own, 0), 0.0);
+        assert_eq!(own[6], 0.0, "the opposite, fixed border");
+        // Inside, the weight never exceeds the paper's, and both stay in [0, 1].
+        for (a, b) in own.iter().zip(&paper) {
+            assert!((0.0..=1.0).contains(a) && a <= &(b + 1e-12), "{a} vs {b}");
         }
     }
 

@@ -195,6 +195,11 @@ pub struct BakeParams {
     /// (docs/evaluation.md, the scripted person); [`Falloff::Quadratic`] is the paper's
     /// equation 1.
     pub falloff: Falloff,
+    /// [`PadRegion::movable_falloff`]: how far along a movable border (lip, nostril and
+    /// eyelid margins) a handle's own share of it reaches, as a multiple of the distance
+    /// to the border's farthest vertex. Default [`BakeParams::MOVABLE_FALLOFF`]; 0 is the
+    /// paper's movable border, which every handle of the pad moves whole.
+    pub movable_falloff: f64,
     /// What a handle's cage move does to its pad (docs/design.md, "The handle's field").
     /// Default [`HandleField::Vertex`]; [`HandleField::Green`] is the paper's.
     pub field: HandleField,
@@ -222,9 +227,16 @@ impl Default for BakeParams {
             normal_radius: 0.015,
             movable_ramp_edges: 3,
             falloff: Falloff::Smooth,
+            movable_falloff: Self::MOVABLE_FALLOFF,
             field: HandleField::default(),
         }
     }
+}
+
+impl BakeParams {
+    /// The default [`BakeParams::movable_falloff`]: of 1, 1.15, 1.3, 1.45, 1.7 and 2.5 the
+    /// scripted person does about as well from 1.3 to 1.7 (docs/rig-candidates.md).
+    pub const MOVABLE_FALLOFF: f64 = 1.5;
 }
 
 /// A baked pad.
@@ -370,6 +382,12 @@ pub fn bake_with(
     progress: &mut dyn FnMut(BakeStage, usize, usize) -> ControlFlow<()>,
 ) -> Result<Rig, RigError> {
     face.validate()?;
+    if !(params.movable_falloff.is_finite() && params.movable_falloff >= 0.0) {
+        return Err(RigError::Spec(format!(
+            "movable-border fall-off {} is not a non-negative number",
+            params.movable_falloff
+        )));
+    }
     let n = face.positions.len();
     // Smoothed normals are needed at the handles only (cages and cutting planes), in
     // handle order (checked below before use).
@@ -471,7 +489,12 @@ pub fn bake_with(
             })?;
             slot.insert((
                 surface,
-                PadRegion { vertices: p.vertices.clone(), movable, falloff: params.falloff },
+                PadRegion {
+                    vertices: p.vertices.clone(),
+                    movable,
+                    falloff: params.falloff,
+                    movable_falloff: params.movable_falloff,
+                },
                 solver,
             ));
             go_on(progress(BakeStage::Weights, hi, handles.len()))?;
