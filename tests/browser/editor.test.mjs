@@ -128,7 +128,7 @@ for (const run of RUNS) {
         assert.equal(await page.evaluate(() => window.fatpad.ready), run.name);
         assert.equal(await page.isHidden("#error"), true, await page.textContent("#error"));
         const stats0 = await page.evaluate(() => window.fatpad.stats());
-        assert.equal(stats0.handles, 59);
+        assert.equal(stats0.handles, 61);
         console.log(`# ${run.name}: public/rig.glb read in ${stats0.readMs.toFixed(1)} ms (no geodesic, no Green coordinate)`);
         const rest = await page.evaluate(() => Array.from(window.fatpad.restPositions()));
         assert.deepEqual(await positions(page), rest, "opens at the rest pose");

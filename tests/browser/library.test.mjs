@@ -340,7 +340,7 @@ describe("pose library panel", () => {
       const exported = await page.evaluate(() => window.fatpad.libraryJson());
       const file = JSON.parse(exported);
       assert.equal(file.fatpadLibrary, 1);
-      assert.equal(file.rig.handles.length, 59);
+      assert.equal(file.rig.handles.length, 61);
 
       const before = { pose: await poseOf(page), library: await page.evaluate(() => window.fatpad.library()) };
       const bad = [

@@ -11,7 +11,7 @@
 // follow the finger, save the rig (its other meshes, nodes and their data as they were) and
 // reopen it with no computation. Then a one-mesh head (~5k vertices, centimetres, Z-up): no
 // mesh choice; cancelling keeps the open face. A ~3k head through `gltf-transform meshopt` (the
-// real client, as heads ship on the web) opens, rigs with 59 handles and poses (WebGPU); the
+// real client, as heads ship on the web) opens, rigs with 61 handles and poses (WebGPU); the
 // default rig through `gltf-transform dedup` (its rig stale) opens the rig panel, which says so,
 // and rigs again. Prints the worker's rig time and asserts the
 // longest gap between progress reports (issue #9: at most 0.5 s; on a loaded machine the worker's
@@ -261,7 +261,7 @@ for (const run of BACKENDS) {
         assert.ok(result.maxProgressGapMs <= maxProgressGapMs(result.workerMs), `progress at least every ${maxProgressGapMs(result.workerMs).toFixed(0)} ms: the longest gap was ${result.maxProgressGapMs.toFixed(0)} ms (${result.maxProgressGapAt})`);
         const stats = await page.evaluate(() => window.fatpad.stats());
         assert.notEqual(stats.model, model0, "the rigged head is the open model");
-        assert.equal(stats.handles, 59);
+        assert.equal(stats.handles, 61);
         assert.equal(result.report.mesh, "face");
         assert.equal(stats.props, names.length - 1, "the file's other meshes are drawn with the face");
         {
@@ -344,7 +344,7 @@ for (const run of BACKENDS) {
         assert.equal(again.opened, counts.opened, "the saved rig did not go to the rig panel");
         assert.equal(again.runs, counts.runs, "no rig ran");
         assert.equal(again.state, "idle");
-        assert.equal(again.stats.handles, 59);
+        assert.equal(again.stats.handles, 61);
         assert.equal(again.stats.props, names.length - 1, "the other meshes again");
         console.log(`# ${run.name}: the saved rig (${saved.length} bytes) reopened in ${again.stats.readMs.toFixed(1)} ms, no computation`);
         await shot(page, `rig-page-${slug}-reopened`);
@@ -407,7 +407,7 @@ describe("rigging a head in the page: cancel and failure", () => {
       await openHead(page, "head-3k-meshopt.glb");
       const result = await rig(page);
       console.log(`# ${run.name}: a meshopt head (${heads["head-3k-meshopt.glb"].length} bytes) rigged in the worker in ${(result.workerMs / 1000).toFixed(2)} s, fit ${result.report.residual_rms_mm.toFixed(3)} mm RMS`);
-      assert.equal((await page.evaluate(() => window.fatpad.stats())).handles, 59);
+      assert.equal((await page.evaluate(() => window.fatpad.stats())).handles, 61);
       assert.equal(result.report.empty_pads.length, 0);
       const handles = await page.evaluate(() => window.fatpad.handles());
       const h0 = handles.find((h) => h.name === "brow.L.outer" && h.visible) ?? handles.find((h) => h.visible);
@@ -423,7 +423,7 @@ describe("rigging a head in the page: cancel and failure", () => {
       const line = await page.textContent("#rig-progress");
       assert.match(line, /Its rig no longer fits the file \(an editor renumbered it\), so it is rigged again\./);
       const again = await rig(page);
-      assert.equal((await page.evaluate(() => window.fatpad.stats())).handles, 59);
+      assert.equal((await page.evaluate(() => window.fatpad.stats())).handles, 61);
       console.log(`# ${run.name}: a stale rig (gltf-transform dedup) rigged again in ${(again.workerMs / 1000).toFixed(2)} s`);
       assert.deepEqual(unexpected(messages), []);
     } finally {
@@ -442,7 +442,7 @@ describe("rigging a head in the page: cancel and failure", () => {
         const result = await rig(page);
         console.log(`# 20k-vertex head (${result.report.welded_vertices} vertices): rigged in the worker in ${(result.workerMs / 1000).toFixed(2)} s ` +
           `(wall ${(result.wallMs / 1000).toFixed(2)} s), longest gap between progress reports ${result.maxProgressGapMs.toFixed(0)} ms (${result.maxProgressGapAt})`);
-        assert.equal((await page.evaluate(() => window.fatpad.stats())).handles, 59);
+        assert.equal((await page.evaluate(() => window.fatpad.stats())).handles, 61);
         assert.ok(result.maxProgressGapMs <= maxProgressGapMs(result.workerMs), `progress at least every ${maxProgressGapMs(result.workerMs).toFixed(0)} ms: the longest gap was ${result.maxProgressGapMs.toFixed(0)} ms (${result.maxProgressGapAt})`);
       } finally {
         await close();

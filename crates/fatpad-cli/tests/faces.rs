@@ -21,7 +21,7 @@ fn bake_and_check(face: &Path, dir: &Path) -> serde_json::Value {
             .expect("JSON");
     let r = &report["rig"];
     assert_eq!(r["pads"], 30, "{r}");
-    assert_eq!(r["handles"].as_array().map(Vec::len), Some(59), "{r}");
+    assert_eq!(r["handles"].as_array().map(Vec::len), Some(61), "{r}");
     let cages = r["cages"].as_array().expect("cages");
     assert_eq!(cages.len(), 2);
     for c in cages {

@@ -107,7 +107,7 @@ fn a_pose_leaves_baked_or_as_a_morph_target_and_fit_reads_its_weights() {
     assert_eq!(mesh["extras"]["fatpad"]["schema"], fatpad_gltf::RIG_SCHEMA_VERTEX_HANDLES, "still a rig");
     let inspect: Value =
         serde_json::from_str(ok(&fatpad(&["inspect", &s(&target), "--json"])).trim()).expect("json");
-    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(59));
+    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(61));
 
     // Read as a fit target, the file is the face its weights show: the same as the baked one.
     let fit = |t: &Path| -> Value {
@@ -179,7 +179,7 @@ fn a_pose_library_exports_as_targets_and_animations() {
     assert_eq!(mesh["extras"]["fatpadLibrary"], serde_json::from_str::<Value>(&saved).expect("json"));
     let inspect: Value =
         serde_json::from_str(ok(&fatpad(&["inspect", &s(&glb), "--json"])).trim()).expect("json");
-    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(59));
+    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(61));
     // The saved library exports the same file.
     let again = dir.join("again.glb");
     ok(&fatpad(&["library", &s(&rig()), "--library", &s(&lib), "-o", &s(&again)]));

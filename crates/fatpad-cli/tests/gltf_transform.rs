@@ -104,7 +104,7 @@ fn a_meshopt_compressed_face_reads_as_the_same_surface_and_rigs() {
     }
     assert!(!String::from_utf8_lossy(&out[20..]).contains("meshopt_compression"), "no compressed view left");
     let inspect = inspect_with_valid_cages(&rig, "meshopt face");
-    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(59), "{inspect}");
+    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(61), "{inspect}");
     validate(&rig);
 }
 
@@ -139,7 +139,7 @@ fn a_rig_through_gltf_transform_copy_poses_as_before_and_dedup_makes_it_stale() 
         return;
     }
     let inspect = inspect_with_valid_cages(&copied, "gltf-transform copy");
-    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(59), "{inspect}");
+    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(61), "{inspect}");
     // The same pose on both files gives the same face.
     let pose = serde_json::json!({"handles": {"upperLip.L.corner": [0.004, 0.006, 0.0], "brow.R.outer": [0.0, 0.005, 0.001]}});
     let file = dir.join("pose.json");

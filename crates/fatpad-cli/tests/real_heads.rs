@@ -3,7 +3,7 @@
 //! fetches it for the template tests already, `scripts/face/fetch-anny.sh`): the SOMA
 //! body (`data/soma/base_body.obj`, quads) and its wrap (`data/soma/SOMA_wrap.obj`, a
 //! third topology), each cut above the neck. What a user checks on a head whose truth
-//! is unknown: all 59 handles placed, no pad empty, the cages valid (`fatpad inspect`),
+//! is unknown: all 61 handles placed, no pad empty, the cages valid (`fatpad inspect`),
 //! and the handles on the face where they belong: the two heads are mirror-symmetric
 //! about x = 0, so a handle and its twin mirror each other (< 3 mm off on the SOMA
 //! body; 5.3 mm on the wrap, whose vertices are not all symmetric: see the test).
@@ -79,7 +79,7 @@ fn rig_real_head(name: &str, obj: &str, symmetry_limit_mm: f64) {
     let inspect = inspect_with_valid_cages(&output, name);
     let r = &inspect["rig"];
     let handles = r["handles"].as_array().expect("handles");
-    assert_eq!(handles.len(), 59);
+    assert_eq!(handles.len(), 61);
     let position = |h: &serde_json::Value| -> [f64; 3] {
         let p: Vec<f64> =
             h["position"].as_array().expect("position").iter().filter_map(|x| x.as_f64()).collect();

@@ -103,7 +103,7 @@ fn rig_and_compare(name: &str, mesh: &TriMesh, truth: &Similarity) -> Figures {
     let inspect = inspect_with_valid_cages(&output, name);
     let r = &inspect["rig"];
     let listed = r["handles"].as_array().expect("handles listed");
-    assert_eq!(listed.len(), 59);
+    assert_eq!(listed.len(), 61);
     for h in listed {
         assert!(h["name"].is_string() && h["twin"].is_string() && h["pad"].is_string(), "{h}");
         assert_eq!(h["position"].as_array().map(Vec::len), Some(3), "{h}");

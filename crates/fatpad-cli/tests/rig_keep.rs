@@ -220,11 +220,11 @@ fn assert_kept(input: &[u8], output: &[u8], face: usize) {
     assert!(b["buffers"][0].get("uri").is_none() && b["images"][0].get("uri").is_none(), "self-contained");
 }
 
-/// The rig reads back (`fatpad inspect`: its cages pass, all 59 handles), on the face
+/// The rig reads back (`fatpad inspect`: its cages pass, all 61 handles), on the face
 /// mesh, with its rest the face's file positions bit for bit and the 52 units.
 fn assert_rig_on_face(rig: &Path, input: &[u8], face: usize) {
     let inspect = inspect_with_valid_cages(rig, "multi-mesh head");
-    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(59), "{inspect}");
+    assert_eq!(inspect["rig"]["handles"].as_array().map(Vec::len), Some(61), "{inspect}");
     let bytes = std::fs::read(rig).expect("rig");
     let (read, r) = fatpad_gltf::read_rig_glb(&bytes).expect("the rig reads back");
     let head = mesh_of(input, face);

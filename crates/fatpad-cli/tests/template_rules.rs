@@ -50,7 +50,7 @@ fn the_committed_template_is_what_its_rules_generate() {
     assert!(o.status.success(), "{}", text(&o.stderr));
     let out = text(&o.stdout);
     assert!(out.starts_with("ok: "), "{out}");
-    assert!(out.contains("30 pads, 59 handles"), "{out}");
+    assert!(out.contains("30 pads, 61 handles"), "{out}");
     assert!(out.contains("mirror-symmetric, no static seam"), "{out}");
 }
 

@@ -78,7 +78,7 @@ pub const MARKER_MIN_SCALE: f32 = 0.5;
 /// The scale of each marker's ring: 1 where its nearest visible neighbour is at least
 /// [`MARKER_FULL_SPACING_PX`] away, shrinking in proportion below that (down to
 /// [`MARKER_MIN_SCALE`]), so crowded rings (a phone, a zoomed-out head) stay apart instead of
-/// merging into a blob. Hidden markers get 1. Quadratic in the marker count: 59 handles.
+/// merging into a blob. Hidden markers get 1. Quadratic in the marker count: 61 handles.
 pub fn marker_sizes(markers: &[Option<(f32, f32)>]) -> Vec<f32> {
     markers
         .iter()

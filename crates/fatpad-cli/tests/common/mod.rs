@@ -97,12 +97,12 @@ pub fn pose_gives_back(dir: &Path, rig: &str, mode: &str, pose: &serde_json::Val
 }
 
 /// `fatpad rig INPUT -o OUTPUT --json`'s report, after checking what every rigged head
-/// must have: all 59 handles, no empty pad.
+/// must have: all 61 handles, no empty pad.
 pub fn rig_report(input: &Path, output: &Path, name: &str) -> serde_json::Value {
     let report: serde_json::Value =
         serde_json::from_str(ok(&fatpad(&["rig", &s(input), "-o", &s(output), "--json"])).trim())
             .expect("JSON report");
-    assert_eq!(report["handles"].as_array().map(Vec::len), Some(59), "{name}: {report}");
+    assert_eq!(report["handles"].as_array().map(Vec::len), Some(61), "{name}: {report}");
     assert_eq!(report["empty_pads"].as_array().map(Vec::len), Some(0), "{name}: {report}");
     report
 }
