@@ -643,18 +643,22 @@ mod tests {
         }
     }
 
-    #[test]
-    fn movable_border_moves_with_the_handle_and_ramps_into_the_fixed_one() {
-        // Square pad; its top edge (y = 1) is movable, as a lip edge at the mouth opening.
+    /// A 21 × 21 square pad over the unit square whose top edge (y = 1) is movable from
+    /// column 4 to 16, ramping into the fixed border over three edges, as a lip edge at
+    /// the mouth opening: `(n, pad, surface, top, movable)`.
+    fn square_with_movable_top() -> (usize, Vec<u32>, PadSurface, Vec<u32>, HashMap<u32, f64>) {
         let n = 21;
         let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
         let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
         let surface = PadSurface::new(&mesh, &pad).expect("surface");
-        let top: Vec<u32> = (0..n)
-            .map(|i| ((n - 1) * n + i) as u32)
-            .filter(|&k| (4..=16).contains(&(k as usize % n)))
-            .collect();
+        let top: Vec<u32> = (4..=16).map(|i| ((n - 1) * n + i) as u32).collect();
         let movable = movable_ramp(&surface, &top, 3);
+        (n, pad, surface, top, movable)
+    }
+
+    #[test]
+    fn movable_border_moves_with_the_handle_and_ramps_into_the_fixed_one() {
+        let (n, pad, surface, top, movable) = square_with_movable_top();
         assert_eq!(movable[&top[0]], 1.0);
         let left_of = ((n - 1) * n + 3) as u32;
         assert!((movable[&left_of] - 0.75).abs() < 1e-12, "one edge into the ramp");
@@ -674,14 +678,9 @@ mod tests {
 
     #[test]
     fn each_handle_moves_its_own_part_of_a_movable_border() {
-        // The square pad above, its top edge movable from column 4 to 16 (ramping out over
-        // three edges); a handle on that edge at column 6, as a lid handle on the margin.
-        let n = 21;
-        let mesh = shapes::grid(n, n, 1.0, 0.0, 0);
-        let pad: Vec<u32> = (0..mesh.positions.len() as u32).collect();
-        let surface = PadSurface::new(&mesh, &pad).expect("surface");
-        let top: Vec<u32> = (4..=16).map(|i| ((n - 1) * n + i) as u32).collect();
-        let movable = movable_ramp(&surface, &top, 3);
+        // The square pad above; a handle on its movable edge at column 6, as a lid handle
+        // on the margin.
+        let (n, pad, surface, _, movable) = square_with_movable_top();
         let h = ((n - 1) * n + 6) as u32;
         let weights = |movable_falloff: f64| {
             let region = PadRegion {
